@@ -1,0 +1,388 @@
+"""Episodes: a controller drives a scenario's robots through the world, everything measured.
+
+:func:`run_episode` is the one way to run a controller; the CLI, the benchmarks and the Monte
+Carlo suites call it. Per physics step it applies the wind, integrates the running costs,
+updates the safety monitor and the arrival test; per control period it hands the controller
+an :class:`~mtepp.interface.Observation` and takes its inputs.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from harness.disturbance import DisturbanceSpec, Wind, parse_disturbance
+from harness.safety import SafetyMonitor, SafetyReport
+from harness.scenario import Scenario
+from harness.world import World
+from mtepp.cost import RunningCost, arrival_cost
+from mtepp.interface import Controller, Observation, Rollout
+
+__all__ = [
+    "ARRIVAL_RADIUS",
+    "ARRIVAL_SPEED",
+    "ControllerError",
+    "EpisodeResult",
+    "HarnessSimulator",
+    "RunSettings",
+    "Trajectory",
+    "run_episode",
+]
+
+ARRIVAL_RADIUS = 1.0
+"""Metres from the goal within which a robot may count as arrived."""
+ARRIVAL_SPEED = 0.1
+"""Speed over ground (m/s) below which a robot may count as arrived."""
+
+
+class ControllerError(RuntimeError):
+    """A controller broke the interface (wrong shape, non-finite inputs, bad period)."""
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How an episode runs.
+
+    Attributes
+    ----------
+    duration : float
+        Simulated seconds.
+    coupling : {"current", "force"}
+        How the wind acts (see :mod:`harness.world`).
+    """
+
+    duration: float = 80.0
+    coupling: str = "current"
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration must be a positive number of seconds; got {self.duration}")
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """What happened, sampled at every control period (``K`` periods).
+
+    Attributes
+    ----------
+    times : (K + 1,) array
+    positions, velocities, ground_velocities, wind : (K + 1, n_robots, 2) arrays
+        ``velocities`` as sensed; ``wind`` is the harness's truth, never shown to controllers.
+    inputs : (K, n_robots, 2) array
+        Held on ``[times[k], times[k+1])``.
+    separations : (K + 1, n_pairs) array
+        Surface distance of each pair (``problem.pairs`` order).
+    cost_terms : (K + 1, 3) array
+        Cumulative integrals of eq. 4's time, energy and collision terms (paper form).
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    ground_velocities: np.ndarray
+    wind: np.ndarray
+    inputs: np.ndarray
+    separations: np.ndarray
+    cost_terms: np.ndarray
+
+    def save(self, path: str) -> None:
+        """Write all arrays to an ``.npz`` file."""
+        np.savez_compressed(path, **{k: getattr(self, k) for k in self.__dataclass_fields__})
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodeResult:
+    """The measured outcome of one episode; :meth:`to_dict` is the JSON of ``mtepp run``."""
+
+    scenario: str
+    controller: str
+    disturbance: dict[str, object]
+    robots: tuple[str, ...]
+    arrival_times: tuple[float | None, ...]
+    j_team: float
+    j_per_robot: float | None
+    v: float
+    cost_terms: dict[str, float]
+    safety: SafetyReport
+    max_abs_u: float
+    input_bound: float
+    duration: float
+    seed: int | None
+    learner: dict[str, object]
+    wall_time_s: float
+    trajectory: Trajectory = field(repr=False)
+
+    @property
+    def arrived(self) -> tuple[bool, ...]:
+        return tuple(t is not None for t in self.arrival_times)
+
+    @property
+    def success(self) -> bool:
+        """Every robot arrived and the safety distance was never crossed."""
+        return all(self.arrived) and not self.safety.violations
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary (no trajectory)."""
+        safety = self.safety.to_dict()
+        j = self.j_per_robot if self.j_per_robot is not None else self.j_team
+        return {
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "disturbance": self.disturbance,
+            "robots": list(self.robots),
+            "arrived": list(self.arrived),
+            "arrival_times": list(self.arrival_times),
+            "all_arrived": all(self.arrived),
+            "success": self.success,
+            "J_team": self.j_team,
+            "J_per_robot": self.j_per_robot,
+            "V": self.v,
+            "approximation_gap": abs(j - self.v) / j if j else None,
+            "cost_terms": self.cost_terms,
+            "min_separation": safety["min_separation"],
+            "safety_distance": safety["safety_distance"],
+            "worst_margin": safety["worst_margin"],
+            "worst_pair": safety["worst_pair"],
+            "worst_time": safety["worst_time"],
+            "violations": len(self.safety.violations),
+            "violation_events": safety["violations"],
+            "max_abs_u": self.max_abs_u,
+            "input_bound": self.input_bound,
+            "duration": self.duration,
+            "seed": self.seed,
+            "learner": self.learner,
+            "wall_time_s": self.wall_time_s,
+        }
+
+
+def _substeps(controller_period: float, timestep: float, name: str) -> int:
+    ratio = controller_period / timestep
+    steps = int(round(ratio))
+    if steps < 1 or abs(ratio - steps) > 1e-6:
+        raise ControllerError(
+            f"controller '{name}': control_period {controller_period:g} s must be an integer "
+            f"multiple of the physics timestep {timestep:g} s"
+        )
+    return steps
+
+
+def _checked_inputs(inputs: object, n_robots: int, name: str, time: float) -> np.ndarray:
+    array = np.asarray(inputs, dtype=float)
+    if array.shape != (n_robots, 2):
+        raise ControllerError(
+            f"controller '{name}' returned inputs of shape {array.shape} at t = {time:.2f} s; "
+            f"expected ({n_robots}, 2)"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ControllerError(f"controller '{name}' returned non-finite inputs at t = {time:.2f} s")
+    return array
+
+
+class _Episode:
+    """The per-step bookkeeping of one run through a :class:`World`."""
+
+    def __init__(self, world: World, declared: RunningCost, paper: RunningCost) -> None:
+        self.world = world
+        self.declared, self.paper = declared, paper
+        self.same_cost = declared.describe() == paper.describe()
+        problem = world.scenario.problem
+        self.pairs = problem.pairs
+        self.radius = problem.robot_radius
+        self.goals = problem.goals
+        self.cost_integral = 0.0
+        self.paper_terms = np.zeros(3)
+
+    def _terms(self, positions: np.ndarray, inputs: np.ndarray) -> tuple[float, np.ndarray]:
+        paper = self.paper.terms(positions, inputs)
+        paper_terms = np.array([paper.time, paper.energy, paper.collision], dtype=float)
+        declared = float(paper_terms.sum()) if self.same_cost else float(
+            self.declared(positions, inputs)
+        )
+        return declared, paper_terms
+
+    def period(self, inputs: np.ndarray, substeps: int, on_step: Callable[[], None]) -> None:
+        """Hold ``inputs`` for ``substeps`` physics steps, integrating both costs (trapezoid)."""
+        world = self.world
+        dt = world.timestep
+        declared_0, paper_0 = self._terms(world.positions, inputs)
+        for _ in range(substeps):
+            world.step(inputs)
+            declared_1, paper_1 = self._terms(world.positions, inputs)
+            self.cost_integral += 0.5 * dt * (declared_0 + declared_1)
+            self.paper_terms += 0.5 * dt * (paper_0 + paper_1)
+            declared_0, paper_0 = declared_1, paper_1
+            on_step()
+
+    def observation(self) -> Observation:
+        world = self.world
+        return Observation(
+            time=world.time,
+            positions=world.positions,
+            velocities=world.velocities,
+            cost_integral=self.cost_integral,
+        )
+
+    def separations(self, positions: np.ndarray) -> np.ndarray:
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        return np.linalg.norm(positions[i] - positions[j], axis=1) - self.radius[i] - self.radius[j]
+
+
+class HarnessSimulator:
+    """Episodes on demand in a copy of the world (the :class:`mtepp.interface.Simulator`
+    that episodic learners get); the wind stays hidden inside the world."""
+
+    def __init__(self, scenario: Scenario, wind: Wind, *, coupling: str) -> None:
+        self.world = World(scenario, wind, coupling=coupling)
+        self.paper_cost = RunningCost.from_problem(scenario.problem)
+        self.episodes = 0
+
+    def rollout(
+        self,
+        policy: Callable[[Observation], np.ndarray],
+        *,
+        duration: float,
+        control_period: float,
+        running_cost: RunningCost,
+        positions: np.ndarray | None = None,
+        velocities: np.ndarray | None = None,
+    ) -> Rollout:
+        """Run ``policy`` from a state (default: the start) for ``duration`` seconds."""
+        world = self.world
+        world.reset(positions, velocities)
+        self.episodes += 1
+        substeps = _substeps(control_period, world.timestep, "simulator policy")
+        episode = _Episode(world, running_cost, running_cost)
+        n = world.scenario.problem.n_robots
+        steps = int(round(duration / control_period))
+        observations = [episode.observation()]
+        inputs = np.zeros((steps, n, 2))
+        for k in range(steps):
+            inputs[k] = _checked_inputs(policy(observations[-1]), n, "simulator policy", world.time)
+            episode.period(inputs[k], substeps, lambda: None)
+            observations.append(episode.observation())
+        return Rollout(
+            times=np.array([o.time for o in observations]),
+            positions=np.array([o.positions for o in observations]),
+            velocities=np.array([o.velocities for o in observations]),
+            inputs=inputs,
+            cost_integrals=np.array([o.cost_integral for o in observations]),
+        )
+
+
+def run_episode(
+    scenario: Scenario,
+    controller: Controller,
+    *,
+    disturbance: DisturbanceSpec | str | None = None,
+    settings: RunSettings | None = None,
+    rng: int | np.random.Generator | None = None,
+    episodic: bool = False,
+) -> EpisodeResult:
+    """Run ``controller`` on ``scenario`` under a disturbance drawn from ``disturbance``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : Controller
+    disturbance : DisturbanceSpec, str or None
+        The wind (hidden from the controller); ``None`` takes the scenario's ``mtepp_wind``,
+        or no wind.
+    settings : RunSettings
+    rng : int, Generator or None
+        One seed for everything random (the wind draw and the controller), normalised once.
+    episodic : bool
+        Hand the controller a :class:`HarnessSimulator` so it may learn over episodes first.
+
+    Returns
+    -------
+    EpisodeResult
+    """
+    settings = settings or RunSettings()
+    seed = rng if isinstance(rng, (int, np.integer)) else None
+    generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    wind_rng, controller_rng = generator.spawn(2)
+    if disturbance is None:
+        disturbance = scenario.wind or "none"
+    spec = parse_disturbance(disturbance) if isinstance(disturbance, str) else disturbance
+    wind = spec.draw(wind_rng)
+    problem = scenario.problem
+    started = wallclock.perf_counter()
+
+    simulator = HarnessSimulator(scenario, wind, coupling=settings.coupling) if episodic else None
+    controller.reset(problem, rng=controller_rng, simulator=simulator)
+    world = World(scenario, wind, coupling=settings.coupling)
+    substeps = _substeps(controller.control_period, world.timestep, controller.name)
+    episode = _Episode(world, controller.running_cost, RunningCost.from_problem(problem))
+    monitor = SafetyMonitor(problem.robot_names, problem.robot_radius, problem.safety_distance)
+
+    n = problem.n_robots
+    periods = int(round(settings.duration / controller.control_period))
+    held_since = np.full(n, np.nan)
+
+    def on_step() -> None:
+        positions = world.positions
+        monitor.update(world.time, positions)
+        close = np.linalg.norm(positions - problem.goals, axis=1) <= ARRIVAL_RADIUS
+        slow = np.linalg.norm(world.ground_velocities, axis=1) < ARRIVAL_SPEED
+        ok = close & slow
+        held_since[~ok] = np.nan
+        held_since[ok & np.isnan(held_since)] = world.time
+
+    record = {k: [] for k in ("times", "positions", "velocities", "ground", "wind", "terms")}
+    inputs = np.zeros((periods, n, 2))
+
+    def sample(observation: Observation) -> None:
+        record["times"].append(observation.time)
+        record["positions"].append(observation.positions)
+        record["velocities"].append(observation.velocities)
+        record["ground"].append(world.ground_velocities)
+        record["wind"].append(world.wind_at_robots())
+        record["terms"].append(episode.paper_terms.copy())
+
+    monitor.update(0.0, world.positions)
+    observation = episode.observation()
+    sample(observation)
+    for k in range(periods):
+        inputs[k] = _checked_inputs(controller.act(observation), n, controller.name, world.time)
+        episode.period(inputs[k], substeps, on_step)
+        observation = episode.observation()
+        sample(observation)
+
+    times = np.array(record["times"])
+    arrival = np.where(np.isnan(held_since), np.nan, held_since)
+    j_team, j_per_robot = arrival_cost(
+        times, inputs, arrival, rho=problem.rho, energy_weight=problem.energy_weight
+    )
+    positions = np.array(record["positions"])
+    trajectory = Trajectory(
+        times=times,
+        positions=positions,
+        velocities=np.array(record["velocities"]),
+        ground_velocities=np.array(record["ground"]),
+        wind=np.array(record["wind"]),
+        inputs=inputs,
+        separations=np.array([episode.separations(p) for p in positions]),
+        cost_terms=np.array(record["terms"]),
+    )
+    terms = episode.paper_terms
+    return EpisodeResult(
+        scenario=scenario.name,
+        controller=controller.name,
+        disturbance={"spec": spec.text, "coupling": settings.coupling, **wind.describe()},
+        robots=problem.robot_names,
+        arrival_times=tuple(None if np.isnan(t) else float(t) for t in arrival),
+        j_team=j_team,
+        j_per_robot=j_per_robot,
+        v=float(terms.sum()),
+        cost_terms={name: float(v) for name, v in zip(("time", "energy", "collision"), terms)},
+        safety=monitor.report(world.time),
+        max_abs_u=float(np.max(np.abs(inputs))) if periods else 0.0,
+        input_bound=float(np.max(problem.input_bound)),
+        duration=settings.duration,
+        seed=int(seed) if seed is not None else None,
+        learner=dict(controller.summary()),
+        wall_time_s=wallclock.perf_counter() - started,
+    )

@@ -1,0 +1,132 @@
+"""The MuJoCo world: robots as planar point masses, the wind applied as physics, sensors.
+
+Two couplings of the wind ``W(L, t)`` (never shown to the controller):
+
+* ``current`` (default, the paper's eq. 1): the robots move in a medium that moves with ``W``.
+  MuJoCo's joint velocity is the velocity over ground ``dL/dt = V + W``; the robot's own
+  velocity sensor reads ``V = dL/dt - W(L, t)`` (airspeed, water speed). The medium's
+  acceleration along the path, ``dW/dt``, is applied as an external force
+  ``M (W(L + dL/dt dt, t + dt) - W(L, t)) / dt`` through ``xfrc_applied``, so that ``dV/dt = B U``
+  holds. For a constant wind no force is needed and the motion is exactly eq. 1.
+* ``force``: the wind is a drag force ``M drag_rate (W - dL/dt)`` on the body and the velocity
+  sensor reads the velocity over ground: a stress test beyond the paper's assumptions.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import mujoco
+import numpy as np
+
+from harness.disturbance import Wind
+from harness.scenario import Scenario
+
+__all__ = ["COUPLINGS", "CouplingError", "World"]
+
+COUPLINGS = ("current", "force")
+
+
+class CouplingError(ValueError):
+    """An unknown wind coupling."""
+
+
+class World:
+    """One MuJoCo simulation of a scenario under a drawn wind.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    wind : Wind
+        The disturbance, already drawn; the world keeps its own copy.
+    coupling : {"current", "force"}
+    drag_rate : float
+        ``1/s``, for the ``force`` coupling only.
+    """
+
+    def __init__(
+        self, scenario: Scenario, wind: Wind, *, coupling: str = "current", drag_rate: float = 0.2
+    ) -> None:
+        if coupling not in COUPLINGS:
+            raise CouplingError(
+                f"unknown coupling {coupling!r} (known: {', '.join(COUPLINGS)})"
+            )
+        if not drag_rate > 0:
+            raise CouplingError(f"drag_rate must be positive; got {drag_rate}")
+        self.scenario = scenario
+        self.model = scenario.model
+        self.data = mujoco.MjData(self.model)
+        self.coupling = coupling
+        self.drag_rate = float(drag_rate)
+        self._initial_wind = copy.deepcopy(wind)
+        self.wind = copy.deepcopy(wind)
+        robots = scenario.robots
+        self._qpos = np.array([r.qpos for r in robots])
+        self._dof = np.array([r.dof for r in robots])
+        self._actuators = np.array([r.actuators for r in robots])
+        self._bodies = np.array([r.body for r in robots])
+        full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, full)
+        self._inertia = full[self._dof, self._dof]  # (n_robots, 2)
+        # robots are direct children of the worldbody (the checker enforces it): body_pos is the start
+        self._origins = np.array([self.model.body_pos[r.body][:2] for r in robots])
+        self.timestep = float(self.model.opt.timestep)
+        self.reset()
+
+    # --- state -------------------------------------------------------------------------
+    def reset(self, positions: np.ndarray | None = None, velocities: np.ndarray | None = None) -> None:
+        """Back to ``time = 0`` at ``positions`` (default: the starts) with own ``velocities``
+        (default: zero, the paper's ``V(0) = 0``); the wind restarts too."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.wind = copy.deepcopy(self._initial_wind)
+        problem = self.scenario.problem
+        positions = problem.starts if positions is None else np.asarray(positions, dtype=float)
+        velocities = np.zeros_like(positions) if velocities is None else np.asarray(velocities)
+        self.data.qpos[self._qpos] = positions - self._origins
+        if self.coupling == "current":
+            self.data.qvel[self._dof] = velocities + self.wind.velocity(0.0, positions)
+        else:
+            self.data.qvel[self._dof] = velocities
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """``L``, ``(n_robots, 2)``."""
+        return self._origins + self.data.qpos[self._qpos]
+
+    @property
+    def ground_velocities(self) -> np.ndarray:
+        """``dL/dt``, ``(n_robots, 2)``."""
+        return self.data.qvel[self._dof].copy()
+
+    def wind_at_robots(self) -> np.ndarray:
+        """``W(L, t)`` at each robot, ``(n_robots, 2)`` (harness side only)."""
+        return self.wind.velocity(self.time, self.positions)
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """What the robots' own velocity sensors read, ``(n_robots, 2)``."""
+        if self.coupling == "current":
+            return self.ground_velocities - self.wind_at_robots()
+        return self.ground_velocities
+
+    # --- dynamics ----------------------------------------------------------------------
+    def step(self, inputs: np.ndarray) -> None:
+        """One physics step with ``inputs`` (``(n_robots, 2)``, actuator units) held."""
+        data, dt, t = self.data, self.timestep, self.time
+        data.ctrl[self._actuators] = inputs
+        positions, ground = self.positions, self.ground_velocities
+        wind_now = self.wind.velocity(t, positions)
+        if self.coupling == "current":
+            self.wind.advance(t, dt)
+            wind_next = self.wind.velocity(t + dt, positions + ground * dt)
+            force = self._inertia * (wind_next - wind_now) / dt
+        else:
+            self.wind.advance(t, dt)
+            force = self._inertia * self.drag_rate * (wind_now - ground)
+        data.xfrc_applied[self._bodies, :2] = force
+        mujoco.mj_step(self.model, data)

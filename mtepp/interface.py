@@ -1,0 +1,124 @@
+"""The contract between a controller and the world that runs it.
+
+The harness owns physics, wind and files; a controller sees only what a robot senses, the
+time, and the running cost integrated by the harness (the integral reinforcement of eq. 16).
+It lives in ``mtepp`` (not ``harness``) so that learners can implement it without importing
+the world. Data flows one way per control period::
+
+    world --Observation--> controller.act --inputs (n_robots, 2)--> world
+
+Call order, per episode: ``controller.reset(problem, rng=...)``; the harness then reads
+``controller.running_cost`` and ``controller.control_period``; ``act`` once per control period
+from ``time = 0``; ``summary()`` at the end. A controller that learns over repeated episodes
+receives a :class:`Simulator` in ``reset`` (``simulator=None`` in a single online run).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from mtepp.cost import RunningCost
+from mtepp.problem import TeamProblem
+
+__all__ = ["Controller", "Observation", "Rollout", "Simulator"]
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What the robots sense at one instant.
+
+    Attributes
+    ----------
+    time : float
+        Seconds since the episode started.
+    positions : (n_robots, 2) array
+        ``L_i`` in metres (over ground).
+    velocities : (n_robots, 2) array
+        ``V_i``, each robot's own velocity relative to the medium (an airspeed or water-speed
+        sensor), m/s. Under the ``current`` coupling ``dL/dt = V + W``.
+    cost_integral : float
+        ``int_0^time r(X, U) dt`` of the controller's declared running cost, integrated by the
+        harness at the physics rate. Differences over any interval give eq. 16's integral.
+    """
+
+    time: float
+    positions: np.ndarray
+    velocities: np.ndarray
+    cost_integral: float
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A team controller run by the harness.
+
+    Attributes
+    ----------
+    name : str
+        Short name used in reports (``"pd"``, ``"irl"``).
+    running_cost : RunningCost
+        The cost the harness integrates into ``Observation.cost_integral``; valid after
+        ``reset``.
+    control_period : float
+        Seconds between calls to ``act`` (an integer multiple of the physics timestep).
+    """
+
+    name: str
+    running_cost: RunningCost
+    control_period: float
+
+    def reset(
+        self,
+        problem: TeamProblem,
+        *,
+        rng: np.random.Generator,
+        simulator: Simulator | None = None,
+    ) -> None:
+        """Start an episode on ``problem``; learners may use ``simulator`` first."""
+
+    def act(self, observation: Observation) -> np.ndarray:
+        """Inputs ``U``, ``(n_robots, 2)``, held for one control period; ``|U| <= U_M``."""
+
+    def summary(self) -> dict[str, object]:
+        """What the controller reports about itself (the JSON ``learner`` block)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """A simulated episode: observations at every control period.
+
+    Attributes
+    ----------
+    times : (n_steps + 1,) array
+    positions, velocities : (n_steps + 1, n_robots, 2) arrays
+    inputs : (n_steps, n_robots, 2) array
+        Held on ``[times[k], times[k+1])``.
+    cost_integrals : (n_steps + 1,) array
+        Cumulative integral of the running cost.
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    inputs: np.ndarray
+    cost_integrals: np.ndarray
+
+
+class Simulator(Protocol):
+    """Episodes on demand in the harness's world, wind hidden (for episodic learning)."""
+
+    def rollout(
+        self,
+        policy: Callable[[Observation], np.ndarray],
+        *,
+        duration: float,
+        control_period: float,
+        running_cost: RunningCost,
+        positions: np.ndarray | None = None,
+        velocities: np.ndarray | None = None,
+    ) -> Rollout:
+        """Run ``policy`` from the given state (default: the scenario's start) for ``duration``."""
+        ...

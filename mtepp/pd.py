@@ -1,0 +1,168 @@
+"""A saturated PD controller with artificial potential fields: the baseline and the family
+the paper's initial admissible control (Theorem 1) comes from.
+
+A plain PD on the own velocity ``V`` has a steady offset ``(k_d / k_p) W`` under wind and an
+infinite cost; this one regulates the velocity over ground, estimated from sensed states
+only (:class:`WindEstimator`), so it is admissible without being told the wind.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtepp.cost import RunningCost, saturation
+from mtepp.interface import Observation, Simulator
+from mtepp.problem import ProblemError, TeamProblem
+
+__all__ = ["PDController", "PDGains", "WindEstimator"]
+
+
+class WindEstimator:
+    """The medium's velocity from sensed states: ``w = dL/dt - V``.
+
+    Between two samples ``dt`` apart with the input held, eq. 1 gives exactly
+    ``(L_k - L_{k-1}) / dt = (V_k + V_{k-1}) / 2 + W`` for a constant wind; a first-order
+    low-pass with time constant ``time_constant`` smooths gusts.
+    """
+
+    def __init__(self, *, time_constant: float = 1.0) -> None:
+        if not time_constant >= 0:
+            raise ProblemError(f"time_constant must be >= 0; got {time_constant}")
+        self.time_constant = float(time_constant)
+        self._last: Observation | None = None
+        self.estimate: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self._last = None
+        self.estimate = None
+
+    def update(self, observation: Observation) -> np.ndarray:
+        """Fold in one observation; return the estimate ``(n_robots, 2)`` (zero at first)."""
+        last, self._last = self._last, observation
+        if last is None or observation.time <= last.time:
+            if self.estimate is None:
+                self.estimate = np.zeros_like(observation.positions)
+            return self.estimate
+        dt = observation.time - last.time
+        sample = (observation.positions - last.positions) / dt - 0.5 * (
+            observation.velocities + last.velocities
+        )
+        if self.estimate is None or not np.any(self.estimate):
+            self.estimate = sample
+        else:
+            blend = dt / (dt + self.time_constant)
+            self.estimate = self.estimate + blend * (sample - self.estimate)
+        return self.estimate
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Gains of :class:`PDController`.
+
+    Attributes
+    ----------
+    position_gain : float
+        ``k_p`` (1/s^2): the desired ground velocity is ``-(k_p / k_v) e`` capped at
+        ``max_speed``.
+    velocity_gain : float
+        ``k_v`` (1/s) on the ground-velocity error.
+    max_speed : float
+        Cruise speed cap (m/s), so the potential field can act within the input bound.
+    repulsion_gain : float
+        Strength (m/s^2) of the pairwise repulsion at the safety distance.
+    repulsion_range : float
+        Extra distance beyond ``r_s`` (m) where the repulsion starts.
+    swerve : float
+        Fraction of the repulsion turned to the right of the line between two robots, which
+        breaks head-on symmetry.
+    """
+
+    position_gain: float = 0.08
+    velocity_gain: float = 0.6
+    max_speed: float = 5.0
+    repulsion_gain: float = 3.0
+    repulsion_range: float = 30.0
+    swerve: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("position_gain", "velocity_gain", "max_speed", "repulsion_range"):
+            if not getattr(self, name) > 0:
+                raise ProblemError(f"PDGains.{name} must be positive; got {getattr(self, name)}")
+        if not self.repulsion_gain >= 0 or not self.swerve >= 0:
+            raise ProblemError("PDGains.repulsion_gain and PDGains.swerve must be >= 0")
+
+
+class PDController:
+    """Saturated PD on the ground velocity plus pairwise repulsion; implements
+    :class:`mtepp.interface.Controller`.
+
+    ``U = phi(k_v (v_des - g) + a_rep)`` with ``g = V + w_hat`` the estimated ground velocity,
+    ``v_des = -min(k_p |e| / k_v, v_max) e / |e|`` and ``phi`` the saturation of eq. 6, so
+    ``|U| <= U_M`` per axis.
+    """
+
+    name = "pd"
+
+    def __init__(
+        self, gains: PDGains | None = None, *, control_period: float = 0.05, wind_time_constant: float = 1.0
+    ) -> None:
+        self.gains = gains or PDGains()
+        if not control_period > 0:
+            raise ProblemError(f"control_period must be positive; got {control_period}")
+        self.control_period = float(control_period)
+        self.wind = WindEstimator(time_constant=wind_time_constant)
+        self.problem: TeamProblem | None = None
+        self.running_cost: RunningCost
+
+    def reset(
+        self,
+        problem: TeamProblem,
+        *,
+        rng: np.random.Generator,
+        simulator: Simulator | None = None,
+    ) -> None:
+        """Start an episode (the PD ignores ``rng`` and ``simulator``)."""
+        self.problem = problem
+        self.running_cost = RunningCost.from_problem(problem)
+        self.wind.reset()
+
+    def act(self, observation: Observation) -> np.ndarray:
+        """Bounded inputs ``(n_robots, 2)`` for one control period."""
+        if self.problem is None:
+            raise RuntimeError("PDController.act called before reset(problem)")
+        problem, gains = self.problem, self.gains
+        ground_velocity = observation.velocities + self.wind.update(observation)
+        error = observation.positions - problem.goals
+        distance = np.linalg.norm(error, axis=1, keepdims=True)
+        speed = np.minimum(gains.position_gain * distance / gains.velocity_gain, gains.max_speed)
+        desired = -speed * error / np.maximum(distance, 1e-9)
+        command = gains.velocity_gain * (desired - ground_velocity)
+        command = command + self._repulsion(observation.positions, ground_velocity)
+        return saturation(command / problem.input_gain, problem.input_bound)
+
+    def _repulsion(self, positions: np.ndarray, ground_velocity: np.ndarray) -> np.ndarray:
+        problem, gains = self.problem, self.gains
+        accel = np.zeros_like(positions)
+        for i, j in problem.pairs:
+            offset = positions[i] - positions[j]
+            distance = float(np.linalg.norm(offset))
+            clearance = distance - problem.robot_radius[i] - problem.robot_radius[j]
+            margin = clearance - problem.safety_distance
+            if margin >= gains.repulsion_range or distance == 0:
+                continue
+            normal = offset / distance
+            closing = max(0.0, -float(np.dot(ground_velocity[i] - ground_velocity[j], normal)))
+            strength = gains.repulsion_gain * (1 - max(margin, 0.0) / gains.repulsion_range) ** 2
+            strength += gains.velocity_gain * closing
+            right = np.array([normal[1], -normal[0]])
+            push = strength * (normal + gains.swerve * right)
+            accel[i] += push
+            accel[j] -= push
+        return accel
+
+    def summary(self) -> dict[str, object]:
+        """The PD does not learn."""
+        return {"mode": "none", "gains": vars(self.gains)}

@@ -127,7 +127,10 @@ class EpisodeResult:
     def to_dict(self) -> dict[str, object]:
         """JSON-ready summary (no trajectory)."""
         safety = self.safety.to_dict()
-        j = self.j_per_robot if self.j_per_robot is not None else self.j_team
+
+        def gap(j: float | None) -> float | None:
+            return abs(j - self.v) / j if j else None
+
         return {
             "scenario": self.scenario,
             "controller": self.controller,
@@ -140,7 +143,8 @@ class EpisodeResult:
             "J_team": self.j_team,
             "J_per_robot": self.j_per_robot,
             "V": self.v,
-            "approximation_gap": abs(j - self.v) / j if j else None,
+            "gap_team": gap(self.j_team),
+            "gap_per_robot": gap(self.j_per_robot),
             "cost_terms": self.cost_terms,
             "min_separation": safety["min_separation"],
             "safety_distance": safety["safety_distance"],
@@ -182,7 +186,7 @@ def _checked_inputs(inputs: object, n_robots: int, name: str, time: float) -> np
 
 
 class _Episode:
-    """The per-step bookkeeping of one run through a :class:`World`."""
+    """The per-period bookkeeping of one run through a :class:`World`."""
 
     def __init__(self, world: World, declared: RunningCost, paper: RunningCost) -> None:
         self.world = world
@@ -191,30 +195,41 @@ class _Episode:
         problem = world.scenario.problem
         self.pairs = problem.pairs
         self.radius = problem.robot_radius
-        self.goals = problem.goals
         self.cost_integral = 0.0
         self.paper_terms = np.zeros(3)
 
-    def _terms(self, positions: np.ndarray, inputs: np.ndarray) -> tuple[float, np.ndarray]:
-        paper = self.paper.terms(positions, inputs)
-        paper_terms = np.array([paper.time, paper.energy, paper.collision], dtype=float)
-        declared = float(paper_terms.sum()) if self.same_cost else float(
-            self.declared(positions, inputs)
-        )
-        return declared, paper_terms
+    def period(self, inputs: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Hold ``inputs`` for ``substeps`` physics steps and integrate both running costs
+        (trapezoid in the state terms; the input term is constant over the period).
 
-    def period(self, inputs: np.ndarray, substeps: int, on_step: Callable[[], None]) -> None:
-        """Hold ``inputs`` for ``substeps`` physics steps, integrating both costs (trapezoid)."""
+        Returns the times ``(substeps,)``, positions and ground velocities
+        ``(substeps, n_robots, 2)`` after each physics step.
+        """
         world = self.world
         dt = world.timestep
-        declared_0, paper_0 = self._terms(world.positions, inputs)
-        for _ in range(substeps):
+        positions = np.empty((substeps + 1, *inputs.shape))
+        ground = np.empty((substeps, *inputs.shape))
+        times = np.empty(substeps)
+        positions[0] = world.positions
+        for k in range(substeps):
             world.step(inputs)
-            declared_1, paper_1 = self._terms(world.positions, inputs)
-            self.cost_integral += 0.5 * dt * (declared_0 + declared_1)
-            self.paper_terms += 0.5 * dt * (paper_0 + paper_1)
-            declared_0, paper_0 = declared_1, paper_1
-            on_step()
+            positions[k + 1] = world.positions
+            ground[k] = world.ground_velocities
+            times[k] = world.time
+        weights = np.full(substeps + 1, dt)
+        weights[[0, -1]] = 0.5 * dt
+        duration = substeps * dt
+        time_term, collision_term = self.paper.state_terms(positions)
+        energy = float(self.paper.energy(inputs))
+        self.paper_terms += [weights @ time_term, energy * duration, weights @ collision_term]
+        if self.same_cost:
+            self.cost_integral += float(weights @ (time_term + collision_term)) + energy * duration
+        else:
+            time_term, collision_term = self.declared.state_terms(positions)
+            self.cost_integral += float(weights @ (time_term + collision_term)) + float(
+                self.declared.energy(inputs)
+            ) * duration
+        return times, positions[1:], ground
 
     def observation(self) -> Observation:
         world = self.world
@@ -261,7 +276,7 @@ class HarnessSimulator:
         inputs = np.zeros((steps, n, 2))
         for k in range(steps):
             inputs[k] = _checked_inputs(policy(observations[-1]), n, "simulator policy", world.time)
-            episode.period(inputs[k], substeps, lambda: None)
+            episode.period(inputs[k], substeps)
             observations.append(episode.observation())
         return Rollout(
             times=np.array([o.time for o in observations]),
@@ -322,14 +337,21 @@ def run_episode(
     periods = int(round(settings.duration / controller.control_period))
     held_since = np.full(n, np.nan)
 
-    def on_step() -> None:
-        positions = world.positions
-        monitor.update(world.time, positions)
-        close = np.linalg.norm(positions - problem.goals, axis=1) <= ARRIVAL_RADIUS
-        slow = np.linalg.norm(world.ground_velocities, axis=1) < ARRIVAL_SPEED
-        ok = close & slow
-        held_since[~ok] = np.nan
-        held_since[ok & np.isnan(held_since)] = world.time
+    def after_period(times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
+        for t, p in zip(times, positions):
+            monitor.update(float(t), p)
+        close = np.linalg.norm(positions - problem.goals, axis=2) <= ARRIVAL_RADIUS
+        slow = np.linalg.norm(ground, axis=2) < ARRIVAL_SPEED
+        ok = close & slow  # (substeps, n_robots)
+        for robot in range(n):
+            failed = np.flatnonzero(~ok[:, robot])
+            if failed.size == 0:
+                if np.isnan(held_since[robot]):
+                    held_since[robot] = times[0]
+            elif failed[-1] == len(times) - 1:
+                held_since[robot] = np.nan
+            else:
+                held_since[robot] = times[failed[-1] + 1]
 
     record = {k: [] for k in ("times", "positions", "velocities", "ground", "wind", "terms")}
     inputs = np.zeros((periods, n, 2))
@@ -347,7 +369,7 @@ def run_episode(
     sample(observation)
     for k in range(periods):
         inputs[k] = _checked_inputs(controller.act(observation), n, controller.name, world.time)
-        episode.period(inputs[k], substeps, on_step)
+        after_period(*episode.period(inputs[k], substeps))
         observation = episode.observation()
         sample(observation)
 
@@ -385,4 +407,5 @@ def run_episode(
         seed=int(seed) if seed is not None else None,
         learner=dict(controller.summary()),
         wall_time_s=wallclock.perf_counter() - started,
+        trajectory=trajectory,
     )

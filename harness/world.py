@@ -66,6 +66,7 @@ class World:
         self._actuators = np.array([r.actuators for r in robots])
         self._bodies = np.array([r.body for r in robots])
         full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_forward(self.model, self.data)  # computes the inertia that mj_fullM reads
         mujoco.mj_fullM(self.model, self.data, full)
         self._inertia = full[self._dof, self._dof]  # (n_robots, 2)
         # robots are direct children of the worldbody (the checker enforces it): body_pos is the start

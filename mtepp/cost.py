@@ -217,29 +217,34 @@ class RunningCost:
         CostTerms
             each of shape ``(...,)``.
         """
+        time, collision = self.state_terms(positions)
+        return CostTerms(time=time, energy=self.energy(inputs), collision=collision)
+
+    def energy(self, inputs: np.ndarray) -> np.ndarray:
+        """``Phi(U)`` summed over the team (eqs. 5-7), ``(...,)`` for ``(..., n_robots, 2)``."""
+        problem = self.problem
+        return np.sum(input_cost(inputs, problem.input_bound, problem.input_weight), axis=-1)
+
+    def state_terms(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The time and collision terms of eq. 4, each ``(...,)`` for ``(..., n_robots, 2)``."""
         problem = self.problem
         positions = np.asarray(positions, dtype=float)
-        error_sq = np.sum((positions - problem.goals) ** 2, axis=-1) / self.goal_width**2
+        raw_error_sq = np.sum((positions - problem.goals) ** 2, axis=-1)
+        error_sq = raw_error_sq / self.goal_width**2
         if self.time_cost == "team":
             time = problem.rho * np.tanh(np.sum(error_sq, axis=-1))
         else:
             time = problem.rho * np.sum(np.tanh(error_sq), axis=-1)
-        energy = np.sum(
-            input_cost(inputs, problem.input_bound, problem.input_weight), axis=-1
-        )
         pairs = problem.pairs
-        if len(pairs):
-            i, j = pairs[:, 0], pairs[:, 1]
-            distance = np.linalg.norm(positions[..., i, :] - positions[..., j, :], axis=-1)
-            distance = distance - problem.robot_radius[i] - problem.robot_radius[j]
-            c, sigma = problem.repulsor_shape
-            # eq. 11 uses the unscaled goal errors: it cancels the repulsor's tail at the goals.
-            raw_error_sq = np.sum((positions - problem.goals) ** 2, axis=-1)
-            weights = self.beta * np.tanh(raw_error_sq[..., i] + raw_error_sq[..., j])
-            collision = np.sum(weights * repulsor(distance, c, sigma), axis=-1)
-        else:
-            collision = np.zeros_like(time)
-        return CostTerms(time=time, energy=energy, collision=collision)
+        if not len(pairs):
+            return time, np.zeros_like(time)
+        i, j = pairs[:, 0], pairs[:, 1]
+        distance = np.linalg.norm(positions[..., i, :] - positions[..., j, :], axis=-1)
+        distance = distance - problem.robot_radius[i] - problem.robot_radius[j]
+        c, sigma = problem.repulsor_shape
+        # eq. 11 uses the unscaled goal errors: it cancels the repulsor's tail at the goals.
+        weights = self.beta * np.tanh(raw_error_sq[..., i] + raw_error_sq[..., j])
+        return time, np.sum(weights * repulsor(distance, c, sigma), axis=-1)
 
     def __call__(self, positions: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """``r(X, U)`` of eq. 4, ``(...,)``."""

@@ -1,0 +1,55 @@
+"""The controllers ``mtepp run --controller NAME`` knows, built by name."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from mtepp.interface import Controller
+
+__all__ = ["CONTROLLERS", "ControllerOptions", "UnknownControllerError", "make_controller"]
+
+
+class UnknownControllerError(ValueError):
+    """No controller of that name."""
+
+
+@dataclass(frozen=True)
+class ControllerOptions:
+    """Options the CLI passes through to controllers that take them.
+
+    Attributes
+    ----------
+    episodes : int or None
+        Learn over this many simulated episodes before the run (episodic mode); ``None`` learns
+        online during the run.
+    safety_filter : bool
+        Wrap the controller's inputs in the explicit, reported safety filter.
+    """
+
+    episodes: int | None = None
+    safety_filter: bool = False
+
+
+def _pd(options: ControllerOptions) -> Controller:
+    from mtepp.pd import PDController
+
+    return PDController()
+
+
+def _irl(options: ControllerOptions) -> Controller:
+    from mtepp.irl import IRLController  # noqa: PLC0415 - optional until the learner lands
+
+    return IRLController(episodes=options.episodes)
+
+
+CONTROLLERS: dict[str, Callable[[ControllerOptions], Controller]] = {"pd": _pd, "irl": _irl}
+
+
+def make_controller(name: str, options: ControllerOptions | None = None) -> Controller:
+    """Build controller ``name`` (one of :data:`CONTROLLERS`)."""
+    if name not in CONTROLLERS:
+        raise UnknownControllerError(
+            f"unknown controller {name!r} (known: {', '.join(sorted(CONTROLLERS))})"
+        )
+    return CONTROLLERS[name](options or ControllerOptions())

@@ -1,0 +1,45 @@
+"""The command line: outputs and one-line errors (exit 2, no traceback)."""
+
+import json
+
+import pytest
+
+from harness.cli import main
+
+
+def test_run_prints_a_table_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "out.json"
+    assert main(["run", "models/single_robot.xml", "--duration", "80", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "robot_1" in printed and "J_team" in printed and "min separation" in printed
+    data = json.loads(out.read_text())
+    assert data["arrived"] == [True] and data["min_separation"] is None  # one robot: no pairs
+    assert data["disturbance"]["spec"] == "constant:2,2"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "nope.xml"], "no such file"),
+        (["run", "models/single_robot.xml", "--wind", "gusty:1"], "unknown disturbance 'gusty'"),
+        (["run", "models/single_robot.xml", "--json", "/no/such/dir/x.json"], "does not exist"),
+    ],
+)
+def test_bad_input_is_one_clear_line(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "models/single_robot.xml", "--duration", "-3"],
+        ["run", "models/single_robot.xml", "--controller", "magic"],
+        ["run", "models/single_robot.xml", "--coupling", "drag"],
+    ],
+)
+def test_argument_errors_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2

@@ -1,0 +1,122 @@
+"""Episodes end to end: arrival, accounting, determinism, the controller contract."""
+
+import json
+
+import numpy as np
+import pytest
+
+from harness.cli import main
+from harness.runner import ControllerError, RunSettings, run_episode
+from harness.scenario import load_scenario
+from mtepp.cost import RunningCost
+from mtepp.pd import PDController
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_scenario("models/paper_three_robots.xml")
+
+
+@pytest.fixture(scope="module")
+def single():
+    return load_scenario("models/single_robot.xml")
+
+
+class OpenLoop:
+    """Plays a fixed input schedule (for closed-form checks)."""
+
+    name = "open-loop"
+    control_period = 0.05
+
+    def __init__(self, inputs):
+        self.inputs = np.asarray(inputs, dtype=float)
+
+    def reset(self, problem, *, rng, simulator=None):
+        self.running_cost = RunningCost.from_problem(problem)
+
+    def act(self, observation):
+        return self.inputs
+
+    def summary(self):
+        return {}
+
+
+def test_pd_brings_the_paper_team_home_safely(paper):
+    result = run_episode(paper, PDController(), rng=0)
+    assert all(result.arrived)
+    assert result.safety.min_separation >= 30 and not result.safety.violations
+    assert result.max_abs_u <= 1.0
+    data = result.to_dict()
+    for key in (
+        "scenario", "controller", "disturbance", "robots", "arrived", "arrival_times", "J_team",
+        "J_per_robot", "V", "min_separation", "safety_distance", "violations", "max_abs_u",
+        "input_bound", "wall_time_s",
+    ):
+        assert key in data
+    # J_per_robot >= J_team: each robot pays its own time
+    assert data["J_per_robot"] > data["J_team"] > max(data["arrival_times"])
+
+
+def test_costs_of_an_open_loop_run_match_closed_form(single):
+    # no wind, constant input: V = int (rho tanh(|e|^2) + Phi(u)) dt, the time term is ~rho
+    u = np.array([[0.5, 0.0]])
+    result = run_episode(
+        single, OpenLoop(u), disturbance="none", settings=RunSettings(duration=10.0), rng=0
+    )
+    cost = RunningCost.from_problem(single.problem)
+    assert result.cost_terms["energy"] == pytest.approx(10 * float(cost.energy(u)), rel=1e-9)
+    assert result.cost_terms["time"] == pytest.approx(10.0, rel=1e-9)
+    assert result.arrival_times == (None,)
+    assert result.j_team == pytest.approx(10 * (1 + 0.25), rel=1e-9)  # T = end of run
+    assert result.j_per_robot is None
+    final = result.trajectory.positions[-1, 0]
+    assert np.allclose(final, single.problem.starts[0] + [0.5 * 0.5 * 100, 0], atol=1e-9)
+
+
+def test_arrival_requires_holding_position_and_speed(single):
+    # sitting at the start with the wind blowing: never arrives; at the goal in no wind: t = 0
+    result = run_episode(single, OpenLoop([[0.0, 0.0]]), settings=RunSettings(duration=2.0))
+    assert result.arrival_times == (None,)
+
+
+def test_same_seed_gives_identical_json(paper, tmp_path):
+    outputs = []
+    for name in ("a", "b"):
+        path = tmp_path / f"{name}.json"
+        assert main(["run", "models/paper_three_robots.xml", "--wind",
+                     "random-constant:max_speed=2", "--seed", "7", "--duration", "20",
+                     "--json", str(path)]) == 0
+        data = json.loads(path.read_text())
+        data.pop("wall_time_s")
+        outputs.append(data)
+    assert outputs[0] == outputs[1]
+    path = tmp_path / "c.json"
+    main(["run", "models/paper_three_robots.xml", "--wind", "random-constant:max_speed=2",
+          "--seed", "8", "--duration", "20", "--json", str(path)])
+    assert json.loads(path.read_text())["disturbance"] != outputs[0]["disturbance"]
+
+
+def test_controller_contract_violations_are_clear(single):
+    with pytest.raises(ControllerError, match=r"shape \(3,\).*expected \(1, 2\)"):
+        run_episode(single, OpenLoop([1.0, 2.0, 3.0]), settings=RunSettings(duration=1.0))
+    with pytest.raises(ControllerError, match="non-finite"):
+        run_episode(single, OpenLoop([[np.nan, 0.0]]), settings=RunSettings(duration=1.0))
+    bad = OpenLoop([[0.0, 0.0]])
+    bad.control_period = 0.033
+    with pytest.raises(ControllerError, match="integer multiple of the physics timestep"):
+        run_episode(single, bad, settings=RunSettings(duration=1.0))
+
+
+def test_wind_is_hidden_from_the_controller(single):
+    seen = []
+
+    class Spy(OpenLoop):
+        def act(self, observation):
+            seen.append(observation)
+            return self.inputs
+
+    run_episode(single, Spy([[0.0, 0.0]]), settings=RunSettings(duration=1.0))
+    fields = set(vars(seen[0]))
+    assert fields == {"time", "positions", "velocities", "cost_integral"}
+    # own velocity stays zero with no input although the robot drifts with the wind
+    assert np.allclose(seen[-1].velocities, 0) and seen[-1].positions[0, 0] > 185.0

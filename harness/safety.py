@@ -1,0 +1,371 @@
+"""Safety monitor: separations and violations of the safety distance ``r_s``, measured with FCL.
+
+The paper keeps robots apart by the repulsor of eqs. 9-11 with safety distance ``r_s``; the harness
+*measures* whether that worked. Every physics step the world hands the monitor the planar robot
+positions; the monitor keeps a python-fcl broadphase manager
+(:class:`fcl.DynamicAABBTreeCollisionManager`) of one sphere per robot and records
+
+- the smallest separation over the run, with the pair and the time where it happened;
+- each *violation*: a maximal run of samples during which one pair's separation is below ``r_s``.
+
+The separation of robots ``i`` and ``j`` with radii ``r_i``, ``r_j`` (0 for point masses) is the
+surface distance
+
+.. math::
+
+    d_{ij} = \\lVert L_i - L_j \\rVert - r_i - r_j,
+
+negative when the bodies overlap (robots do not collide physically in the harness; overlap is
+measured, not prevented).
+
+How FCL is used
+---------------
+Each robot is a sphere of radius ``r_i + r_s / 2`` centred at ``(x_i, y_i, 0)``: two such spheres
+intersect exactly when ``d_ij < r_s``. Each update moves the spheres, refits the tree
+(``manager.update()``) and
+
+1. runs the broadphase self-collision query; its callback receives every pair whose bounding boxes
+   overlap (a superset of the pairs within ``r_s``) and evaluates ``d_ij`` in closed form;
+2. only if no pair is within ``r_s``, runs the broadphase self-distance query for the minimum, again
+   evaluating each candidate pair in closed form (bounding-box distances never exceed sphere
+   distances, so the tree's pruning is exact).
+
+FCL's own narrowphase is not used for the numbers: ``fcl.distance`` returns ``-1`` on overlap
+unless signed distance is requested, and the closed form is exact for spheres anyway.
+
+Time convention
+---------------
+Samples are held until the next one (zero-order hold): a violation that starts at the sample at
+``t_k`` and is gone at the sample at ``t_m`` is reported as ``[start, end) = [t_k, t_m)``; one still
+open when the run ends is closed at the ``end_time`` given to :meth:`SafetyMonitor.report`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+
+__all__ = ["SafetyError", "SafetyMonitor", "SafetyReport", "Violation"]
+
+
+class SafetyError(ValueError):
+    """A safety-monitor input is of the wrong shape, out of range or out of order."""
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One pair closer than the safety distance over one contiguous stretch of time.
+
+    Parameters
+    ----------
+    pair : (str, str)
+        Robot names, in the order they were given to :class:`SafetyMonitor`.
+    start : float
+        Time of the first sample with separation below ``r_s``, s.
+    end : float
+        Time of the first later sample with separation at or above ``r_s`` (or the run's end), s.
+    min_separation : float
+        Smallest separation of the pair during the stretch, m.
+    """
+
+    pair: tuple[str, str]
+    start: float
+    end: float
+    min_separation: float
+
+    @property
+    def duration(self) -> float:
+        """Length of the stretch, ``end - start``, s."""
+        return self.end - self.start
+
+    def to_dict(self) -> dict[str, object]:
+        """Return the violation as JSON-ready plain data."""
+        return {
+            "pair": list(self.pair),
+            "start": self.start,
+            "end": self.end,
+            "min_separation": self.min_separation,
+        }
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    if value is None or not math.isfinite(value):
+        return None
+    return value
+
+
+@dataclass(frozen=True)
+class SafetyReport:
+    """What the safety monitor saw over a run.
+
+    Parameters
+    ----------
+    min_separation : float
+        Smallest separation of any pair at any sample, m; ``inf`` with fewer than two robots or no
+        samples.
+    worst_pair : (str, str) or None
+        The pair at which ``min_separation`` occurred (the first such sample), None if none.
+    worst_time : float or None
+        The time of that sample, s.
+    safety_distance : float
+        ``r_s``, m.
+    violations : tuple of Violation
+        Every stretch of ``separation < r_s``, ordered by start time, then pair.
+    """
+
+    min_separation: float
+    worst_pair: tuple[str, str] | None
+    worst_time: float | None
+    safety_distance: float
+    violations: tuple[Violation, ...]
+
+    @property
+    def worst_margin(self) -> float:
+        """``min_separation - safety_distance``, m; negative if ``r_s`` was violated."""
+        return self.min_separation - self.safety_distance
+
+    def to_dict(self) -> dict[str, object]:
+        """Return the report as JSON-ready plain data (``inf`` becomes None)."""
+        return {
+            "min_separation": _finite_or_none(self.min_separation),
+            "worst_pair": None if self.worst_pair is None else list(self.worst_pair),
+            "worst_time": self.worst_time,
+            "safety_distance": self.safety_distance,
+            "worst_margin": _finite_or_none(self.worst_margin),
+            "violations": [violation.to_dict() for violation in self.violations],
+        }
+
+
+class SafetyMonitor:
+    """Track pairwise separations every physics step with an FCL broadphase manager.
+
+    Parameters
+    ----------
+    names : sequence of str, length n_robots
+        Unique robot names, used in reports.
+    radii : (n_robots,) array
+        Body radii, m; 0 for point masses (separation is then the centre distance).
+    safety_distance : float
+        ``r_s``, m, positive.
+
+    Examples
+    --------
+    >>> monitor = SafetyMonitor(["a", "b"], np.zeros(2), safety_distance=30.0)
+    >>> monitor.update(0.0, np.array([[0.0, 0.0], [40.0, 0.0]]))
+    40.0
+    >>> monitor.update(0.1, np.array([[0.0, 0.0], [20.0, 0.0]]))
+    20.0
+    >>> monitor.report(0.2).violations[0].start
+    0.1
+    """
+
+    def __init__(self, names: Sequence[str], radii: np.ndarray, safety_distance: float) -> None:
+        names = tuple(names)
+        if any(not isinstance(name, str) for name in names):
+            raise SafetyError(f"names must be strings; got {list(names)!r}")
+        if len(set(names)) != len(names):
+            raise SafetyError(f"names must be unique; got {list(names)!r} (rename the duplicates)")
+        n_robots = len(names)
+        radii_array = np.asarray(radii, dtype=float)
+        if radii_array.shape != (n_robots,):
+            raise SafetyError(
+                f"radii must have shape ({n_robots},), one per name; got shape {radii_array.shape}"
+            )
+        if not np.all(np.isfinite(radii_array)) or np.any(radii_array < 0):
+            raise SafetyError(
+                f"radii must be finite and >= 0 (0 for point masses); got {radii_array.tolist()}"
+            )
+        safety_distance = float(safety_distance)
+        if not math.isfinite(safety_distance) or safety_distance <= 0:
+            raise SafetyError(
+                f"safety_distance must be a positive finite number of metres; got {safety_distance}"
+            )
+        self._names = names
+        self._n_robots = n_robots
+        self._radii = radii_array.copy()
+        self._radii_list = self._radii.tolist()
+        self._safety_distance = safety_distance
+        self._centres = np.zeros(3)
+        self._last_time: float | None = None
+        self._min_separation = math.inf
+        self._worst_pair: tuple[int, int] | None = None
+        self._worst_time: float | None = None
+        # pair -> [start, min_separation] of the violation in progress
+        self._open: dict[tuple[int, int], list[float]] = {}
+        self._closed: list[tuple[float, tuple[int, int], float, float]] = []
+
+        # python-fcl hands callbacks fresh wrappers that hide user data, so each sphere carries
+        # its index in its orientation (a rotation about z by index * step), which does not change
+        # a sphere's geometry or bounding box.
+        self._angle_step = math.pi / (n_robots + 1)
+        self._objects = []
+        # A hair of extra inflation keeps rounding in the tree from dropping a pair just inside
+        # r_s; candidates are filtered exactly, so it costs nothing in accuracy.
+        slack = 1e-6 * max(1.0, safety_distance)
+        for index, radius in enumerate(self._radii_list):
+            sphere = fcl.CollisionObject(fcl.Sphere(radius + safety_distance / 2 + slack))
+            angle = index * self._angle_step
+            cosine, sine = math.cos(angle), math.sin(angle)
+            sphere.setRotation(np.array([[cosine, -sine, 0.0], [sine, cosine, 0.0], [0, 0, 1.0]]))
+            self._objects.append(sphere)
+        self._index_by_z = {
+            float(sphere.getQuatRotation()[3]): index for index, sphere in enumerate(self._objects)
+        }
+        self._manager = fcl.DynamicAABBTreeCollisionManager()
+        if n_robots:
+            self._manager.registerObjects(self._objects)
+            self._manager.setup()
+        self._translation = np.zeros(3)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Robot names, in input order."""
+        return self._names
+
+    @property
+    def safety_distance(self) -> float:
+        """``r_s``, m."""
+        return self._safety_distance
+
+    def _index(self, sphere: fcl.CollisionObject) -> int:
+        quaternion = sphere.getQuatRotation()
+        index = self._index_by_z.get(quaternion[3])
+        if index is None:
+            index = round(2.0 * math.atan2(quaternion[3], quaternion[0]) / self._angle_step)
+        return index
+
+    def _separation(self, i: int, j: int) -> float:
+        pi, pj = self._points[i], self._points[j]
+        return math.hypot(pi[0] - pj[0], pi[1] - pj[1]) - self._radii_list[i] - self._radii_list[j]
+
+    def update(self, time: float, positions: np.ndarray) -> float:
+        """Record one sample.
+
+        Parameters
+        ----------
+        time : float
+            Sample time, s; not earlier than the previous sample.
+        positions : (n_robots, 2) array
+            Planar robot positions ``L_i``, m, in the order of ``names``.
+
+        Returns
+        -------
+        float
+            This sample's smallest separation, m (``inf`` with fewer than two robots).
+        """
+        time = float(time)
+        if not math.isfinite(time):
+            raise SafetyError(f"time must be finite; got {time}")
+        if self._last_time is not None and time < self._last_time:
+            raise SafetyError(
+                f"time must not decrease; got {time} after {self._last_time} "
+                "(call update in time order, or use a new SafetyMonitor per run)"
+            )
+        points = np.asarray(positions, dtype=float)
+        if points.shape != (self._n_robots, 2):
+            raise SafetyError(
+                f"positions must have shape ({self._n_robots}, 2), planar (x, y) per robot; "
+                f"got shape {points.shape}"
+            )
+        # a sum is finite only if every term is (the full check runs only when it is not)
+        if not math.isfinite(points.sum()) and not np.all(np.isfinite(points)):
+            raise SafetyError(f"positions must be finite; got {points.tolist()}")
+        self._last_time = time
+        if self._n_robots < 2:
+            return math.inf
+
+        self._points = points.tolist()
+        translation = self._translation
+        for sphere, (x, y) in zip(self._objects, self._points, strict=True):
+            translation[0] = x
+            translation[1] = y
+            sphere.setTranslation(translation)
+        self._manager.update()
+
+        close: dict[tuple[int, int], float] = {}
+        safety_distance = self._safety_distance
+
+        def collect_close(first, second, _data) -> bool:
+            i, j = self._index(first), self._index(second)
+            pair = (i, j) if i < j else (j, i)
+            separation = self._separation(*pair)
+            if separation < safety_distance:
+                close[pair] = separation
+            return False
+
+        self._manager.collide(None, collect_close)
+
+        if close:
+            best_pair = min(close, key=lambda pair: (close[pair], pair))
+            best = close[best_pair]
+        else:
+            nearest: list = [math.inf, None]
+
+            def collect_nearest(first, second, _data) -> tuple[bool, float]:
+                i, j = self._index(first), self._index(second)
+                pair = (i, j) if i < j else (j, i)
+                separation = self._separation(*pair)
+                if (separation, pair) < (nearest[0], nearest[1] or (math.inf, math.inf)):
+                    nearest[0], nearest[1] = separation, pair
+                # the tree prunes with distances between the inflated spheres
+                return False, max(nearest[0] - safety_distance, 0.0)
+
+            self._manager.distance(None, collect_nearest)
+            best, best_pair = nearest
+        if best < self._min_separation:
+            self._min_separation = best
+            self._worst_pair = best_pair
+            self._worst_time = time
+
+        for pair in [pair for pair in self._open if pair not in close]:
+            start, pair_min = self._open.pop(pair)
+            self._closed.append((start, pair, time, pair_min))
+        for pair, separation in close.items():
+            current = self._open.get(pair)
+            if current is None:
+                self._open[pair] = [time, separation]
+            elif separation < current[1]:
+                current[1] = separation
+        return best
+
+    def report(self, end_time: float) -> SafetyReport:
+        """Summarise the run so far; violations still open are closed at ``end_time``.
+
+        Parameters
+        ----------
+        end_time : float
+            End of the run, s; not earlier than the last sample.
+
+        Returns
+        -------
+        SafetyReport
+        """
+        end_time = float(end_time)
+        if not math.isfinite(end_time) or (
+            self._last_time is not None and end_time < self._last_time
+        ):
+            raise SafetyError(
+                f"end_time must be finite and not before the last sample at {self._last_time}; "
+                f"got {end_time}"
+            )
+        records = list(self._closed)
+        records += [(start, pair, end_time, low) for pair, (start, low) in self._open.items()]
+        records.sort(key=lambda record: (record[0], record[1]))
+        violations = tuple(
+            Violation(pair=self._pair_names(pair), start=start, end=end, min_separation=low)
+            for start, pair, end, low in records
+        )
+        return SafetyReport(
+            min_separation=self._min_separation,
+            worst_pair=None if self._worst_pair is None else self._pair_names(self._worst_pair),
+            worst_time=self._worst_time,
+            safety_distance=self._safety_distance,
+            violations=violations,
+        )
+
+    def _pair_names(self, pair: tuple[int, int]) -> tuple[str, str]:
+        return (self._names[pair[0]], self._names[pair[1]])

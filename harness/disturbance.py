@@ -1,0 +1,542 @@
+"""Environmental disturbances: the wind ``W`` of eq. 1, which the learner never sees.
+
+A disturbance is written as text, ``kind[:args]``, with comma-separated arguments given by position
+or as ``key=value`` (positional ones first), all finite numbers:
+
+==================  ===============================  ============================================
+kind                arguments (defaults)             wind ``W`` at robot position ``(x, y)``, m/s
+==================  ===============================  ============================================
+``none``                                             ``(0, 0)``
+``constant``        ``wx, wy``                       ``(wx, wy)``
+``random-constant`` ``max_speed, min_speed=0``       constant; direction uniform in ``[0, 2 pi)``,
+                                                     speed uniform in ``[min_speed, max_speed]``,
+                                                     drawn once per run
+``gust``            ``sigma, tau, wx=0, wy=0``       Ornstein-Uhlenbeck process per axis around
+                                                     ``(wx, wy)``: stationary std ``sigma``,
+                                                     correlation time ``tau``; uniform in space
+``shear``           ``rate, wx=0, wy=0, y0=0``       ``(wx + rate (y - y0), wy)``
+``vortex``          ``cx, cy, strength, core,``      Lamb-Oseen vortex of circulation
+                    ``wx=0, wy=0``                   ``strength`` (m^2/s, counter-clockwise if
+                                                     positive) and core radius ``core`` centred
+                                                     at ``(cx, cy)``, plus ``(wx, wy)``
+==================  ===============================  ============================================
+
+Examples: ``constant:2,2``, ``constant:wx=2,wy=2``, ``random-constant:max_speed=3``,
+``gust:sigma=0.5,tau=5,wx=2,wy=2``, ``shear:rate=0.02,wx=1``, ``vortex:90,80,strength=600,core=20``.
+
+:func:`parse_disturbance` turns text into a :class:`DisturbanceSpec`; ``spec.draw(rng)`` draws the
+random parts and returns a :class:`Wind`, which the world queries every physics step.
+
+Notes
+-----
+``random-constant`` draws the *speed* uniformly, not the point uniformly in the disc (which would
+favour fast winds); ``min_speed=max_speed=S`` gives a fixed speed in a random direction.
+
+``gust`` starts from a draw of its stationary distribution, so its statistics do not depend on
+time, and steps with the exact discretisation of the Ornstein-Uhlenbeck process,
+
+.. math::
+
+    W_{t+\\Delta t} = \\bar W + (W_t - \\bar W) e^{-\\Delta t / \\tau}
+        + \\sigma \\sqrt{1 - e^{-2 \\Delta t / \\tau}} \\, \\xi, \\qquad \\xi \\sim N(0, I),
+
+holding ``W`` between steps. Its noise comes from a generator seeded by one draw from the ``rng``
+given to :meth:`DisturbanceSpec.draw`, so the same ``rng`` state gives the same gust sequence.
+
+The vortex's tangential speed is :math:`v_\\theta(r) = \\frac{\\Gamma}{2 \\pi r}
+(1 - e^{-r^2 / r_c^2})`: smooth, zero at the centre, at most about
+:math:`0.638 \\, \\Gamma / (2 \\pi r_c)` (at :math:`r \\approx 1.12 \\, r_c`). The shear grows
+linearly away from ``y0``; it is finite everywhere but unbounded.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = [
+    "DISTURBANCE_HELP",
+    "ConstantWind",
+    "DisturbanceError",
+    "DisturbanceSpec",
+    "GustWind",
+    "ShearWind",
+    "VortexWind",
+    "Wind",
+    "parse_disturbance",
+]
+
+
+class DisturbanceError(ValueError):
+    """A disturbance spec is malformed, or a wind was used out of order."""
+
+
+@dataclass(frozen=True)
+class _Kind:
+    """The grammar of one disturbance kind."""
+
+    name: str
+    keys: tuple[str, ...]  # in positional order
+    defaults: Mapping[str, float]
+    example: str
+    non_negative: tuple[str, ...] = ()
+    positive: tuple[str, ...] = ()
+
+    @property
+    def signature(self) -> str:
+        if not self.keys:
+            return "no arguments"
+        parts = [
+            key if key not in self.defaults else f"{key}={self.defaults[key]:g}"
+            for key in self.keys
+        ]
+        return ", ".join(parts)
+
+
+_KINDS: Mapping[str, _Kind] = MappingProxyType(
+    {
+        kind.name: kind
+        for kind in (
+            _Kind("none", (), MappingProxyType({}), "none"),
+            _Kind("constant", ("wx", "wy"), MappingProxyType({}), "constant:2,2"),
+            _Kind(
+                "random-constant",
+                ("max_speed", "min_speed"),
+                MappingProxyType({"min_speed": 0.0}),
+                "random-constant:max_speed=3",
+                non_negative=("max_speed", "min_speed"),
+            ),
+            _Kind(
+                "gust",
+                ("sigma", "tau", "wx", "wy"),
+                MappingProxyType({"wx": 0.0, "wy": 0.0}),
+                "gust:sigma=0.5,tau=5,wx=2,wy=2",
+                non_negative=("sigma",),
+                positive=("tau",),
+            ),
+            _Kind(
+                "shear",
+                ("rate", "wx", "wy", "y0"),
+                MappingProxyType({"wx": 0.0, "wy": 0.0, "y0": 0.0}),
+                "shear:rate=0.02,wx=1",
+            ),
+            _Kind(
+                "vortex",
+                ("cx", "cy", "strength", "core", "wx", "wy"),
+                MappingProxyType({"wx": 0.0, "wy": 0.0}),
+                "vortex:cx=90,cy=80,strength=600,core=20",
+                positive=("core",),
+            ),
+        )
+    }
+)
+
+_KNOWN = ", ".join(_KINDS)
+
+DISTURBANCE_HELP = (
+    "wind spec 'kind[:args]', args comma-separated, by position or key=value: "
+    + "; ".join(
+        kind.name + (f":{kind.signature.replace(' ', '')}" if kind.keys else "")
+        for kind in _KINDS.values()
+    )
+    + ". e.g. 'constant:2,2', 'random-constant:max_speed=3', 'gust:sigma=0.5,tau=5,wx=2,wy=2'"
+)
+
+
+@runtime_checkable
+class Wind(Protocol):
+    """A drawn disturbance: the medium velocity ``W`` of eq. 1 at the robots."""
+
+    def velocity(self, time: float, positions: np.ndarray) -> np.ndarray:
+        """Return ``W`` at each robot, ``(n_robots, 2)`` m/s, for ``(n_robots, 2)`` positions."""
+        ...
+
+    def advance(self, time: float, dt: float) -> None:
+        """Step internal random state from ``time`` to ``time + dt`` (no-op if deterministic)."""
+        ...
+
+    def describe(self) -> dict[str, object]:
+        """Return the drawn parameters as JSON-ready plain data."""
+        ...
+
+
+def _check_positions(positions: np.ndarray) -> np.ndarray:
+    points = np.asarray(positions, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise DisturbanceError(
+            f"wind positions must have shape (n_robots, 2); got shape {points.shape}"
+        )
+    return points
+
+
+def _uniform(vector: tuple[float, float], positions: np.ndarray) -> np.ndarray:
+    points = _check_positions(positions)
+    velocity = np.empty_like(points)
+    velocity[:, 0] = vector[0]
+    velocity[:, 1] = vector[1]
+    return velocity
+
+
+@dataclass(frozen=True)
+class ConstantWind:
+    """The same wind everywhere, always (``none``, ``constant``, ``random-constant``).
+
+    Parameters
+    ----------
+    wx, wy : float
+        Wind, m/s.
+    details : mapping
+        Extra JSON-ready entries for :meth:`describe` (the kind and how it was drawn).
+    """
+
+    wx: float
+    wy: float
+    details: Mapping[str, object] = field(default_factory=dict, compare=False)
+
+    def velocity(self, time: float, positions: np.ndarray) -> np.ndarray:
+        """Return ``(wx, wy)`` for every robot, ``(n_robots, 2)`` m/s."""
+        return _uniform((self.wx, self.wy), positions)
+
+    def advance(self, time: float, dt: float) -> None:
+        """Do nothing: a constant wind has no state."""
+
+    def describe(self) -> dict[str, object]:
+        """Return ``{"kind": ..., "wx": ..., "wy": ..., **details}``."""
+        return {"kind": "constant", **self.details, "wx": self.wx, "wy": self.wy}
+
+
+@dataclass(frozen=True)
+class ShearWind:
+    """``W = (wx + rate (y - y0), wy)``: a linear shear of the x-wind across y.
+
+    Parameters
+    ----------
+    rate : float
+        ``dW_x / dy``, 1/s.
+    wx, wy : float
+        Wind on the line ``y = y0``, m/s.
+    y0 : float
+        Reference line, m.
+    """
+
+    rate: float
+    wx: float = 0.0
+    wy: float = 0.0
+    y0: float = 0.0
+
+    def velocity(self, time: float, positions: np.ndarray) -> np.ndarray:
+        """Return the shear wind at each robot, ``(n_robots, 2)`` m/s."""
+        points = _check_positions(positions)
+        velocity = np.empty_like(points)
+        velocity[:, 0] = self.wx + self.rate * (points[:, 1] - self.y0)
+        velocity[:, 1] = self.wy
+        return velocity
+
+    def advance(self, time: float, dt: float) -> None:
+        """Do nothing: the shear does not change in time."""
+
+    def describe(self) -> dict[str, object]:
+        """Return the shear's parameters."""
+        return {"kind": "shear", "rate": self.rate, "wx": self.wx, "wy": self.wy, "y0": self.y0}
+
+
+@dataclass(frozen=True)
+class VortexWind:
+    """A Lamb-Oseen vortex plus a uniform wind.
+
+    Parameters
+    ----------
+    cx, cy : float
+        Centre, m.
+    strength : float
+        Circulation ``Gamma``, m^2/s; positive turns counter-clockwise.
+    core : float
+        Core radius ``r_c`` > 0, m.
+    wx, wy : float
+        Uniform wind added everywhere, m/s.
+    """
+
+    cx: float
+    cy: float
+    strength: float
+    core: float
+    wx: float = 0.0
+    wy: float = 0.0
+
+    def velocity(self, time: float, positions: np.ndarray) -> np.ndarray:
+        """Return ``W`` at each robot, ``(n_robots, 2)`` m/s.
+
+        With ``(dx, dy)`` the offset from the centre and ``r^2 = dx^2 + dy^2``,
+        ``W = (wx, wy) + Gamma / (2 pi r^2) (1 - exp(-r^2 / r_c^2)) (-dy, dx)``; the factor tends
+        to ``Gamma / (2 pi r_c^2)`` at the centre.
+        """
+        points = _check_positions(positions)
+        dx = points[:, 0] - self.cx
+        dy = points[:, 1] - self.cy
+        ratio = (dx * dx + dy * dy) / (self.core * self.core)
+        # (1 - exp(-q)) / q, with its limit 1 at q = 0
+        safe = np.where(ratio > 1e-12, ratio, 1.0)
+        factor = np.where(ratio > 1e-12, -np.expm1(-safe) / safe, 1.0 - ratio / 2)
+        scale = self.strength / (2 * math.pi * self.core * self.core) * factor
+        velocity = np.empty_like(points)
+        velocity[:, 0] = self.wx - scale * dy
+        velocity[:, 1] = self.wy + scale * dx
+        return velocity
+
+    def advance(self, time: float, dt: float) -> None:
+        """Do nothing: the vortex does not change in time."""
+
+    def describe(self) -> dict[str, object]:
+        """Return the vortex's parameters."""
+        return {
+            "kind": "vortex",
+            "cx": self.cx,
+            "cy": self.cy,
+            "strength": self.strength,
+            "core": self.core,
+            "wx": self.wx,
+            "wy": self.wy,
+        }
+
+
+class GustWind:
+    """Ornstein-Uhlenbeck gusts around a mean wind, uniform in space.
+
+    Each axis is an independent OU process with stationary standard deviation ``sigma`` and
+    correlation time ``tau`` (autocorrelation ``exp(-|lag| / tau)``). The state starts at a draw
+    of the stationary distribution, advances with the exact discretisation (module notes) and is
+    held between calls to :meth:`advance`.
+
+    Parameters
+    ----------
+    sigma : float
+        Stationary standard deviation per axis, m/s, >= 0.
+    tau : float
+        Correlation time, s, > 0.
+    wx, wy : float
+        Mean wind, m/s.
+    seed : int
+        Seed of the process's own generator.
+    """
+
+    def __init__(self, *, sigma: float, tau: float, wx: float, wy: float, seed: int) -> None:
+        self.sigma = float(sigma)
+        self.tau = float(tau)
+        self.mean = (float(wx), float(wy))
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
+        self._time = 0.0
+        self._state = np.array(self.mean) + self.sigma * self._rng.standard_normal(2)
+
+    @property
+    def time(self) -> float:
+        """The time the current state belongs to, s (starts at 0)."""
+        return self._time
+
+    def velocity(self, time: float, positions: np.ndarray) -> np.ndarray:
+        """Return the current gust wind for every robot, ``(n_robots, 2)`` m/s."""
+        return _uniform((self._state[0], self._state[1]), positions)
+
+    def advance(self, time: float, dt: float) -> None:
+        """Step the process from ``time`` to ``time + dt``.
+
+        Raises
+        ------
+        DisturbanceError
+            If ``time`` is not the end of the previous step (the process would skip or repeat
+            time), or ``dt`` is negative or not finite.
+        """
+        if not math.isfinite(dt) or dt < 0:
+            raise DisturbanceError(f"gust advance: dt must be finite and >= 0; got {dt}")
+        if abs(time - self._time) > 1e-6:
+            raise DisturbanceError(
+                f"gust advance: time {time} does not continue the process at {self._time} "
+                "(advance once per step, from the time the last step ended)"
+            )
+        decay = math.exp(-dt / self.tau)
+        spread = self.sigma * math.sqrt(-math.expm1(-2 * dt / self.tau))
+        mean = np.array(self.mean)
+        self._state = mean + (self._state - mean) * decay + spread * self._rng.standard_normal(2)
+        self._time = time + dt
+
+    def describe(self) -> dict[str, object]:
+        """Return the gust's parameters and seed (which fixes its whole sequence)."""
+        return {
+            "kind": "gust",
+            "sigma": self.sigma,
+            "tau": self.tau,
+            "wx": self.mean[0],
+            "wy": self.mean[1],
+            "seed": self.seed,
+        }
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """A parsed disturbance spec, its random parts not yet drawn.
+
+    Parameters
+    ----------
+    text : str
+        The text it was parsed from (not compared: ``constant:2,2`` equals ``constant:wx=2,wy=2``).
+    kind : str
+        One of ``none, constant, random-constant, gust, shear, vortex``.
+    params : dict of str to float
+        Every argument of the kind in positional order, defaults filled in; treat as read-only
+        (a plain dict so that specs pickle for process pools).
+    """
+
+    text: str = field(compare=False)
+    kind: str
+    params: dict[str, float]
+
+    def __hash__(self) -> int:
+        return hash((self.kind, tuple(sorted(self.params.items()))))
+
+    @property
+    def canonical(self) -> str:
+        """The spec with every argument as ``key=value``; parses back to an equal spec."""
+        if not self.params:
+            return self.kind
+        return self.kind + ":" + ",".join(f"{key}={value!r}" for key, value in self.params.items())
+
+    def draw(self, rng: np.random.Generator) -> Wind:
+        """Draw the random parts and return the wind for one run.
+
+        ``random-constant`` draws its direction then its speed; ``gust`` draws one integer seed for
+        its own generator; the other kinds draw nothing from ``rng``.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The run's generator (``numpy.random.default_rng(seed)``).
+
+        Returns
+        -------
+        Wind
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise DisturbanceError(
+                f"disturbance '{self.text}': draw needs a numpy.random.Generator; got "
+                f"{type(rng).__name__} (pass numpy.random.default_rng(seed))"
+            )
+        p = self.params
+        if self.kind == "none":
+            return ConstantWind(0.0, 0.0, {"kind": "none"})
+        if self.kind == "constant":
+            return ConstantWind(p["wx"], p["wy"])
+        if self.kind == "random-constant":
+            direction = float(rng.uniform(0.0, 2 * math.pi))
+            speed = float(rng.uniform(p["min_speed"], p["max_speed"]))
+            return ConstantWind(
+                speed * math.cos(direction),
+                speed * math.sin(direction),
+                {
+                    "kind": "random-constant",
+                    "max_speed": p["max_speed"],
+                    "min_speed": p["min_speed"],
+                    "speed": speed,
+                    "direction": direction,
+                },
+            )
+        if self.kind == "gust":
+            seed = int(rng.integers(0, 2**63 - 1))
+            return GustWind(sigma=p["sigma"], tau=p["tau"], wx=p["wx"], wy=p["wy"], seed=seed)
+        if self.kind == "shear":
+            return ShearWind(**p)
+        return VortexWind(**p)
+
+
+def _error(text: str, problem: str, kind: _Kind | None = None) -> DisturbanceError:
+    if kind is None:
+        hint = f"known: {_KNOWN}; e.g. 'constant:2,2'"
+    else:
+        hint = f"{kind.name} takes {kind.signature}; e.g. '{kind.example}'"
+    return DisturbanceError(f"disturbance '{text}': {problem} ({hint})")
+
+
+def parse_disturbance(text: str) -> DisturbanceSpec:
+    """Parse a disturbance spec ``kind[:args]`` (grammar in the module docstring).
+
+    Parameters
+    ----------
+    text : str
+        For example ``"constant:2,2"`` or ``"gust:sigma=0.5,tau=5,wx=2,wy=2"``.
+
+    Returns
+    -------
+    DisturbanceSpec
+
+    Raises
+    ------
+    DisturbanceError
+        On an unknown kind; a missing, extra, duplicate, empty, non-numeric or non-finite argument;
+        a positional argument after a keyword one; a negative ``sigma``, ``max_speed`` or
+        ``min_speed``; ``min_speed > max_speed``; a ``tau`` or ``core`` that is not positive.
+    """
+    if not isinstance(text, str):
+        raise DisturbanceError(
+            f"disturbance must be text like 'constant:2,2'; got {type(text).__name__} {text!r}"
+        )
+    name, _, arguments = text.strip().partition(":")
+    name = name.strip().lower()
+    if name not in _KINDS:
+        where = f" in '{text}'" if arguments.strip() else ""
+        raise DisturbanceError(
+            f"unknown disturbance '{name or '(empty)'}'{where} "
+            f"(known: {_KNOWN}; e.g. 'constant:2,2')"
+        )
+    kind = _KINDS[name]
+    values: dict[str, float] = {}
+    seen_keyword = False
+    items = [item.strip() for item in arguments.split(",")] if arguments.strip() else []
+    for position, item in enumerate(items):
+        if not item:
+            raise _error(text, f"argument {position + 1} is empty", kind)
+        key, equals, raw = item.partition("=")
+        if equals:
+            key = key.strip().lower()
+            raw = raw.strip()
+            if key not in kind.keys:
+                raise _error(text, f"unknown argument '{key}'", kind)
+            if key in values:
+                raise _error(text, f"argument '{key}' given twice", kind)
+            seen_keyword = True
+        else:
+            raw = key
+            if seen_keyword:
+                raise _error(text, f"positional argument '{raw}' after a key=value one", kind)
+            if position >= len(kind.keys):
+                raise _error(
+                    text, f"too many arguments: {len(items)} given, at most {len(kind.keys)}", kind
+                )
+            key = kind.keys[position]
+        try:
+            value = float(raw)
+        except ValueError:
+            raise _error(text, f"{key} must be a number; got '{raw}'", kind) from None
+        if not math.isfinite(value):
+            raise _error(text, f"{key} must be finite; got '{raw}'", kind)
+        values[key] = value
+    missing = [key for key in kind.keys if key not in values and key not in kind.defaults]
+    if missing:
+        raise _error(text, f"missing {', '.join(missing)}", kind)
+    params = {key: values.get(key, kind.defaults.get(key)) for key in kind.keys}
+    for key in kind.non_negative:
+        if params[key] < 0:
+            raise _error(text, f"{key} must be >= 0; got {params[key]:g}", kind)
+    for key in kind.positive:
+        if params[key] <= 0:
+            raise _error(text, f"{key} must be > 0; got {params[key]:g}", kind)
+    if name == "random-constant" and params["min_speed"] > params["max_speed"]:
+        raise _error(
+            text,
+            f"min_speed {params['min_speed']:g} exceeds max_speed {params['max_speed']:g}",
+            kind,
+        )
+    return DisturbanceSpec(text=text, kind=name, params=params)

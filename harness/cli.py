@@ -40,7 +40,9 @@ def _validate(args: argparse.Namespace) -> int:
         findings = check_scenario(path)
         errors = [f for f in findings if f.severity == "error"]
         for finding in findings:
-            print(f"{path}: {finding}", file=sys.stderr if finding.severity == "error" else sys.stdout)
+            print(
+                f"{path}: {finding}", file=sys.stderr if finding.severity == "error" else sys.stdout
+            )
         if errors:
             status = USAGE_ERROR
         else:
@@ -78,7 +80,9 @@ def format_result(result: EpisodeResult) -> str:
     ]
     learner = data["learner"]
     if learner and learner.get("mode") not in (None, "none"):
-        fields = ", ".join(f"{k} {v}" for k, v in learner.items() if not isinstance(v, (dict, list)))
+        fields = ", ".join(
+            f"{k} {v}" for k, v in learner.items() if not isinstance(v, (dict, list))
+        )
         lines.append(f"learner: {fields}")
     return "\n".join(lines)
 
@@ -167,7 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     validate = commands.add_parser(
-        "validate", help="check scenario files", description="Check MJCF scenarios; exit 2 on errors."
+        "validate",
+        help="check scenario files",
+        description="Check MJCF scenarios; exit 2 on errors.",
     )
     validate.add_argument("files", nargs="+", metavar="FILE")
     validate.set_defaults(handler=_validate)
@@ -181,14 +187,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("file", metavar="FILE")
     run.add_argument("--controller", default="pd", choices=sorted(CONTROLLERS))
-    run.add_argument("--wind", metavar="SPEC", help="disturbance (default: the scenario's mtepp_wind)")
+    run.add_argument(
+        "--wind", metavar="SPEC", help="disturbance (default: the scenario's mtepp_wind)"
+    )
     run.add_argument("--coupling", default="current", choices=COUPLINGS)
     run.add_argument("--duration", type=_positive_float, default=80.0, metavar="SECONDS")
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--episodes", type=_positive_int, metavar="K",
-                     help="learn over K simulated episodes first (episodic mode)")
-    run.add_argument("--safety-filter", action="store_true",
-                     help="filter inputs through the explicit safety layer (reported)")
+    run.add_argument(
+        "--episodes",
+        type=_positive_int,
+        metavar="K",
+        help="learn over K simulated episodes first (episodic mode)",
+    )
+    run.add_argument(
+        "--safety-filter",
+        action="store_true",
+        help="filter inputs through the explicit safety layer (reported)",
+    )
     run.add_argument("--json", metavar="OUT", help="write the result as JSON")
     run.add_argument("--trajectory", metavar="OUT.npz", help="write the sampled trajectory")
     run.set_defaults(handler=_run)
@@ -205,7 +220,13 @@ def main(argv: list[str] | None = None) -> int:
             if finding.severity == "error":
                 print(f"{exc.path}: {finding}", file=sys.stderr)
         return USAGE_ERROR
-    except (UsageError, DisturbanceError, ProblemError, CouplingError, UnknownControllerError) as exc:
+    except (
+        UsageError,
+        DisturbanceError,
+        ProblemError,
+        CouplingError,
+        UnknownControllerError,
+    ) as exc:
         print(f"mtepp: error: {exc}", file=sys.stderr)
         return USAGE_ERROR
     except ControllerError as exc:

@@ -198,7 +198,9 @@ class _Episode:
         self.cost_integral = 0.0
         self.paper_terms = np.zeros(3)
 
-    def period(self, inputs: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def period(
+        self, inputs: np.ndarray, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Hold ``inputs`` for ``substeps`` physics steps and integrate both running costs
         (trapezoid in the state terms; the input term is constant over the period).
 
@@ -226,9 +228,10 @@ class _Episode:
             self.cost_integral += float(weights @ (time_term + collision_term)) + energy * duration
         else:
             time_term, collision_term = self.declared.state_terms(positions)
-            self.cost_integral += float(weights @ (time_term + collision_term)) + float(
-                self.declared.energy(inputs)
-            ) * duration
+            self.cost_integral += (
+                float(weights @ (time_term + collision_term))
+                + float(self.declared.energy(inputs)) * duration
+            )
         return times, positions[1:], ground
 
     def observation(self) -> Observation:

@@ -48,9 +48,7 @@ class World:
         self, scenario: Scenario, wind: Wind, *, coupling: str = "current", drag_rate: float = 0.2
     ) -> None:
         if coupling not in COUPLINGS:
-            raise CouplingError(
-                f"unknown coupling {coupling!r} (known: {', '.join(COUPLINGS)})"
-            )
+            raise CouplingError(f"unknown coupling {coupling!r} (known: {', '.join(COUPLINGS)})")
         if not drag_rate > 0:
             raise CouplingError(f"drag_rate must be positive; got {drag_rate}")
         self.scenario = scenario
@@ -69,13 +67,15 @@ class World:
         mujoco.mj_forward(self.model, self.data)  # computes the inertia that mj_fullM reads
         mujoco.mj_fullM(self.model, self.data, full)
         self._inertia = full[self._dof, self._dof]  # (n_robots, 2)
-        # robots are direct children of the worldbody (the checker enforces it): body_pos is the start
+        # robots are direct children of the worldbody (checked), so body_pos is the start
         self._origins = np.array([self.model.body_pos[r.body][:2] for r in robots])
         self.timestep = float(self.model.opt.timestep)
         self.reset()
 
     # --- state -------------------------------------------------------------------------
-    def reset(self, positions: np.ndarray | None = None, velocities: np.ndarray | None = None) -> None:
+    def reset(
+        self, positions: np.ndarray | None = None, velocities: np.ndarray | None = None
+    ) -> None:
         """Back to ``time = 0`` at ``positions`` (default: the starts) with own ``velocities``
         (default: zero, the paper's ``V(0) = 0``); the wind restarts too."""
         mujoco.mj_resetData(self.model, self.data)

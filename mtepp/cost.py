@@ -167,9 +167,7 @@ class RunningCost:
 
     def __post_init__(self) -> None:
         if self.time_cost not in ("team", "per-robot"):
-            raise ProblemError(
-                f"time_cost must be 'team' or 'per-robot'; got {self.time_cost!r}"
-            )
+            raise ProblemError(f"time_cost must be 'team' or 'per-robot'; got {self.time_cost!r}")
         if not np.isfinite(self.goal_width) or self.goal_width <= 0:
             raise ProblemError(f"goal_width must be a positive number; got {self.goal_width}")
         if self.collision_weight is not None and not self.collision_weight > 0:
@@ -297,7 +295,5 @@ def arrival_cost(
     j_team = rho * team_horizon + float(np.sum(energy_until(team_horizon)))
     if not all_arrived:
         return j_team, None
-    j_per_robot = sum(
-        rho * t_i + float(energy_until(t_i)[k]) for k, t_i in enumerate(arrival)
-    )
+    j_per_robot = sum(rho * t_i + float(energy_until(t_i)[k]) for k, t_i in enumerate(arrival))
     return j_team, float(j_per_robot)

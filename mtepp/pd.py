@@ -107,7 +107,11 @@ class PDController:
     name = "pd"
 
     def __init__(
-        self, gains: PDGains | None = None, *, control_period: float = 0.05, wind_time_constant: float = 1.0
+        self,
+        gains: PDGains | None = None,
+        *,
+        control_period: float = 0.05,
+        wind_time_constant: float = 1.0,
     ) -> None:
         self.gains = gains or PDGains()
         if not control_period > 0:

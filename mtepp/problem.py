@@ -144,7 +144,7 @@ class TeamProblem:
 
     @cached_property
     def input_weight(self) -> np.ndarray:
-        """``R`` of eq. 5, fitted to ``P`` by least squares (eq. 8, corrected), ``(n_robots, 2)``."""
+        """``R`` of eq. 5 fitted to ``P`` by least squares (eq. 8, corrected), ``(n_robots, 2)``."""
         from mtepp.cost import fit_input_weight
 
         return fit_input_weight(self.energy_weight)
@@ -162,6 +162,6 @@ class TeamProblem:
 
     @property
     def pairs(self) -> np.ndarray:
-        """Robot index pairs ``(i, j)``, ``i < j``, in the order of ``D`` (eq. 11), ``(n_pairs, 2)``."""
+        """Index pairs ``(i, j)``, ``i < j``, in the order of ``D`` (eq. 11), ``(n_pairs, 2)``."""
         i, j = np.triu_indices(self.n_robots, k=1)
         return np.stack([i, j], axis=1)

@@ -54,7 +54,9 @@ def test_input_cost_equals_its_defining_integral(bound):
     # eq. 5: l(u) = 2 int_0^u phi^{-1}(xi) dxi with phi^{-1}(xi) = U_M atanh(xi / U_M)
     for u in np.linspace(-0.99, 0.99, 9) * bound:
         integral = 2 * integrate.quad(lambda x: bound * np.arctanh(x / bound), 0, u)[0]
-        assert input_cost_shape(u / bound) * bound**2 == pytest.approx(integral, rel=1e-9, abs=1e-12)
+        assert input_cost_shape(u / bound) * bound**2 == pytest.approx(
+            integral, rel=1e-9, abs=1e-12
+        )
 
 
 def test_input_cost_limits():

@@ -48,9 +48,21 @@ def test_pd_brings_the_paper_team_home_safely(paper):
     assert result.max_abs_u <= 1.0
     data = result.to_dict()
     for key in (
-        "scenario", "controller", "disturbance", "robots", "arrived", "arrival_times", "J_team",
-        "J_per_robot", "V", "min_separation", "safety_distance", "violations", "max_abs_u",
-        "input_bound", "wall_time_s",
+        "scenario",
+        "controller",
+        "disturbance",
+        "robots",
+        "arrived",
+        "arrival_times",
+        "J_team",
+        "J_per_robot",
+        "V",
+        "min_separation",
+        "safety_distance",
+        "violations",
+        "max_abs_u",
+        "input_bound",
+        "wall_time_s",
     ):
         assert key in data
     # J_per_robot >= J_team: each robot pays its own time
@@ -83,16 +95,42 @@ def test_same_seed_gives_identical_json(paper, tmp_path):
     outputs = []
     for name in ("a", "b"):
         path = tmp_path / f"{name}.json"
-        assert main(["run", "models/paper_three_robots.xml", "--wind",
-                     "random-constant:max_speed=2", "--seed", "7", "--duration", "20",
-                     "--json", str(path)]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    "models/paper_three_robots.xml",
+                    "--wind",
+                    "random-constant:max_speed=2",
+                    "--seed",
+                    "7",
+                    "--duration",
+                    "20",
+                    "--json",
+                    str(path),
+                ]
+            )
+            == 0
+        )
         data = json.loads(path.read_text())
         data.pop("wall_time_s")
         outputs.append(data)
     assert outputs[0] == outputs[1]
     path = tmp_path / "c.json"
-    main(["run", "models/paper_three_robots.xml", "--wind", "random-constant:max_speed=2",
-          "--seed", "8", "--duration", "20", "--json", str(path)])
+    main(
+        [
+            "run",
+            "models/paper_three_robots.xml",
+            "--wind",
+            "random-constant:max_speed=2",
+            "--seed",
+            "8",
+            "--duration",
+            "20",
+            "--json",
+            str(path),
+        ]
+    )
     assert json.loads(path.read_text())["disturbance"] != outputs[0]["disturbance"]
 
 

@@ -69,7 +69,9 @@ def test_force_coupling_is_a_drag_towards_the_wind(single):
 
 
 def test_reset_restores_start_and_wind(single):
-    world = World(single, parse_disturbance("gust:sigma=0.5,tau=3,wx=1,wy=1").draw(np.random.default_rng(4)))
+    world = World(
+        single, parse_disturbance("gust:sigma=0.5,tau=3,wx=1,wy=1").draw(np.random.default_rng(4))
+    )
     first = [world.wind_at_robots().copy()]
     _drive(world, [(10.0, (0.5, 0.5))], 5.0)
     world.reset()

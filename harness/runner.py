@@ -9,7 +9,7 @@ an :class:`~mtepp.interface.Observation` and takes its inputs.
 from __future__ import annotations
 
 import time as wallclock
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,6 +27,7 @@ __all__ = [
     "ControllerError",
     "EpisodeResult",
     "HarnessSimulator",
+    "PeriodSample",
     "RunSettings",
     "Trajectory",
     "run_episode",
@@ -91,6 +92,35 @@ class Trajectory:
     def save(self, path: str) -> None:
         """Write all arrays to an ``.npz`` file."""
         np.savez_compressed(path, **{k: getattr(self, k) for k in self.__dataclass_fields__})
+
+
+@dataclass(frozen=True, eq=False)
+class PeriodSample:
+    """The state at the end of one control period, handed to observers as the run goes
+    (renderers, loggers), so a log is complete up to the moment a run stops.
+
+    Attributes
+    ----------
+    index : int
+        Sample number, 0 at ``time = 0``.
+    time : float
+    positions, velocities, ground_velocities, wind : (n_robots, 2) arrays
+    inputs : (n_robots, 2) array or None
+        Inputs held over the period that just ended (``None`` for the first sample).
+    separations : (n_pairs,) array
+    cost_terms : (3,) array
+        Cumulative time, energy and collision integrals of eq. 4 (paper form).
+    """
+
+    index: int
+    time: float
+    positions: np.ndarray
+    velocities: np.ndarray
+    ground_velocities: np.ndarray
+    wind: np.ndarray
+    inputs: np.ndarray | None
+    separations: np.ndarray
+    cost_terms: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -298,6 +328,7 @@ def run_episode(
     settings: RunSettings | None = None,
     rng: int | np.random.Generator | None = None,
     episodic: bool = False,
+    observers: Sequence[Callable[[PeriodSample], None]] = (),
 ) -> EpisodeResult:
     """Run ``controller`` on ``scenario`` under a disturbance drawn from ``disturbance``.
 
@@ -313,6 +344,9 @@ def run_episode(
         One seed for everything random (the wind draw and the controller), normalised once.
     episodic : bool
         Hand the controller a :class:`HarnessSimulator` so it may learn over episodes first.
+    observers : sequence of callables
+        Each called with a :class:`PeriodSample` at ``time = 0`` and after every control
+        period.
 
     Returns
     -------
@@ -356,41 +390,49 @@ def run_episode(
             else:
                 held_since[robot] = times[failed[-1] + 1]
 
-    record = {k: [] for k in ("times", "positions", "velocities", "ground", "wind", "terms")}
+    samples: list[PeriodSample] = []
     inputs = np.zeros((periods, n, 2))
 
-    def sample(observation: Observation) -> None:
-        record["times"].append(observation.time)
-        record["positions"].append(observation.positions)
-        record["velocities"].append(observation.velocities)
-        record["ground"].append(world.ground_velocities)
-        record["wind"].append(world.wind_at_robots())
-        record["terms"].append(episode.paper_terms.copy())
+    def sample(observation: Observation, applied: np.ndarray | None) -> None:
+        samples.append(
+            PeriodSample(
+                index=len(samples),
+                time=observation.time,
+                positions=observation.positions,
+                velocities=observation.velocities,
+                ground_velocities=world.ground_velocities,
+                wind=world.wind_at_robots(),
+                inputs=applied,
+                separations=episode.separations(observation.positions),
+                cost_terms=episode.paper_terms.copy(),
+            )
+        )
+        for observer in observers:
+            observer(samples[-1])
 
     monitor.update(0.0, world.positions)
     observation = episode.observation()
-    sample(observation)
+    sample(observation, None)
     for k in range(periods):
         inputs[k] = _checked_inputs(controller.act(observation), n, controller.name, world.time)
         after_period(*episode.period(inputs[k], substeps))
         observation = episode.observation()
-        sample(observation)
+        sample(observation, inputs[k])
 
-    times = np.array(record["times"])
+    times = np.array([s.time for s in samples])
     arrival = np.where(np.isnan(held_since), np.nan, held_since)
     j_team, j_per_robot = arrival_cost(
         times, inputs, arrival, rho=problem.rho, energy_weight=problem.energy_weight
     )
-    positions = np.array(record["positions"])
     trajectory = Trajectory(
         times=times,
-        positions=positions,
-        velocities=np.array(record["velocities"]),
-        ground_velocities=np.array(record["ground"]),
-        wind=np.array(record["wind"]),
+        positions=np.array([s.positions for s in samples]),
+        velocities=np.array([s.velocities for s in samples]),
+        ground_velocities=np.array([s.ground_velocities for s in samples]),
+        wind=np.array([s.wind for s in samples]),
         inputs=inputs,
-        separations=np.array([episode.separations(p) for p in positions]),
-        cost_terms=np.array(record["terms"]),
+        separations=np.array([s.separations for s in samples]),
+        cost_terms=np.array([s.cost_terms for s in samples]),
     )
     terms = episode.paper_terms
     return EpisodeResult(

@@ -8,6 +8,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -28,6 +29,9 @@ from mtepp.problem import ProblemError
 __all__ = ["main"]
 
 USAGE_ERROR = 2
+
+COMMAND_MODULES: tuple[str, ...] = ()
+"""Modules that add a subcommand: each has ``register(subparsers) -> None``."""
 
 
 class UsageError(Exception):
@@ -119,25 +123,46 @@ def _writable(path: str | None, flag: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    _writable(args.json, "--json")
-    _writable(args.trajectory, "--trajectory")
+    for flag in ("json", "trajectory", "video", "mcap"):
+        _writable(getattr(args, flag), f"--{flag}")
     scenario = load_scenario(args.file)
     spec = parse_disturbance(args.wind) if args.wind else None
     options = ControllerOptions(episodes=args.episodes, safety_filter=args.safety_filter)
     controller = make_controller(args.controller, options)
-    result = run_episode(
-        scenario,
-        controller,
-        disturbance=spec,
-        settings=RunSettings(duration=args.duration, coupling=args.coupling),
-        rng=args.seed,
-        episodic=args.episodes is not None,
-    )
+    logger = None
+    if args.mcap:
+        from harness.log import McapLogger
+
+        logger = McapLogger(args.mcap, scenario, command=["mtepp", *sys.argv[1:]])
+    result = None
+    try:
+        result = run_episode(
+            scenario,
+            controller,
+            disturbance=spec,
+            settings=RunSettings(duration=args.duration, coupling=args.coupling),
+            rng=args.seed,
+            episodic=args.episodes is not None,
+            observers=[logger] if logger else (),
+        )
+    finally:
+        if logger is not None:
+            logger.close(result)  # a valid file even when the run was interrupted
     print(format_result(result))
     if args.json:
         write_json(args.json, result.to_dict())
     if args.trajectory:
         result.trajectory.save(args.trajectory)
+    if args.plots:
+        from harness.plots import write_run_plots
+
+        for path in write_run_plots(scenario, result, args.plots):
+            print(f"wrote {path}")
+    if args.video or args.frames:
+        from harness.render import render_run
+
+        render_run(scenario, result, video=args.video, frames_dir=args.frames)
+        print(f"wrote {args.video or args.frames}")
     return 0
 
 
@@ -206,7 +231,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--json", metavar="OUT", help="write the result as JSON")
     run.add_argument("--trajectory", metavar="OUT.npz", help="write the sampled trajectory")
+    run.add_argument("--video", metavar="OUT.mp4", help="render the run offscreen (.mp4 or .gif)")
+    run.add_argument("--frames", metavar="DIR", help="render the run as PNG frames")
+    run.add_argument("--plots", metavar="DIR", help="write plots like the paper's Fig. 3")
+    run.add_argument("--mcap", metavar="OUT.mcap", help="log the run for Foxglove")
     run.set_defaults(handler=_run)
+
+    for module in COMMAND_MODULES:
+        importlib.import_module(module).register(commands)
     return parser
 
 

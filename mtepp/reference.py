@@ -161,7 +161,8 @@ class ReferenceResult:
     energy : float
         :math:`\\sum_i \\int U_i^T P_i U_i\\,dt` up to each robot's paid horizon.
     min_separation : float
-        Exact smallest surface-to-surface distance over the whole trajectory, metres.
+        Exact smallest surface-to-surface distance over the whole trajectory, metres (``inf``
+        for a lone robot; ``None`` in :meth:`to_dict`).
     node_min_separation : float
         The same at the constrained points only (nodes and substeps).
     max_abs_u : float
@@ -217,10 +218,11 @@ class ReferenceResult:
             out["T"] = self.T
         if self.arrival_times is not None:
             out["arrival_times"] = [float(t) for t in self.arrival_times]
+        finite = np.isfinite(self.min_separation)  # inf: a lone robot has no pairs
         out.update(
             energy=self.energy,
-            min_separation=self.min_separation,
-            node_min_separation=self.node_min_separation,
+            min_separation=self.min_separation if finite else None,
+            node_min_separation=self.node_min_separation if finite else None,
             max_abs_u=self.max_abs_u,
             solve_time_s=self.solve_time_s,
             converged=self.converged,

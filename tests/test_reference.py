@@ -5,6 +5,7 @@ from __future__ import annotations
 import builtins
 import importlib.util
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -252,3 +253,100 @@ def test_sampled_starts_are_reproducible() -> None:
     b = solve_reference(paper_problem(), rng=7, **kwargs)
     assert a.starts == b.starts == 3
     assert a.J == b.J and a.order == b.order
+
+
+# --------------------------------------------------------------------------- command line
+def _reference_cli(argv: list[str]) -> int:
+    import argparse
+
+    reference_command = pytest.importorskip("harness.reference_command")
+    parser = argparse.ArgumentParser(prog="mtepp")
+    reference_command.register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["reference", *argv])
+    return args.handler(args)
+
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+
+
+@needs_casadi
+def test_cli_writes_json_and_trajectory(tmp_path, capsys) -> None:
+    out, trajectory = tmp_path / "ref.json", tmp_path / "ref.npz"
+    status = _reference_cli(
+        [
+            str(MODELS / "single_robot.xml"),
+            "--wind",
+            "constant:2,2",
+            "--accounting",
+            "per-robot",
+            "--json",
+            str(out),
+            "--trajectory",
+            str(trajectory),
+        ]
+    )
+    assert status == 0
+    summary = json.loads(out.read_text())
+    for key in (
+        "J",
+        "arrival_times",
+        "energy",
+        "min_separation",
+        "max_abs_u",
+        "solve_time_s",
+        "converged",
+        "starts",
+        "best_hits",
+    ):
+        assert key in summary
+    assert np.load(trajectory)["positions"].shape[1] == 1
+    assert "J = " in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("wind", "match"),
+    [("gust:sigma=1,tau=2", "needs a known constant wind, not 'gust'"), ("constant:2", "wy")],
+)
+def test_cli_refuses_non_constant_winds(wind, match, capsys) -> None:
+    assert _reference_cli([str(MODELS / "single_robot.xml"), "--wind", wind]) == 2
+    assert match in capsys.readouterr().err
+
+
+def test_cli_without_casadi_says_how_to_install(monkeypatch, capsys) -> None:
+    real_import = builtins.__import__
+
+    def no_casadi(name, *args, **kwargs):
+        if name == "casadi":
+            raise ImportError("No module named 'casadi'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_casadi)
+    assert _reference_cli([str(MODELS / "single_robot.xml")]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'mtepp[reference]'" in err and "Traceback" not in err
+
+
+@needs_casadi
+def test_optimal_trajectory_replays_open_loop_in_mujoco(team_result) -> None:
+    """Held inputs, averaged over each physics step, drive the MuJoCo world to the goals."""
+    pytest.importorskip("mujoco")
+    from harness.disturbance import ConstantWind
+    from harness.scenario import load_scenario
+    from harness.world import World
+
+    scenario = load_scenario(MODELS / "paper_three_robots.xml")
+    np.testing.assert_array_equal(scenario.problem.starts, STARTS)
+    np.testing.assert_array_equal(scenario.problem.goals, GOALS)
+    r = team_result
+    world = World(scenario, ConstantWind(*WIND))
+    dt = world.timestep
+    closest = np.inf
+    for step in range(int(np.ceil(r.T / dt))):
+        t0, t1 = step * dt, (step + 1) * dt
+        share = (np.clip(r.times[1:], t0, t1) - np.clip(r.times[:-1], t0, t1)) / dt
+        world.step(np.tensordot(share, r.inputs, axes=1))
+        p = world.positions
+        closest = min(closest, *(np.linalg.norm(p[i] - p[j]) for i, j in ((0, 1), (0, 2), (1, 2))))
+    np.testing.assert_allclose(world.positions, GOALS, atol=1e-3)
+    np.testing.assert_allclose(world.velocities, -np.broadcast_to(WIND, (3, 2)), atol=1e-3)
+    assert closest >= 30.0 - r.grid["worst_between_node_dip_m"] - 1e-3

@@ -30,7 +30,7 @@ __all__ = ["main"]
 
 USAGE_ERROR = 2
 
-COMMAND_MODULES: tuple[str, ...] = ()
+COMMAND_MODULES: tuple[str, ...] = ("harness.reference_command",)
 """Modules that add a subcommand: each has ``register(subparsers) -> None``."""
 
 

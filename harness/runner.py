@@ -224,6 +224,7 @@ class _Episode:
         self.same_cost = declared.describe() == paper.describe()
         problem = world.scenario.problem
         self.pairs = problem.pairs
+        self._pair_i, self._pair_j = self.pairs[:, 0], self.pairs[:, 1]
         self.radius = problem.robot_radius
         self.cost_integral = 0.0
         self.paper_terms = np.zeros(3)
@@ -243,11 +244,7 @@ class _Episode:
         ground = np.empty((substeps, *inputs.shape))
         times = np.empty(substeps)
         positions[0] = world.positions
-        for k in range(substeps):
-            world.step(inputs)
-            positions[k + 1] = world.positions
-            ground[k] = world.ground_velocities
-            times[k] = world.time
+        world.advance(inputs, positions[1:], ground, times)
         weights = np.full(substeps + 1, dt)
         weights[[0, -1]] = 0.5 * dt
         duration = substeps * dt
@@ -274,8 +271,9 @@ class _Episode:
         )
 
     def separations(self, positions: np.ndarray) -> np.ndarray:
-        i, j = self.pairs[:, 0], self.pairs[:, 1]
-        return np.linalg.norm(positions[i] - positions[j], axis=1) - self.radius[i] - self.radius[j]
+        i, j = self._pair_i, self._pair_j
+        offsets = positions[i] - positions[j]  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
+        return np.sqrt(np.add.reduce(offsets * offsets, axis=1)) - self.radius[i] - self.radius[j]
 
 
 class HarnessSimulator:
@@ -374,11 +372,34 @@ def run_episode(
     periods = int(round(settings.duration / controller.control_period))
     held_since = np.full(n, np.nan)
 
+    # The monitor's state changes only at samples within r_s, below its running minimum, or
+    # ending a violation; one vectorised distance per period finds them and the others are
+    # skipped (the same report; `slack` covers rounding between numpy and the monitor).
+    pair_i, pair_j = problem.pairs[:, 0], problem.pairs[:, 1]
+    pair_radii = problem.robot_radius[pair_i] + problem.robot_radius[pair_j]
+    slack = 1e-9 * max(1.0, problem.safety_distance)
+    lowest, inside = np.inf, True
+
+    def watch(times: np.ndarray, positions: np.ndarray) -> None:
+        nonlocal lowest, inside
+        if len(pair_i):
+            offsets = positions[:, pair_i] - positions[:, pair_j]
+            nearest = (np.sqrt((offsets * offsets).sum(axis=2)) - pair_radii).min(axis=1)
+        if not len(pair_i) or not np.all(np.isfinite(nearest)):
+            for t, p in zip(times, positions):  # the monitor validates every sample
+                monitor.update(float(t), p)
+            return
+        for t, p, d in zip(times, positions, nearest.tolist()):
+            near = d < problem.safety_distance + slack
+            if inside or near or d < lowest + slack:
+                monitor.update(float(t), p)
+                lowest, inside = min(lowest, d), near
+
     def after_period(times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
-        for t, p in zip(times, positions):
-            monitor.update(float(t), p)
-        close = np.linalg.norm(positions - problem.goals, axis=2) <= ARRIVAL_RADIUS
-        slow = np.linalg.norm(ground, axis=2) < ARRIVAL_SPEED
+        watch(times, positions)
+        offsets = positions - problem.goals  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
+        close = np.sqrt(np.add.reduce(offsets * offsets, axis=2)) <= ARRIVAL_RADIUS
+        slow = np.sqrt(np.add.reduce(ground * ground, axis=2)) < ARRIVAL_SPEED
         ok = close & slow  # (substeps, n_robots)
         for robot in range(n):
             failed = np.flatnonzero(~ok[:, robot])

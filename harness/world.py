@@ -19,7 +19,7 @@ import copy
 import mujoco
 import numpy as np
 
-from harness.disturbance import Wind
+from harness.disturbance import ConstantWind, Wind
 from harness.scenario import Scenario
 
 __all__ = ["COUPLINGS", "CouplingError", "World"]
@@ -70,6 +70,8 @@ class World:
         # robots are direct children of the worldbody (checked), so body_pos is the start
         self._origins = np.array([self.model.body_pos[r.body][:2] for r in robots])
         self.timestep = float(self.model.opt.timestep)
+        # a constant uniform current has dW/dt = 0: the force of step() is exactly zero
+        self._steady = coupling == "current" and isinstance(wind, ConstantWind)
         self.reset()
 
     # --- state -------------------------------------------------------------------------
@@ -120,6 +122,9 @@ class World:
         """One physics step with ``inputs`` (``(n_robots, 2)``, actuator units) held."""
         data, dt, t = self.data, self.timestep, self.time
         data.ctrl[self._actuators] = inputs
+        if self._steady:  # xfrc_applied stays zero from reset
+            mujoco.mj_step(self.model, data)
+            return
         positions, ground = self.positions, self.ground_velocities
         wind_now = self.wind.velocity(t, positions)
         if self.coupling == "current":
@@ -131,3 +136,21 @@ class World:
             force = self._inertia * self.drag_rate * (wind_now - ground)
         data.xfrc_applied[self._bodies, :2] = force
         mujoco.mj_step(self.model, data)
+
+    def advance(
+        self,
+        inputs: np.ndarray,
+        positions: np.ndarray,
+        ground_velocities: np.ndarray,
+        times: np.ndarray,
+    ) -> None:
+        """``len(times)`` physics steps with ``inputs`` held, writing in place the state after
+        each: ``positions`` and ``ground_velocities`` ``(len(times), n_robots, 2)``, ``times``
+        ``(len(times),)``; the same numbers as :meth:`step` and the properties, faster."""
+        data, qpos, qvel, origins = self.data, self.data.qpos, self.data.qvel, self._origins
+        qpos_index, dof_index, step = self._qpos, self._dof, self.step
+        for k in range(len(times)):
+            step(inputs)
+            np.add(origins, qpos[qpos_index], out=positions[k])
+            ground_velocities[k] = qvel[dof_index]
+            times[k] = data.time

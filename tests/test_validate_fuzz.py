@@ -186,7 +186,8 @@ def test_validate_survives_mutated_scenarios(folder, text):
     assert status in (0, 2)
     assert "Traceback" not in out + err
     if status == 0:
-        assert err == "" and out.rstrip().endswith("ok") or "warning(s)" in out
+        assert err == ""
+        assert out.rstrip().endswith(("ok", "warning(s))")), out
     else:
         assert err and all(": error: " in line for line in err.splitlines()), err
 

@@ -27,8 +27,10 @@ Two accountings of time (see ``DESIGN.md``):
 
 Locally optimal solutions differ by the side on which each pair passes (the winding of the pair).
 Every start first solves with a side constraint for each conflicting pair at its closest approach
-in the initial guess, then releases it and re-solves warm-started; the best local optimum is
-reported with the number of starts that reached it.
+in the initial guess, then releases it and re-solves warm-started. The starts run on a coarse
+search grid (``search_nodes``); the distinct local optima within 1 % of the best are re-solved on
+the full grid (``nodes``, warm-started by exact resampling) and the best is reported with the
+number of starts that reached it (``best_hits``, within 1e-3 relative on the search grid).
 
 References
 ----------
@@ -582,11 +584,14 @@ def _start_plan(
     starts: int,
     rng: np.random.Generator,
 ) -> list[tuple[tuple[int, ...], tuple[int, ...]]]:
-    """(order, sides) of every start; the guessed order and all-positive sides come first."""
+    """(order, sides) of every start; the guessed order and all-positive sides come first.
+
+    Side ``+1`` puts pair ``(i, j)`` left of its relative motion (``-1``: right), so all ``+1``
+    is one coherent sense of rotation for every pair, all ``-1`` the other.
+    """
     natural = tuple(int(i) for i in np.argsort(guessed_arrival, kind="stable"))
-    n_sides = 2**n_conflicts
     n_orders = math.factorial(n_robots) if per_robot else 1
-    total = n_orders * n_sides
+    total = n_orders * 2**n_conflicts
 
     def sides_of(index: int) -> tuple[int, ...]:
         return tuple(1 if (index >> b) & 1 == 0 else -1 for b in range(n_conflicts))
@@ -595,12 +600,16 @@ def _start_plan(
         orders = [natural]
         if per_robot:
             orders += [p for p in itertools.permutations(range(n_robots)) if p != natural]
-        return [(o, sides_of(s)) for s in range(n_sides) for o in orders]
-    plan = [(natural, sides_of(s)) for s in range(min(n_sides, starts))]
+        return [(o, sides_of(s)) for s in range(2**n_conflicts) for o in orders]
+    # too many to enumerate: both coherent patterns (every pair passing the same way round, a
+    # roundabout in either sense), then random orders and sides.
+    positive = tuple([1] * n_conflicts)
+    negative = tuple([-1] * n_conflicts)
+    plan = [(natural, positive), (natural, negative)][:starts]
     seen = set(plan)
     while len(plan) < starts:
         order = tuple(int(i) for i in rng.permutation(n_robots)) if per_robot else natural
-        candidate = (order, sides_of(int(rng.integers(n_sides))))
+        candidate = (order, tuple(int(v) for v in rng.choice([-1, 1], size=n_conflicts)))
         if candidate not in seen:
             seen.add(candidate)
             plan.append(candidate)

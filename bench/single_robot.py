@@ -74,12 +74,16 @@ def optimum(start, goal, wind, bound: float = 1.0) -> tuple[float, float]:
     def cost(horizon: float) -> float:
         return horizon + sum(_axis_energy(e0[k], g0[k], horizon, bound) for k in range(2))
 
-    grid = np.linspace(5.0, 150.0, 146)
+    grid = np.linspace(5.0, 150.0, 30)
     values = [cost(h) for h in grid]
     k = int(np.argmin(values))
     res = minimize_scalar(cost, bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
                           method="bounded", options={"xatol": 1e-5})
     return float(res.fun), float(res.x)
+
+
+def _optimum_job(key: tuple) -> tuple[float, float]:
+    return optimum(*key)
 
 
 
@@ -147,6 +151,14 @@ def one_run(job: dict) -> dict:
             "iterations": summary["iterations"]}
 
 
+def _boolean(text: str) -> bool:
+    if text.lower() in ("1", "true", "yes", "on"):
+        return True
+    if text.lower() in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false; got {text!r}")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--world", choices=("mujoco", "exact"), default="mujoco")
@@ -168,6 +180,8 @@ def main(argv: list[str] | None = None) -> int:
         flag = "--" + field.replace("_", "-")
         if isinstance(default, tuple):
             p.add_argument(flag, type=float, nargs=len(default), default=None)
+        elif isinstance(default, bool):
+            p.add_argument(flag, type=_boolean, default=None, metavar="{true,false}")
         else:
             p.add_argument(flag, type=type(default), default=None)
     args = p.parse_args(argv)
@@ -176,8 +190,7 @@ def main(argv: list[str] | None = None) -> int:
                  if f != "mode" and (v := getattr(args, f)) is not None}
     modes = ("online", "episodic") if args.mode == "both" else (args.mode,)
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
-    jobs = []
-    optima: dict = {}
+    plan = []
     for case in cases:
         if case in PAPER_ROBOTS:
             runs = [(PAPER_ROBOTS[case], (2.0, 2.0), s) for s in range(args.seeds)]
@@ -185,17 +198,20 @@ def main(argv: list[str] | None = None) -> int:
             runs = [(PAPER_ROBOTS["r1"], w, s) for s, w in enumerate(random_winds(args.winds))]
         else:
             p.error(f"unknown case {case!r}; use r1, r2, r3 or winds")
-        for (start, goal), wind, seed in runs:
-            key = (start, goal, wind)
-            if key not in optima:
-                optima[key] = optimum(start, goal, wind)
-            for mode in modes:
-                config = replace(IRLConfig(), mode=mode, **overrides)
-                jobs.append({"case": case, "seed": seed, "start": start, "goal": goal,
-                             "wind": wind, "J_star": optima[key][0], "T_star": optima[key][1],
-                             "world": args.world, "duration": args.duration,
-                             "variant": args.variant, "config": config.__dict__})
+        plan += [(case, start, goal, wind, seed) for (start, goal), wind, seed in runs]
+    keys = sorted({(start, goal, wind) for _, start, goal, wind, _ in plan})
     started = time.perf_counter()
+    with ProcessPoolExecutor(max(args.jobs, 1)) as pool:
+        optima = dict(zip(keys, pool.map(_optimum_job, keys)))
+    jobs = []
+    for case, start, goal, wind, seed in plan:
+        j_star, t_star = optima[(start, goal, wind)]
+        for mode in modes:
+            config = replace(IRLConfig(), mode=mode, **overrides)
+            jobs.append({"case": case, "seed": seed, "start": start, "goal": goal,
+                         "wind": wind, "J_star": j_star, "T_star": t_star,
+                         "world": args.world, "duration": args.duration,
+                         "variant": args.variant, "config": config.__dict__})
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
             rows = list(pool.map(one_run, jobs))

@@ -29,7 +29,9 @@ uses ``w_hat``).
 each episode rolls the current policy plus probing noise out from the start, adds its intervals
 to the replay buffer, runs policy iteration, and accepts the new weights only if a noise-free
 check rollout arrives with a lower declared cost ``int r dt`` (else blends 0.5 / 0.25 with the
-current weights, else stops). The run itself then uses the accepted policy, frozen.
+current weights, else stops). ``converged`` means: the last accepted update is the fixed point of
+policy iteration on its batch (weight change below ``tolerance``) and passed its check rollout.
+The run itself then uses the accepted policy, frozen, without probing.
 """
 
 from __future__ import annotations
@@ -93,6 +95,10 @@ class IRLConfig:
         Policy iteration (:class:`mtepp.learner.PolicyIterationConfig`); the paper's 1e-3.
     wind_time_constant : float
         Low-pass of the wind estimate, seconds.
+    ground_frame : bool
+        Learn in ``(e, V + w_hat)`` (default). ``False`` is the paper's literal coordinates
+        ``(e, V)`` (``w_hat = 0``), kept as an ablation: the PD then has the steady offset
+        ``(k_d / k_p) W`` and the time-to-go shape is misplaced by the wind.
     time_cost, goal_width
         The declared running cost (:class:`mtepp.cost.RunningCost`); defaults are the paper's.
     episodes, episode_duration, check_duration
@@ -116,6 +122,7 @@ class IRLConfig:
     tolerance: float = 1e-3
     max_iterations: int = 30
     wind_time_constant: float = 0.1
+    ground_frame: bool = True
     time_cost: TimeCost = "team"
     goal_width: float = 1.0
     episodes: int = 2
@@ -254,7 +261,9 @@ class IRLController:
     config : IRLConfig, optional
         All settings; keyword overrides of single fields via ``IRLController(mode="episodic")``.
     **overrides
-        Fields of :class:`IRLConfig` (validated there; an unknown name is an error).
+        Fields of :class:`IRLConfig` (validated there; an unknown name is an error). As the
+        CLI passes it, ``episodes=None`` means online mode and ``episodes=K`` (without an
+        explicit ``mode``) means episodic mode with ``K`` episodes.
 
     Notes
     -----
@@ -267,6 +276,11 @@ class IRLController:
 
     def __init__(self, config: IRLConfig | None = None, **overrides: object) -> None:
         base = config or IRLConfig()
+        if "episodes" in overrides:
+            if overrides["episodes"] is None:
+                del overrides["episodes"]
+            else:
+                overrides.setdefault("mode", "episodic")
         unknown = set(overrides) - set(IRLConfig.__dataclass_fields__)
         if unknown:
             raise IRLConfigError(
@@ -323,6 +337,8 @@ class IRLController:
         """Inputs ``(n_robots, 2)`` for the next control period (eq. 15/20, bounded)."""
         cfg = self.config
         wind = self.estimator.update(observation)
+        if not cfg.ground_frame:
+            wind = np.zeros_like(wind)
         z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
         if self.learning:
             self._record(observation, z)
@@ -449,6 +465,8 @@ class IRLController:
 
         def policy(observation: Observation) -> np.ndarray:
             wind = estimator.update(observation)
+            if not self.config.ground_frame:
+                wind = np.zeros_like(wind)
             z = _ground_frame(observation.positions, observation.velocities, wind,
                               self.problem.goals)
             return self._inputs(z, observation.time, probing=probing, weights=weights)
@@ -464,6 +482,8 @@ class IRLController:
     def _add_rollout(self, rollout: Rollout) -> None:
         m = self.config.interval_steps
         wind = _wind_track(rollout, self.config.wind_time_constant)
+        if not self.config.ground_frame:
+            wind = np.zeros_like(wind)
         for i, robot in enumerate(self.robots):
             z = np.concatenate([rollout.positions[:, i] - self.problem.goals[i],
                                 rollout.velocities[:, i] + wind[:, i]], axis=1)
@@ -511,7 +531,8 @@ class IRLController:
             if not accepted:
                 self.rejected += 1
                 self.reason = (f"episode {episode + 1}: no candidate passed the check rollout "
-                               f"(arrive and lower cost than {best:.3f}); kept the last policy")
+                               f"(arrive and lower cost than {best:.3f}); kept the last policy"
+                               + (" (converged, accepted earlier)" if self.converged else ""))
                 break
             self.accepted += 1
             change = (np.inf if weights[0] is None else
@@ -521,11 +542,15 @@ class IRLController:
             for robot, w in zip(self.robots, weights):
                 robot.weights = w
             self.weight_change = float(change)
-            self.reason = f"episode {episode + 1}: accepted (check cost {cost:.3f})"
+            # the stopping rule of issue 3: policy iteration converged (weight change below
+            # the tolerance) and the improved policy passed the check rollout
+            self.converged = alpha == 1.0 and all(r.converged for r in results)
+            state = ("policy iteration converged and the check rollout passed"
+                     if self.converged else "accepted a blended or unconverged update")
+            self.reason = (f"episode {episode + 1}: {state} (check cost {cost:.3f}, change "
+                           f"from the previous episode {change:.2e})")
             if change < cfg.settle_change:
-                self.converged = True
-                self.reason = (f"converged after episode {episode + 1}: weight change "
-                               f"{change:.2e} < {cfg.settle_change:g}, check cost {cost:.3f}")
+                self.reason += f"; stopped: change < {cfg.settle_change:g}"
                 break
 
 

@@ -1,0 +1,71 @@
+"""``mtepp replay LOG.mcap --plots DIR``: the plots of a run from its MCAP log alone.
+
+Add ``"harness.replay"`` to :data:`harness.cli.COMMAND_MODULES` to get the subcommand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from harness.log import LogError, read_log
+from harness.plots import write_trajectory_plots
+
+__all__ = ["register", "replay"]
+
+
+def replay(log: str | Path, plots: str | Path) -> list[Path]:
+    """Regenerate the run plots of ``log`` into the folder ``plots``.
+
+    Parameters
+    ----------
+    log : str or Path
+        An MCAP file written by :class:`harness.log.McapLogger`.
+    plots : str or Path
+        Output folder (created if missing).
+
+    Returns
+    -------
+    list of Path
+        The files written (the same names as ``mtepp run --plots``).
+    """
+    run = read_log(log)
+    summary = run.summary
+    title = run.scenario_name
+    if summary:
+        title = f"{summary.get('scenario', title)} · {summary.get('controller', '')}"
+    elif run.status == "interrupted":
+        title = f"{title} (interrupted)"
+    return write_trajectory_plots(
+        run.problem,
+        run.trajectory,
+        plots,
+        summary=summary,
+        learner_history=run.learner_history,
+        title=title,
+    )
+
+
+def _replay(args: argparse.Namespace) -> int:
+    try:
+        paths = replay(args.log, args.plots)
+    except LogError as exc:
+        print(f"mtepp: error: {exc}", file=sys.stderr)
+        return 2
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``replay`` to the ``mtepp`` command line."""
+    parser = subparsers.add_parser(
+        "replay",
+        help="regenerate the plots of a run from its MCAP log",
+        description="Read an MCAP log written by `mtepp run --mcap` and write the same plots "
+        "as `mtepp run --plots`, from the log alone.",
+    )
+    parser.add_argument("log", metavar="LOG.mcap")
+    parser.add_argument("--plots", metavar="DIR", required=True, help="output folder")
+    parser.set_defaults(handler=_replay)

@@ -1,0 +1,118 @@
+"""Plots: files exist, are real pictures, and `mtepp replay` writes the same set from a log."""
+
+import argparse
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from harness.controllers import ControllerOptions, make_controller
+from harness.log import McapLogger
+from harness.plots import write_run_plots, write_suite_plots
+from harness.replay import register
+from harness.runner import RunSettings, run_episode
+from harness.scenario import load_scenario
+
+SCENARIO = "models/paper_three_robots.xml"
+RUN_PLOTS = {
+    "states_robot_1.png",
+    "states_robot_2.png",
+    "states_robot_3.png",
+    "trajectories.png",
+    "inputs.png",
+    "separations.png",
+    "learner.png",
+}
+
+
+def _is_picture(path):
+    image = np.asarray(Image.open(path).convert("L"), dtype=float)
+    return path.stat().st_size > 10_000 and image.shape[0] > 200 and image.std() > 5
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """A 5 s run, logged; its result carries a (made-up) learner history."""
+    folder = tmp_path_factory.mktemp("plots")
+    scenario = load_scenario(SCENARIO)
+    logger = McapLogger(folder / "run.mcap", scenario, command=["test"])
+    result = None
+    try:
+        result = run_episode(
+            scenario,
+            make_controller("pd", ControllerOptions()),
+            settings=RunSettings(duration=5.0),
+            observers=[logger],
+        )
+        history = [
+            {"iteration": k, "weight_change": 2.0**-k, "accepted": k % 3 != 2, "cost": 150.0 - k}
+            for k in range(8)
+        ]
+        result = type(result)(**{**result.__dict__, "learner": {"mode": "irl", "history": history}})
+    finally:
+        logger.close(result)
+    return folder, scenario, result
+
+
+def test_run_plots_are_pictures(run):
+    folder, scenario, result = run
+    paths = write_run_plots(scenario, result, folder / "direct")
+    assert {p.name for p in paths} == RUN_PLOTS
+    assert all(_is_picture(p) for p in paths), [p for p in paths if not _is_picture(p)]
+
+
+def test_replay_writes_the_same_plots_from_the_log(run, capsys):
+    folder, _, _ = run
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(
+        ["replay", str(folder / "run.mcap"), "--plots", str(folder / "replayed")]
+    )
+    assert args.handler(args) == 0
+    written = sorted((folder / "replayed").glob("*.png"))
+    assert {p.name for p in written} == RUN_PLOTS
+    assert all(_is_picture(p) for p in written)
+    assert capsys.readouterr().out.count("wrote ") == len(RUN_PLOTS)
+
+
+def test_replay_of_a_missing_log_is_one_line(tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["replay", str(tmp_path / "nope.mcap"), "--plots", str(tmp_path)])
+    assert args.handler(args) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_suite_plots(tmp_path):
+    rng = np.random.default_rng(0)
+    results = [
+        {
+            "min_separation": 30 + rng.normal(10, 5),
+            "safety_distance": 30.0,
+            "J_team": 70 + rng.normal(0, 3),
+            "J_per_robot": 150 + rng.normal(0, 5),
+            "success": bool(rng.random() > 0.1),
+            "disturbance": {
+                "spec": "random-constant",
+                "wx": rng.normal(2, 1),
+                "wy": rng.normal(2, 1),
+            },
+        }
+        for _ in range(40)
+    ]
+    results.append(
+        {
+            "min_separation": None,
+            "safety_distance": 30.0,
+            "J_team": None,
+            "J_per_robot": None,
+            "disturbance": {"spec": "none"},
+        }
+    )
+    paths = write_suite_plots(results, tmp_path)
+    assert {p.name for p in paths} == {
+        "suite_margin.png",
+        "suite_cost.png",
+        "suite_cost_vs_wind.png",
+    }
+    assert all(_is_picture(p) for p in paths)

@@ -30,7 +30,7 @@ __all__ = ["main"]
 
 USAGE_ERROR = 2
 
-COMMAND_MODULES: tuple[str, ...] = ("harness.reference_command",)
+COMMAND_MODULES: tuple[str, ...] = ("harness.reference_command", "harness.replay")
 """Modules that add a subcommand: each has ``register(subparsers) -> None``."""
 
 
@@ -161,7 +161,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.video or args.frames:
         from harness.render import render_run
 
-        render_run(scenario, result, video=args.video, frames_dir=args.frames)
+        render_run(
+            scenario, result, video=args.video, frames_dir=args.frames, speed=args.video_speed
+        )
         print(f"wrote {args.video or args.frames}")
     return 0
 
@@ -233,6 +235,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trajectory", metavar="OUT.npz", help="write the sampled trajectory")
     run.add_argument("--video", metavar="OUT.mp4", help="render the run offscreen (.mp4 or .gif)")
     run.add_argument("--frames", metavar="DIR", help="render the run as PNG frames")
+    run.add_argument(
+        "--video-speed",
+        type=_positive_float,
+        default=4.0,
+        metavar="X",
+        help="simulated seconds per video second (default 4: an 80 s run is a 20 s video)",
+    )
     run.add_argument("--plots", metavar="DIR", help="write plots like the paper's Fig. 3")
     run.add_argument("--mcap", metavar="OUT.mcap", help="log the run for Foxglove")
     run.set_defaults(handler=_run)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import threading
 import warnings
 import xml.parsers.expat
 from collections.abc import Iterator
@@ -59,6 +60,7 @@ NUMERICS: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
     "mtepp_robot_radius": ((1, -1), (0.0,)),
 }
 TEXTS = ("mtepp_wind",)
+_WARNING_HANDLER_LOCK = threading.Lock()
 _FARTHEST = 1e9  # metres; MuJoCo calls |qpos| > 1e10 unstable
 _ROBOT = re.compile(r"^robot_([A-Za-z0-9]+)$")
 _POSITIVE = ("mtepp_rho", "mtepp_beta", "mtepp_safety_distance", "mtepp_repulsor_delta",
@@ -219,17 +221,22 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
 
 @contextmanager
 def _mujoco_warnings() -> Iterator[list[str]]:
-    """Collect MuJoCo's warnings instead of printing them and writing ``MUJOCO_LOG.TXT``."""
+    """Collect MuJoCo's warnings instead of printing them and writing ``MUJOCO_LOG.TXT``.
+
+    MuJoCo's warning handler and Python's warning filters are process-wide: a lock keeps two
+    threads checking scenarios from restoring each other's handlers out of order.
+    """
     messages: list[str] = []
-    previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(messages.append)
-    try:
-        with warnings.catch_warnings(record=True) as caught:  # MjSpec.compile's own warnings
-            warnings.simplefilter("always")
-            yield messages
-        messages += [str(w.message) for w in caught]
-    finally:
-        mujoco.set_mju_user_warning(previous)
+    with _WARNING_HANDLER_LOCK:
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(messages.append)
+        try:
+            with warnings.catch_warnings(record=True) as caught:  # MjSpec.compile's own
+                warnings.simplefilter("always")
+                yield messages
+            messages += [str(w.message) for w in caught]
+        finally:
+            mujoco.set_mju_user_warning(previous)
 
 
 # ---------------------------------------------------------------------------------------------

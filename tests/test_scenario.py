@@ -614,6 +614,21 @@ def test_mujoco_warnings_are_collected_not_logged(tmp_path, monkeypatch):
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
+def test_mujoco_compile_warnings_become_findings(validate):
+    """An axis of 1e300 overflows when MuJoCo normalises it: MuJoCo warns, the checker reports."""
+    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
+                 '<joint name="robot_1_x" axis="1e300 0 0"/>'))
+    status, out, err = validate(text)
+    assert status == 2
+    assert "warning: mujoco: MuJoCo warns:" in out
+    assert "joint 'robot_1_x'" in err
+
+
+def test_far_away_positions_are_an_error(validate):
+    text = edit(('<site name="goal_2" pos="100 100 0"/>', '<site name="goal_2" pos="1e12 100 0"/>'))
+    assert_error(validate(text), "site 'goal_2'", "farther than 1e+09 m", "near the origin")
+
+
 def test_a_bug_in_the_checker_is_not_swallowed(tmp_path, monkeypatch):
     """MuJoCo's errors become findings; the checker's own exceptions propagate."""
 

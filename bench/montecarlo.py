@@ -1,0 +1,121 @@
+"""Throughput of Monte Carlo suites against the physics limit.
+
+    python bench/montecarlo.py [--runs 40] [--workers K] [--controller pd] [--duration 80]
+
+Prints simulated robot-seconds per wall-second for (1) bare ``mujoco.mj_step`` of the same
+model in this process, the physics limit; (2) one :func:`run_episode` in this process;
+(3) a suite through :func:`run_suite` with ``K`` workers; and the learning time (an episodic
+suite learns once, see ``--episodes``) apart from the per-run time, with the projected wall
+time of 1000 runs. The machine's load average is printed: shared machines skew wall times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from harness.montecarlo import SuiteConfig, make_suite_controller, run_suite  # noqa: E402
+from harness.runner import RunSettings, run_episode  # noqa: E402
+from harness.scenario import load_scenario  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default=str(ROOT / "models/paper_three_robots.xml"))
+    parser.add_argument("--disturbance", default="random-constant:max_speed=2")
+    parser.add_argument("--controller", default="pd")
+    parser.add_argument("--runs", type=int, default=40)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--duration", type=float, default=80.0)
+    parser.add_argument("--episodes", type=int, default=None)
+    args = parser.parse_args()
+
+    scenario = load_scenario(args.scenario)
+    n_robots = scenario.problem.n_robots
+    model, data = scenario.model, mujoco.MjData(scenario.model)
+    steps = int(round(args.duration / model.opt.timestep))
+    print(
+        f"scenario {scenario.name}: {n_robots} robots, timestep {model.opt.timestep:g} s, "
+        f"{steps} steps per {args.duration:g} s run; load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )
+
+    started, cpu = time.perf_counter(), time.process_time()
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    physics, physics_cpu = time.perf_counter() - started, time.process_time() - cpu
+    limit = n_robots * args.duration / physics
+    print(
+        f"bare mj_step:      {physics:7.3f} s per run (CPU {physics_cpu:.3f} s)   "
+        f"{limit:8.0f} robot-s/s  (physics limit)"
+    )
+
+    settings = RunSettings(duration=args.duration)
+    options = SuiteConfig(
+        scenario=args.scenario, runs=1, disturbance=args.disturbance, episodes=args.episodes
+    ).options
+    times, cpus = [], []
+    for seed in range(3):
+        controller = make_suite_controller(args.controller, options)
+        started, cpu = time.perf_counter(), time.process_time()
+        run_episode(
+            scenario,
+            controller,
+            disturbance=args.disturbance,
+            rng=seed,
+            settings=settings,
+            episodic=args.episodes is not None,
+        )
+        times.append(time.perf_counter() - started)
+        cpus.append(time.process_time() - cpu)
+    one, one_cpu = min(times), min(cpus)
+    rate = n_robots * args.duration / one
+    print(
+        f"one run_episode:   {one:7.3f} s per run (CPU {one_cpu:.3f} s)   {rate:8.0f} robot-s/s"
+        f"  ({rate / limit:.1%} of the physics limit; by CPU {physics_cpu / one_cpu:.1%})"
+    )
+
+    config = SuiteConfig(
+        scenario=args.scenario,
+        runs=args.runs,
+        disturbance=args.disturbance,
+        controller=args.controller,
+        duration=args.duration,
+        episodes=args.episodes,
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        started = time.perf_counter()
+        summary = run_suite(
+            config,
+            out=Path(folder) / "suite",
+            workers=args.workers,
+            policy_cache=Path(folder) / "cache",
+        )
+        wall = time.perf_counter() - started
+    learning = (summary["suite"].get("learning") or {}).get("learning_wall_time_s", 0.0) or 0.0
+    per_run = (wall - learning) / args.runs
+    rate = n_robots * args.duration / per_run
+    workers = args.workers or len(os.sched_getaffinity(0))
+    print(
+        f"suite of {args.runs} runs, {workers} workers: {wall:.1f} s wall "
+        f"(learning {learning:.1f} s, then {per_run:.3f} s per run)   {rate:.0f} robot-s/s  "
+        f"({rate / limit:.1%} of one core's physics limit)"
+    )
+    print(
+        f"projected 1000 runs: {learning + 1000 * per_run:.0f} s at this load; idle machine "
+        f"~{learning + 1000 * one_cpu / workers:.0f} s (1000 x CPU per run / {workers} workers); "
+        f"errors {summary['errors']}"
+    )
+
+
+if __name__ == "__main__":
+    main()

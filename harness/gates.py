@@ -1,0 +1,520 @@
+"""Suite statistics and CI gates.
+
+:func:`summarise` turns the records of a Monte Carlo suite (:mod:`harness.montecarlo`) into the
+statistics of ``summary.json``; ``mtepp check DIR/summary.json`` gates a CI job on them:
+
+=========================  ====================================================================
+gate                       holds when
+=========================  ====================================================================
+``errors``                 at most ``--max-errors`` runs raised (default 0)
+``complete``               every requested run finished (skip with ``--allow-incomplete``)
+``--min-margin M``         ``worst_margin = min over runs of (min_separation - r_s) >= M`` (m)
+``--max-collision-rate P`` the exact one-sided 95 % Clopper-Pearson *upper bound* on the
+                           collision rate is ``<= P`` (not the observed rate: zero collisions
+                           in 50 runs only shows a rate below 5.8 %)
+``--min-success-rate P``   observed success rate ``>= P`` (errors count as failures)
+``--baseline OLD``         worst margin ``>= OLD - T |OLD|`` (or ``OLD - --margin-tolerance``)
+                           and success rate ``>= OLD - T``, ``T = --tolerance`` (default 0.05)
+=========================  ====================================================================
+
+Exit status: 0 every gate holds, 1 one fails, 2 a summary is missing or malformed.
+
+The bound: after ``k`` collisions in ``n`` runs, :func:`collision_upper_bound` is the largest
+rate ``p`` with ``P(Binomial(n, p) <= k) >= 0.05``; a rate above it would make so few
+collisions a less-than-5 % event. With ``k = 0`` it is ``1 - 0.05^(1/n) ~ 3/n``, so showing a
+rate below ``P`` needs at least ``ln(0.05) / ln(1 - P)`` collision-free runs (299 for 1 %).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import binomtest
+
+__all__ = [
+    "CONFIDENCE",
+    "Gate",
+    "SummaryError",
+    "bound_statement",
+    "collision_upper_bound",
+    "evaluate_gates",
+    "format_gates",
+    "format_summary",
+    "load_summary",
+    "register",
+    "runs_needed",
+    "summarise",
+]
+
+CONFIDENCE = 0.95
+"""Confidence level of the collision-rate bound (one-sided)."""
+
+
+class SummaryError(ValueError):
+    """A summary file is missing or is not a ``mtepp montecarlo`` summary."""
+
+
+# --- statistics ---------------------------------------------------------------------------
+def collision_upper_bound(collisions: int, runs: int, confidence: float = CONFIDENCE) -> float:
+    """Exact one-sided Clopper-Pearson upper bound on a rate after ``collisions`` in ``runs``
+    (``scipy.stats.binomtest(k, n, alternative="less").proportion_ci(method="exact")``);
+    1.0 when ``runs == 0``."""
+    if runs == 0:
+        return 1.0
+    test = binomtest(int(collisions), int(runs), alternative="less")
+    return float(test.proportion_ci(confidence_level=confidence, method="exact").high)
+
+
+def _percent(value: float) -> str:
+    return f"{value:.1%}" if value >= 0.001 or value == 0 else f"{value:.3%}"
+
+
+def bound_statement(collisions: int, runs: int, confidence: float = CONFIDENCE) -> str:
+    """``"0 collisions in 300 runs: rate below 1.0% with 95% confidence"``."""
+    noun = "collision" if collisions == 1 else "collisions"
+    if runs == 0:
+        return "no completed runs: nothing is known about the collision rate"
+    upper = collision_upper_bound(collisions, runs, confidence)
+    observed = "" if collisions == 0 else f" (observed {_percent(collisions / runs)})"
+    return (
+        f"{collisions} {noun} in {runs} runs: rate below {_percent(upper)} with "
+        f"{confidence:.0%} confidence{observed}"
+    )
+
+
+def _stats(values: Sequence[float]) -> dict[str, object]:
+    array = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if not array.size:
+        return {"n": 0, "mean": None, "std": None, "min": None, "median": None, "max": None}
+    return {
+        "n": int(array.size),
+        "mean": float(array.mean()),
+        "std": float(array.std(ddof=1)) if array.size > 1 else 0.0,
+        "min": float(array.min()),
+        "median": float(np.median(array)),
+        "max": float(array.max()),
+    }
+
+
+def summarise(
+    records: Sequence[Mapping[str, object]],
+    *,
+    runs: int,
+    suite: Mapping[str, object] | None = None,
+    wall_time_s: float | None = None,
+) -> dict[str, object]:
+    """The statistics of ``summary.json`` over the records of runs ``0 .. runs - 1``.
+
+    Definitions: a run *succeeds* when every robot arrived and ``r_s`` was never crossed;
+    ``success_rate`` counts error runs as failures (successes / finished runs). A *collision*
+    is a run with a safety violation (``min_separation < safety_distance``); its rate and the
+    exact one-sided Clopper-Pearson 95 % upper bound are over completed (non-error) runs.
+    ``margin`` is ``min_separation - safety_distance`` per run; ``worst_margin`` is the
+    smallest. The learner's convergence rate counts runs whose ``learner`` block reports
+    ``converged``.
+    """
+    latest: dict[int, Mapping[str, object]] = {}
+    for record in records:
+        if 0 <= int(record["run"]) < runs:
+            latest.setdefault(int(record["run"]), record)
+    done = [latest[k] for k in sorted(latest)]
+    ok = [r for r in done if r.get("status") == "ok"]
+    errors = [r for r in done if r.get("status") != "ok"]
+    successes = sum(bool(r.get("success")) for r in ok)
+    collided = [r for r in ok if int(r.get("violations") or 0) > 0]
+    margins = [(r["worst_margin"], r) for r in ok if r.get("worst_margin") is not None]
+    margin_values = np.array([m for m, _ in margins], dtype=float)
+    worst = min(margins, key=lambda item: (item[0], item[1]["run"])) if margins else None
+    quantiles = (
+        {f"q{round(q * 100):02d}": float(np.quantile(margin_values, q)) for q in (0.01, 0.05, 0.5)}
+        if margins
+        else {"q01": None, "q05": None, "q50": None}
+    )
+    team_arrival = [max(r["arrival_times"]) for r in ok if r.get("all_arrived")]
+    robots = list(ok[0]["robots"]) if ok else []
+    per_robot = {
+        name: _stats([r["arrival_times"][i] for r in ok if r["arrival_times"][i] is not None])
+        for i, name in enumerate(robots)
+    }
+    learners = [r["learner"] for r in ok if isinstance(r.get("learner"), dict)]
+    reported = [bool(b["converged"]) for b in learners if "converged" in b]
+    finished = len(done)
+    upper = collision_upper_bound(len(collided), len(ok))
+    run_times = [float(r["wall_time_s"]) for r in ok if r.get("wall_time_s") is not None]
+    return {
+        "suite": dict(suite) if suite is not None else None,
+        "runs": runs,
+        "finished": finished,
+        "completed": len(ok),
+        "errors": len(errors),
+        "pending": runs - finished,
+        "complete": finished == runs,
+        "successes": successes,
+        "success_rate": successes / finished if finished else None,
+        "all_arrived_rate": (sum(bool(r.get("all_arrived")) for r in ok) / len(ok)) if ok else None,
+        "collisions": len(collided),
+        "collision_rate": len(collided) / len(ok) if ok else None,
+        "collision_rate_upper95": upper,
+        "collision_bound": {
+            "confidence": CONFIDENCE,
+            "method": "exact Clopper-Pearson, one-sided upper bound",
+            "statement": bound_statement(len(collided), len(ok)),
+        },
+        "collision_runs": [int(r["run"]) for r in collided][:20],
+        "worst_margin": worst[0] if worst else None,
+        "margin_quantiles": quantiles,
+        "margin": _stats(margin_values.tolist()),
+        "worst_run": (
+            {
+                "run": int(worst[1]["run"]),
+                "seed": worst[1]["seed"],
+                "margin": worst[0],
+                "worst_pair": worst[1].get("worst_pair"),
+                "disturbance": worst[1].get("disturbance"),
+                "reproduce": worst[1].get("reproduce"),
+            }
+            if worst
+            else None
+        ),
+        "J_team": _stats([r.get("J_team") for r in ok]),
+        "J_per_robot": _stats([r.get("J_per_robot") for r in ok]),
+        "arrival_time": _stats(team_arrival),
+        "arrival_time_per_robot": per_robot,
+        "learner": {
+            "reported": len(reported),
+            "converged": sum(reported),
+            "convergence_rate": sum(reported) / len(reported) if reported else None,
+        },
+        "error_runs": [{"run": int(r["run"]), "error": r.get("error")} for r in errors][:20],
+        "wall_time_s": wall_time_s,
+        "run_wall_time_s": {
+            "total": float(sum(run_times)),
+            "mean": float(np.mean(run_times)) if run_times else None,
+        },
+    }
+
+
+def _number(value: object, fmt: str = ".2f") -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def format_summary(summary: Mapping[str, object]) -> str:
+    """The report ``mtepp montecarlo`` prints."""
+    quantiles = summary["margin_quantiles"]
+    lines = [
+        f"runs {summary['finished']}/{summary['runs']} finished: {summary['completed']} "
+        f"completed, {summary['errors']} error(s)"
+        + ("" if summary["complete"] else f", {summary['pending']} pending"),
+        f"success rate {_number(summary['success_rate'], '.1%')} ({summary['successes']} runs: "
+        "every robot arrived, r_s never crossed; errors count as failures)",
+        summary["collision_bound"]["statement"] + " (exact one-sided Clopper-Pearson)",
+        f"worst margin {_number(summary['worst_margin'])} m (min separation - r_s); "
+        f"quantiles 1% {_number(quantiles['q01'])}, 5% {_number(quantiles['q05'])}, "
+        f"50% {_number(quantiles['q50'])} m",
+    ]
+    worst = summary.get("worst_run")
+    if worst:
+        lines.append(f"worst run {worst['run']}: {worst['reproduce']}")
+    for name in ("J_team", "J_per_robot", "arrival_time"):
+        stats = summary[name]
+        lines.append(
+            f"{name:<12} mean {_number(stats['mean'])}  std {_number(stats['std'])}  "
+            f"min {_number(stats['min'])}  median {_number(stats['median'])}  "
+            f"max {_number(stats['max'])}  (n {stats['n']})"
+        )
+    learner = summary["learner"]
+    if learner["reported"]:
+        lines.append(
+            f"learner converged in {learner['converged']}/{learner['reported']} runs "
+            f"({_number(learner['convergence_rate'], '.1%')})"
+        )
+    for error in summary["error_runs"][:5]:
+        lines.append(f"run {error['run']} failed: {error['error']}")
+    lines.append(
+        f"wall time {_number(summary['wall_time_s'], '.1f')} s "
+        f"(runs {_number(summary['run_wall_time_s']['total'], '.1f')} s of CPU time)"
+    )
+    return "\n".join(lines)
+
+
+def runs_needed(rate: float, confidence: float = CONFIDENCE) -> int:
+    """Collision-free runs needed for the upper bound to fall below ``rate``."""
+    return math.ceil(math.log(1 - confidence) / math.log(1 - rate)) if 0 < rate < 1 else 1
+
+
+# --- gates --------------------------------------------------------------------------------
+_REQUIRED = (
+    "runs",
+    "finished",
+    "completed",
+    "errors",
+    "success_rate",
+    "worst_margin",
+    "collisions",
+    "collision_rate_upper95",
+)
+
+
+@dataclass(frozen=True)
+class Gate:
+    """One gate's verdict: ``name``, the ``threshold`` and ``measured`` value as text."""
+
+    name: str
+    threshold: str
+    measured: str
+    passed: bool
+
+
+def load_summary(path: str | Path, *, flag: str = "summary") -> dict[str, object]:
+    """Read a ``summary.json``; raise :class:`SummaryError` naming what is wrong."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "summary.json"
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SummaryError(
+            f"{flag} {path}: no such file (give DIR/summary.json written by mtepp montecarlo)"
+        ) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SummaryError(f"{flag} {path}: cannot read it ({exc})") from None
+    except ValueError as exc:
+        raise SummaryError(
+            f"{flag} {path}: not JSON ({exc}); rerun the suite to rewrite it"
+        ) from None
+    missing = [key for key in _REQUIRED if not isinstance(data, dict) or key not in data]
+    if missing:
+        raise SummaryError(
+            f"{flag} {path}: not a mtepp montecarlo summary (missing {', '.join(missing)})"
+        )
+    return data
+
+
+def _fmt(value: object, fmt: str) -> str:
+    return "n/a" if value is None else format(value, fmt)
+
+
+def evaluate_gates(
+    summary: Mapping[str, object],
+    *,
+    min_margin: float | None = None,
+    max_collision_rate: float | None = None,
+    min_success_rate: float | None = None,
+    max_errors: int = 0,
+    allow_incomplete: bool = False,
+    baseline: Mapping[str, object] | None = None,
+    tolerance: float = 0.05,
+    margin_tolerance: float | None = None,
+) -> list[Gate]:
+    """The verdict of every requested gate (module table); a measurement that is missing
+    (no completed run) fails its gate."""
+    gates = [
+        Gate(
+            "errors",
+            f"<= {max_errors}",
+            str(summary["errors"]),
+            int(summary["errors"]) <= max_errors,
+        )
+    ]
+    if not allow_incomplete:
+        gates.append(
+            Gate(
+                "complete",
+                f"{summary['runs']} runs",
+                f"{summary['finished']} finished",
+                int(summary["finished"]) >= int(summary["runs"]),
+            )
+        )
+    margin, success = summary["worst_margin"], summary["success_rate"]
+    if min_margin is not None:
+        gates.append(
+            Gate(
+                "worst margin (m)",
+                f">= {min_margin:g}",
+                _fmt(margin, ".3f"),
+                margin is not None and margin >= min_margin,
+            )
+        )
+    if max_collision_rate is not None:
+        upper = summary["collision_rate_upper95"]
+        measured = f"{upper:.2%} ({summary['collisions']}/{summary['completed']} runs)"
+        gates.append(
+            Gate(
+                "collision rate, 95% upper bound",
+                f"<= {max_collision_rate:.2%}",
+                measured,
+                int(summary["completed"]) > 0 and upper <= max_collision_rate,
+            )
+        )
+    if min_success_rate is not None:
+        gates.append(
+            Gate(
+                "success rate",
+                f">= {min_success_rate:.1%}",
+                _fmt(success, ".1%"),
+                success is not None and success >= min_success_rate,
+            )
+        )
+    if baseline is not None:
+        old_margin, old_success = baseline["worst_margin"], baseline["success_rate"]
+        if old_margin is not None:
+            allowed = (
+                margin_tolerance if margin_tolerance is not None else tolerance * abs(old_margin)
+            )
+            floor = old_margin - allowed
+            gates.append(
+                Gate(
+                    "worst margin vs baseline (m)",
+                    f">= {floor:.3f} (baseline {old_margin:.3f})",
+                    _fmt(margin, ".3f"),
+                    margin is not None and margin >= floor,
+                )
+            )
+        if old_success is not None:
+            floor = old_success - tolerance
+            gates.append(
+                Gate(
+                    "success rate vs baseline",
+                    f">= {floor:.1%} (baseline {old_success:.1%})",
+                    _fmt(success, ".1%"),
+                    success is not None and success >= floor - 1e-12,
+                )
+            )
+    return gates
+
+
+def format_gates(gates: Sequence[Gate]) -> str:
+    """A table: gate, threshold, measured, verdict."""
+    rows = [("gate", "threshold", "measured", "verdict")]
+    rows += [(g.name, g.threshold, g.measured, "pass" if g.passed else "FAIL") for g in gates]
+    widths = [max(len(row[i]) for row in rows) for i in range(4)]
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows
+    )
+
+
+def _check_command(args: argparse.Namespace) -> int:
+    try:
+        summary = load_summary(args.summary)
+        baseline = load_summary(args.baseline, flag="--baseline") if args.baseline else None
+    except SummaryError as exc:
+        print(f"mtepp: error: {exc}", file=sys.stderr)
+        return 2
+    gates = evaluate_gates(
+        summary,
+        min_margin=args.min_margin,
+        max_collision_rate=args.max_collision_rate,
+        min_success_rate=args.min_success_rate,
+        max_errors=args.max_errors,
+        allow_incomplete=args.allow_incomplete,
+        baseline=baseline,
+        tolerance=args.tolerance,
+        margin_tolerance=args.margin_tolerance,
+    )
+    print(format_gates(gates))
+    bound = summary.get("collision_bound")
+    if isinstance(bound, dict) and bound.get("statement"):
+        print(bound["statement"])
+    failed = [g for g in gates if not g.passed]
+    if (
+        args.max_collision_rate is not None
+        and summary["collisions"] == 0
+        and any(g.name.startswith("collision") for g in failed)
+    ):
+        print(
+            f"(showing a rate below {args.max_collision_rate:.2%} at 95% needs at least "
+            f"{runs_needed(args.max_collision_rate)} collision-free runs)"
+        )
+    print("all gates hold" if not failed else f"{len(failed)} gate(s) failed")
+    return 1 if failed else 0
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a fraction like 0.01, got {text!r}") from None
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text}")
+    return value
+
+
+def _metres(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of metres, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``mtepp check`` to the CLI's subcommands."""
+    parser = subparsers.add_parser(
+        "check",
+        help="gate CI on a Monte Carlo summary",
+        description="Check a mtepp montecarlo summary.json against thresholds: exit 0 when "
+        "every gate holds, 1 when one fails, 2 when a file is missing or malformed.",
+    )
+    parser.add_argument("summary", metavar="SUMMARY", help="DIR/summary.json (or DIR)")
+    parser.add_argument(
+        "--min-margin",
+        type=_metres,
+        metavar="M",
+        help="worst margin min_separation - r_s at least M metres",
+    )
+    parser.add_argument(
+        "--max-collision-rate",
+        type=_fraction,
+        metavar="P",
+        help="95%% Clopper-Pearson upper bound on the collision rate at most P",
+    )
+    parser.add_argument("--min-success-rate", type=_fraction, metavar="P")
+    parser.add_argument(
+        "--max-errors",
+        type=_count,
+        default=0,
+        metavar="N",
+        help="runs that raised allowed (default 0)",
+    )
+    parser.add_argument(
+        "--allow-incomplete", action="store_true", help="do not fail a suite with pending runs"
+    )
+    parser.add_argument(
+        "--baseline",
+        metavar="OLD_SUMMARY",
+        help="flag regressions of the worst margin and success rate",
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=_fraction,
+        default=0.05,
+        metavar="T",
+        help="allowed drop vs baseline: success rate by T, worst margin by "
+        "T x |baseline margin| (default 0.05)",
+    )
+    parser.add_argument(
+        "--margin-tolerance",
+        type=_metres,
+        metavar="M",
+        help="allowed drop of the worst margin vs baseline, metres (overrides T)",
+    )
+    parser.set_defaults(handler=_check_command)

@@ -187,7 +187,7 @@ class TimeToGoBasis:
     """
 
     family: Family = "iso2"
-    tau_floor: float = 2.0
+    tau_floor: float = 1.0
     energy_weight: float = 0.8292
     rho: float = 1.0
     cross_coefficient: float = 16.0
@@ -301,6 +301,27 @@ class TimeToGoBasis:
         grad[:, :, :2] = m_xi / tt[:, None, None] + scale[:, :, None] * dtt_de[:, None, :]
         grad[:, :, 2:] = m_eta + scale[:, :, None] * dtt_dg[:, None, :]
         return tt[:, None] * m, grad
+
+    def local_form(self, weights: np.ndarray) -> np.ndarray:
+        """The quadratic part of ``sum_k w_k m_k`` in ``(xi_x, xi_y, eta_x, eta_y)``, ``(4, 4)``.
+
+        Near the goal ``tau~ ~ tau_0`` and ``V ~ const + tau_0 v^T M v`` with
+        ``v = (e / tau_0^2, g / tau_0)``: a positive definite ``M`` makes the learned value a
+        local Lyapunov function about the goal (the premise of Theorem 1's argument).
+        """
+        w = np.asarray(weights, dtype=float)
+        if w.shape != (self.n_features,):
+            raise BasisError(f"weights must have shape ({self.n_features},); got {w.shape}")
+        form = np.zeros((4, 4))
+        for k, feature in enumerate(self._features):
+            for coef, p in feature:
+                if sum(p) != 2:
+                    continue
+                idx = [d for d in range(4) for _ in range(p[d])]
+                i, j = idx
+                form[i, j] += 0.5 * coef * w[k]
+                form[j, i] += 0.5 * coef * w[k]
+        return form
 
     def nominal_weights(self) -> np.ndarray:
         """Weights of ``rho tau + c_E (12|e|^2/tau^3 + 12 e.g/tau^2 + 4|g|^2/tau)``.

@@ -91,6 +91,13 @@ class IRLConfig:
         ``settle_change``.
     max_residual : float
         Online acceptance: relative residual of eq. 19 above which a fit is rejected.
+    stability_horizon : float
+        Online acceptance: when the robot's time to go ``tau`` is below this many seconds, also
+        require the improved policy (eq. 20) to stabilise the goal of the ground-frame double
+        integrator to first order (:meth:`_RobotLearner.locally_stable`; uses only ``B_s``,
+        ``R`` and the weights). Fits on a few seconds of data can be consistent with the data
+        and still drive the robot away; far from the goal the near-goal law does not act yet
+        and later fits (with near-goal data) decide it. ``0`` disables the check.
     ridge, tolerance, max_iterations
         Policy iteration (:class:`mtepp.learner.PolicyIterationConfig`); the paper's 1e-3.
     wind_time_constant : float
@@ -107,7 +114,7 @@ class IRLConfig:
 
     mode: Mode = "online"
     family: Family = "iso2"
-    tau_floor: float = 2.0
+    tau_floor: float = 1.0
     cross_coefficient: float = 16.0
     control_period: float = 0.05
     interval_steps: int = 3
@@ -118,6 +125,7 @@ class IRLConfig:
     settle_fits: int = 3
     settle_change: float = 1e-2
     max_residual: float = 0.25
+    stability_horizon: float = 10.0
     ridge: float = 1e-6
     tolerance: float = 1e-3
     max_iterations: int = 30
@@ -138,7 +146,8 @@ class IRLConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise IRLConfigError(f"{name} must be a positive number; got {value}")
-        for name in ("probing_amplitude", "warmup", "ridge", "wind_time_constant"):
+        for name in ("probing_amplitude", "warmup", "ridge", "wind_time_constant",
+                     "stability_horizon"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise IRLConfigError(f"{name} must be >= 0; got {value}")
@@ -194,6 +203,7 @@ class _RobotLearner:
             ridge=config.ridge, tolerance=config.tolerance, max_iterations=config.max_iterations
         )
         self.weights: np.ndarray | None = None
+        self.time_to_go_now = np.inf
         self.states: list[np.ndarray] = []
         self.inputs: list[np.ndarray] = []
         self.costs: list[float] = []
@@ -215,6 +225,23 @@ class _RobotLearner:
         _, grad = self.basis.evaluate(z)
         b_grad = np.einsum("nkd,du,k->nu", grad, self.input_matrix, weights)
         return -0.5 * b_grad / self.weight
+
+    def locally_stable(self, weights: np.ndarray) -> bool:
+        """Does eq. 20 with ``weights`` stabilise the goal of ``de/dt = g, dg/dt = B_s U``?
+
+        Near the goal ``V ~ const + tau_0 v^T M v`` (``v = (e/tau_0^2, g/tau_0)``,
+        :meth:`~mtepp.basis.TimeToGoBasis.local_form`), so to first order
+        ``U = -R^-1 B_s (M_ge e / tau_0^2 + M_gg g / tau_0)``; the test is that the linear
+        closed loop has all eigenvalues in the open left half plane.
+        """
+        form = self.basis.local_form(weights)
+        tau0 = self.basis.tau_floor
+        b_s = np.diag(self.input_matrix[2:])
+        acceleration = (b_s**2 / self.weight)[:, None]  # dg/dt = -B_s R^-1 B_s (...)
+        kp = acceleration * form[2:, :2] / tau0**2
+        kd = acceleration * form[2:, 2:] / tau0
+        closed = np.block([[np.zeros((2, 2)), np.eye(2)], [-kp, -kd]])
+        return bool(np.max(np.linalg.eigvals(closed).real) < 0)
 
     # -- data ------------------------------------------------------------------------
     def add_interval(self, states: np.ndarray, inputs: np.ndarray, state_cost: float) -> None:
@@ -341,6 +368,9 @@ class IRLController:
             wind = np.zeros_like(wind)
         z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
         if self.learning:
+            for i, robot in enumerate(self.robots):
+                robot.time_to_go_now = float(robot.basis.time_to_go(z[i:i + 1, :2],
+                                                                     z[i:i + 1, 2:])[0][0])
             self._record(observation, z)
             if (cfg.mode == "online" and observation.time >= cfg.warmup
                     and observation.time - self._last_fit >= cfg.refit_every - 1e-9
@@ -430,7 +460,9 @@ class IRLController:
             res = robot.fit()
             self.fits += 1
             self.iterations += res.iterations
-            ok = bool(np.all(np.isfinite(res.weights)) and res.residual <= self.config.max_residual)
+            near = robot.time_to_go_now < self.config.stability_horizon
+            ok = bool(np.all(np.isfinite(res.weights)) and res.residual <= self.config.max_residual
+                      and (not near or robot.locally_stable(res.weights)))
             ok_all &= ok
             new.append(res.weights)
             if robot.weights is not None:

@@ -30,7 +30,12 @@ __all__ = ["main"]
 
 USAGE_ERROR = 2
 
-COMMAND_MODULES: tuple[str, ...] = ("harness.reference_command", "harness.replay")
+COMMAND_MODULES: tuple[str, ...] = (
+    "harness.reference_command",
+    "harness.replay",
+    "harness.montecarlo",
+    "harness.gates",
+)
 """Modules that add a subcommand: each has ``register(subparsers) -> None``."""
 
 

@@ -160,8 +160,10 @@ class TeamProblem:
             kappa=self.repulsor_kappa,
         )
 
-    @property
+    @cached_property
     def pairs(self) -> np.ndarray:
         """Index pairs ``(i, j)``, ``i < j``, in the order of ``D`` (eq. 11), ``(n_pairs, 2)``."""
         i, j = np.triu_indices(self.n_robots, k=1)
-        return np.stack([i, j], axis=1)
+        pairs = np.stack([i, j], axis=1)
+        pairs.setflags(write=False)
+        return pairs

@@ -1,0 +1,169 @@
+"""The team learner (issue 4): pair-term geometry and gradients, shares, the safety filter,
+a head-on pass with the wind unknown, and the paper's scenario in the MuJoCo harness."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mtepp.irl import run_exact_episode
+from mtepp.problem import TeamProblem
+from mtepp.team import (
+    PairTerm,
+    PairTermError,
+    SafetyFilter,
+    TeamConfig,
+    TeamIRLController,
+    conflict_geometry,
+    pair_values,
+    responsibility,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _random_pairs(seed: int, n: int = 5):
+    rng = np.random.default_rng(seed)
+    positions = rng.uniform(-40, 40, (n, 2))
+    velocities = rng.normal(0, 4, (n, 2))
+    goals = rng.uniform(-100, 100, (n, 2))
+    pairs = np.array(np.triu_indices(n, 1)).T
+    return positions, velocities, goals, pairs
+
+
+def test_closest_approach_matches_brute_force():
+    p = np.array([[100.0, 5.0], [-30.0, 40.0], [10.0, 0.0]])
+    q = np.array([[-10.0, 0.0], [3.0, -4.0], [2.0, 1.0]])  # closing, closing, opening
+    t_star, d2, q_perp, *_ = conflict_geometry(p, q, speed_floor=1e-9)
+    t = np.linspace(0, 100, 200001)
+    for k in range(3):
+        dist = np.linalg.norm(p[k][None] + q[k][None] * t[:, None], axis=1)
+        assert np.sqrt(d2[k]) == pytest.approx(dist.min(), abs=1e-3)
+    assert t_star[0] == pytest.approx(10.0)
+    assert t_star[2] < 0 and np.sqrt(d2[2]) == pytest.approx(np.hypot(10, 0))
+    # q_perp > 0: robot i keeps j on its left (both keep right)
+    assert q_perp[0] > 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pair_gradient_matches_finite_differences(seed):
+    positions, velocities, goals, pairs = _random_pairs(seed)
+    term = PairTerm(range=120.0, range_fade=40.0)
+    outer = np.full(len(pairs), 48.0)
+    values, dv = pair_values(positions, velocities, goals, pairs, outer, term)
+    assert np.any(values > 0)
+    h = 1e-6
+    for robot, sign in ((0, 1.0), (1, -1.0)):  # dV/dg_j = -dV/dg_i: the term reads q = g_i - g_j
+        for axis in range(2):
+            numeric = np.zeros(len(pairs))
+            for k in range(len(pairs)):
+                one = pairs[k:k + 1]
+                up, down = velocities.copy(), velocities.copy()
+                up[one[0, robot], axis] += h
+                down[one[0, robot], axis] -= h
+                numeric[k] = (pair_values(positions, up, goals, one, outer[k:k + 1], term)[0][0]
+                              - pair_values(positions, down, goals, one, outer[k:k + 1],
+                                            term)[0][0]) / (2 * h)
+            np.testing.assert_allclose(sign * dv[:, axis], numeric, rtol=1e-5, atol=1e-7)
+
+
+def test_keep_right_breaks_head_on_symmetry():
+    positions = np.array([[-100.0, 0.0], [100.0, 0.0]])
+    velocities = np.array([[8.0, 0.0], [-8.0, 0.0]])
+    goals = np.array([[150.0, 0.0], [-150.0, 0.0]])
+    pairs = np.array([[0, 1]])
+    _, dv = pair_values(positions, velocities, goals, pairs, np.array([48.0]), PairTerm())
+    # eq. 15 descends V: robot 1 (moving +x) is pushed to -y (its right), robot 2 to +y
+    assert -dv[0, 1] < 0 and dv[0, 1] > 0
+    _, flat = pair_values(positions, velocities, goals, pairs, np.array([48.0]),
+                          PairTerm(bias=0.0))
+    assert abs(flat[0, 1]) < 1e-9  # symmetric barrier: no side preferred exactly head-on
+
+
+def test_pair_term_vanishes_at_goals_and_out_of_range():
+    goals = np.array([[0.0, 0.0], [40.0, 0.0]])
+    pairs = np.array([[0, 1]])
+    still = np.zeros((2, 2))
+    values, dv = pair_values(goals, still, goals, pairs, np.array([48.0]), PairTerm())
+    assert values[0] == 0 and np.all(dv == 0)
+    far = np.array([[0.0, 0.0], [400.0, 0.0]])
+    values, _ = pair_values(far, np.array([[5.0, 0], [-5.0, 0]]), goals + 500, pairs,
+                            np.array([48.0]), PairTerm())
+    assert values[0] == 0
+
+
+def test_responsibility_shares():
+    errors = np.array([[0.0, 0.0], [200.0, 0.0], [150.0, 10.0]])
+    pairs = np.array([[0, 1], [1, 2]])
+    si, sj = responsibility(errors, pairs, 20.0)
+    assert si[0] == pytest.approx(0.0, abs=1e-5) and sj[0] == pytest.approx(2.0, abs=1e-5)
+    assert si[1] == pytest.approx(1.0) and sj[1] == pytest.approx(1.0)
+    ones = responsibility(errors, pairs, 0.0)
+    assert np.all(ones[0] == 1) and np.all(ones[1] == 1)
+
+
+@pytest.mark.parametrize("field, value", [("price", -1.0), ("bias", 1.0), ("range", 0.0),
+                                          ("margin", np.nan)])
+def test_pair_term_validation(field, value):
+    with pytest.raises(PairTermError, match=field):
+        PairTerm(**{field: value})
+
+
+def test_team_config_validation():
+    with pytest.raises(PairTermError, match="time_accounting"):
+        TeamConfig(time_accounting="sum")  # type: ignore[arg-type]
+    with pytest.raises(PairTermError, match="gain"):
+        SafetyFilter(gain=0.0)
+
+
+def test_safety_filter_stays_in_bounds_and_opens_the_gap():
+    problem = TeamProblem(starts=[[0, 0], [31, 0]], goals=[[100, 0], [-100, 0]])
+    u = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    ground = np.array([[3.0, 0.0], [-3.0, 0.0]])
+    out, changed = SafetyFilter().apply(u, problem.starts, ground, problem, 0.05)
+    assert changed
+    assert np.all(np.abs(out) <= problem.input_bound)
+    assert out[0, 0] < u[0, 0] and out[1, 0] > u[1, 0]  # both brake along the line of centres
+
+
+HEAD_ON = TeamProblem(starts=[[-150, 0], [150, 0]], goals=[[150, 0], [-150, 0]])
+
+
+def test_head_on_pass_keeps_safety_distance_with_wind_unknown():
+    controller = TeamIRLController()
+    out = run_exact_episode(HEAD_ON, controller, (0.0, 1.5), rng=0, duration=80.0)
+    pos = out["rollout"].positions
+    separation = np.linalg.norm(pos[:, 0] - pos[:, 1], axis=1)
+    assert separation.min() >= HEAD_ON.safety_distance
+    assert np.all(np.isfinite(out["arrival_times"]))
+    assert out["max_abs_u"] <= 1.0
+    summary = out["learner"]
+    assert summary["time_cost"] == "per-robot"
+    assert summary["pair_term"]["active_periods"] > 0
+    assert summary["safety_filter"] is None
+
+
+def test_without_pair_term_the_head_on_pair_collides():
+    """The ablation floor: identical per-robot policies meet head-on."""
+    controller = TeamIRLController(team=TeamConfig(pair=PairTerm(price=0.0)))
+    out = run_exact_episode(HEAD_ON, controller, (0.0, 1.5), rng=0, duration=60.0)
+    pos = out["rollout"].positions
+    assert np.linalg.norm(pos[:, 0] - pos[:, 1], axis=1).min() < HEAD_ON.safety_distance
+
+
+@pytest.mark.slow
+def test_paper_scenario_arrives_without_violation_in_the_harness():
+    from harness.runner import RunSettings, run_episode
+    from harness.scenario import load_scenario
+
+    scenario = load_scenario(ROOT / "models" / "paper_three_robots.xml")
+    result = run_episode(scenario, TeamIRLController(), disturbance="constant:2,2",
+                         settings=RunSettings(duration=80.0), rng=0)
+    d = result.to_dict()
+    assert d["all_arrived"], d["arrival_times"]
+    assert d["violations"] == 0 and d["min_separation"] >= 30.0
+    assert d["max_abs_u"] <= 1.0
+    assert d["J_per_robot"] < 190.5 and d["J_team"] < 190.5
+    assert d["learner"]["time_cost"] == "per-robot"

@@ -112,3 +112,13 @@ def test_invalid_settings_raise_basis_error(kwargs: dict) -> None:
 def test_wrong_state_shape_names_the_shape() -> None:
     with pytest.raises(BasisError, match=r"\(N, 4\)"):
         TimeToGoBasis().evaluate(np.zeros((3, 2)))
+
+
+def test_local_form_of_the_nominal_value() -> None:
+    basis = TimeToGoBasis()
+    w = basis.nominal_weights()
+    form = basis.local_form(w)
+    c = basis.energy_weight
+    expected = np.block([[12 * c * np.eye(2), 6 * c * np.eye(2)],
+                         [6 * c * np.eye(2), 4 * c * np.eye(2)]])
+    np.testing.assert_allclose(form, expected)

@@ -185,3 +185,21 @@ def test_cli_episodes_option_selects_the_mode() -> None:
     assert IRLController(episodes=None).config.mode == "online"
     episodic = IRLController(episodes=3).config
     assert episodic.mode == "episodic" and episodic.episodes == 3
+
+
+def test_local_stability_check_of_the_goal() -> None:
+    controller = IRLController()
+    controller.reset(ROBOT_1, rng=0)
+    robot = controller.robots[0]
+    nominal = robot.basis.nominal_weights()
+    assert robot.locally_stable(nominal)
+    flipped = nominal.copy()
+    flipped[2] = -flipped[2]  # negative position gain about the goal
+    assert not robot.locally_stable(flipped)
+
+
+def test_short_trip_with_a_tail_wind_arrives() -> None:
+    """Regression: 1 s of data once gave a policy that drove the robot away (issue 3 notes)."""
+    problem = TeamProblem(starts=[[10.0, 5.0]], goals=[[0.0, 0.0]])
+    out = run_exact_episode(problem, IRLController(), (-3.0, 0.0), rng=0, duration=40.0)
+    assert np.isfinite(out["arrival_times"][0])

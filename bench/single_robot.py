@@ -120,6 +120,7 @@ class _Frozen(IRLController):
 
 
 def one_run(job: dict) -> dict:
+    cpu_started = time.process_time()
     cfg = IRLConfig(**job["config"])
     start, goal, wind = job["start"], job["goal"], job["wind"]
     controller = (_Frozen if job["variant"] == "nominal" else IRLController)(cfg)
@@ -147,6 +148,7 @@ def one_run(job: dict) -> dict:
             "arrival": arrival, "J": j, "J_star": job["J_star"], "T_star": job["T_star"],
             "ratio": j / job["J_star"] if np.isfinite(j) else np.inf,
             "max_abs_u": float(max_u), "wall_time_s": float(wall),
+            "cpu_time_s": time.process_time() - cpu_started,
             "converged": bool(summary["converged"]), "reason": summary["reason"],
             "iterations": summary["iterations"]}
 
@@ -226,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"world={args.world} variant={args.variant} overrides={overrides or 'none'}")
     header = (f"{'mode':8s} {'case':6s} {'runs':>4s} {'arrived':>7s} {'med J/J*':>8s} "
               f"{'worst':>7s} {'med T':>6s} {'max|u|':>6s} {'conv':>5s} {'med wall':>8s} "
-              f"{'max wall':>8s}")
+              f"{'max wall':>8s} {'med cpu':>7s}")
     print(header)
     print("-" * len(header))
     for mode in modes:
@@ -240,8 +242,11 @@ def main(argv: list[str] | None = None) -> int:
                   f"{np.nanmedian([r['arrival'] for r in sel]):6.1f} "
                   f"{max(r['max_abs_u'] for r in sel):6.3f} "
                   f"{sum(r['converged'] for r in sel):5d} {np.median(walls):7.2f}s "
-                  f"{np.max(walls):7.2f}s")
-    print(f"(J* closed form per wind; total bench wall {time.perf_counter() - started:.1f} s)")
+                  f"{np.max(walls):7.2f}s "
+                  f"{np.median([r['cpu_time_s'] for r in sel]):6.2f}s")
+    print(f"(J* closed form per wind; wall = learning + the {args.duration:g} s run as the "
+          f"harness measures it, cpu = process time of the same run incl. scenario loading; "
+          f"total bench wall {time.perf_counter() - started:.1f} s)")
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1, default=float))
     return 0

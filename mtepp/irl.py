@@ -87,8 +87,15 @@ class IRLConfig:
     warmup, refit_every : float
         Seconds before the first fit and between fits (online).
     settle_fits, settle_change
-        Online convergence: that many accepted fits in a row with relative weight change below
-        ``settle_change``.
+        Online convergence: that many accepted fits in a row whose policy iteration converged
+        (weight change below ``tolerance``) and whose policy differs from the deployed one by a
+        relative ``settle_change`` on every stored state (:meth:`_RobotLearner.policy_change`;
+        the weights themselves are poorly identified along one trajectory).
+    stop_when_settled : bool
+        Online: stop learning and probing once converged. Off by default: on the first
+        seconds of data the policy can look settled long before the data cover the trip, so
+        the learner keeps learning until it is home (sensed: within 1 m and below 0.1 m/s over
+        ground for 2 s) and ``converged`` reports the state of the last fits.
     max_residual : float
         Online acceptance: relative residual of eq. 19 above which a fit is rejected.
     stability_horizon : float
@@ -124,6 +131,7 @@ class IRLConfig:
     refit_every: float = 1.0
     settle_fits: int = 3
     settle_change: float = 1e-2
+    stop_when_settled: bool = False
     max_residual: float = 0.25
     stability_horizon: float = 10.0
     ridge: float = 1e-6
@@ -225,6 +233,17 @@ class _RobotLearner:
         _, grad = self.basis.evaluate(z)
         b_grad = np.einsum("nkd,du,k->nu", grad, self.input_matrix, weights)
         return -0.5 * b_grad / self.weight
+
+    def policy_change(self, old: np.ndarray, new: np.ndarray) -> float:
+        """Relative change of the argument of ``phi`` in eq. 20 over the stored states.
+
+        ``max |xi_new - xi_old| / max(max |xi_old|, U_M)``, with ``xi = 1/2 R^-1 B^T dV/dX``;
+        measured before the saturation, which would hide changes where ``|U| = U_M``.
+        """
+        z = np.array(self.states)[:, 0]
+        xi_old, xi_new = self.argument(z, old), self.argument(z, new)
+        scale = max(float(np.max(np.abs(xi_old))), float(np.max(self.bound)))
+        return float(np.max(np.abs(xi_new - xi_old)) / scale)
 
     def locally_stable(self, weights: np.ndarray) -> bool:
         """Does eq. 20 with ``weights`` stabilise the goal of ``de/dt = g, dg/dt = B_s U``?
@@ -336,6 +355,7 @@ class IRLController:
         self.reason = "not started"
         self.fits = self.accepted = self.rejected = self.iterations = 0
         self.weight_change = float("nan")
+        self.policy_change = float("nan")
         self.converged_at: float | None = None
         self.learning_wall = 0.0
         self._settle = 0
@@ -358,6 +378,7 @@ class IRLController:
         self.estimator = WindEstimator(time_constant=self.config.wind_time_constant)
         self._open: list[list] | None = None  # per robot: [states, inputs, cost0]
         self._prev_obs: Observation | None = None
+        self._home_since: float | None = None
         self._probing = self.learning
 
     def act(self, observation: Observation) -> np.ndarray:
@@ -367,6 +388,16 @@ class IRLController:
         if not cfg.ground_frame:
             wind = np.zeros_like(wind)
         z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
+        if self.learning and cfg.mode == "online":
+            home = ((np.linalg.norm(z[:, :2], axis=1) < 1.0)
+                    & (np.linalg.norm(z[:, 2:], axis=1) < 0.1))
+            self._home_since = (self._home_since if self._home_since is not None else
+                                observation.time) if np.all(home) else None
+            if self._home_since is not None and observation.time - self._home_since >= 2.0:
+                # at rest at the goal the data carry no information: stop learning and probing
+                self.learning = self._probing = False
+                self.reason = (f"home (sensed) since t={self._home_since:.2f} s, learning "
+                               f"stopped; last fit: {self.reason}")
         if self.learning:
             for i, robot in enumerate(self.robots):
                 robot.time_to_go_now = float(robot.basis.time_to_go(z[i:i + 1, :2],
@@ -395,6 +426,7 @@ class IRLController:
             "accepted": int(self.accepted),
             "rejected": int(self.rejected),
             "weight_change": float(self.weight_change),
+            "policy_change": float(self.policy_change),
             "basis": f"time-to-go {self.config.family}, tau_floor {self.config.tau_floor:g} s",
             "basis_size": int(sum(r.basis.n_features for r in robots)),
             "residual": (float(robots[0].last.residual) if robots and robots[0].last else None),
@@ -454,12 +486,15 @@ class IRLController:
         started = wallclock.perf_counter()
         self._last_fit = t
         changes = []
+        policy_changes = []
         ok_all = True
+        converged_all = True
         new = []
         for robot in self.robots:
             res = robot.fit()
             self.fits += 1
             self.iterations += res.iterations
+            converged_all &= res.converged
             near = robot.time_to_go_now < self.config.stability_horizon
             ok = bool(np.all(np.isfinite(res.weights)) and res.residual <= self.config.max_residual
                       and (not near or robot.locally_stable(res.weights)))
@@ -468,25 +503,36 @@ class IRLController:
             if robot.weights is not None:
                 changes.append(np.linalg.norm(res.weights - robot.weights)
                                / max(np.linalg.norm(robot.weights), 1e-300))
+                policy_changes.append(robot.policy_change(robot.weights, res.weights))
             else:
                 changes.append(np.inf)
+                policy_changes.append(np.inf)
         if ok_all:
             for robot, w in zip(self.robots, new):
                 robot.weights = w
             self.accepted += 1
             self.weight_change = float(max(changes))
-            self._settle = self._settle + 1 if self.weight_change < self.config.settle_change else 0
+            self.policy_change = float(max(policy_changes))
+            settled = converged_all and self.policy_change < self.config.settle_change
+            self._settle = self._settle + 1 if settled else 0
             self.reason = f"accepted fit at t={t:.2f} s"
-            if self._settle >= self.config.settle_fits:
-                self.converged = True
-                self.converged_at = float(t)
-                self.learning = False
-                self._probing = False
-                self.reason = (f"converged at t={t:.2f} s: {self._settle} accepted fits with "
-                               f"weight change < {self.config.settle_change:g}")
+            self.converged = self._settle >= self.config.settle_fits
+            if self.converged:
+                if self.converged_at is None:
+                    self.converged_at = float(t)
+                self.reason = (f"converged at t={t:.2f} s: {self._settle} accepted fits in a row "
+                               f"with policy iteration converged and a relative policy change "
+                               f"below {self.config.settle_change:g}")
+                if self.config.stop_when_settled:
+                    self.learning = self._probing = False
+                    self.reason += "; learning stopped"
+            else:
+                self.converged_at = None
         else:
             self.rejected += 1
             self._settle = 0
+            self.converged = False
+            self.converged_at = None
             worst = max(r.last.residual for r in self.robots if r.last)
             self.reason = f"fit rejected at t={t:.2f} s (residual {worst:.3f})"
         self.learning_wall += wallclock.perf_counter() - started

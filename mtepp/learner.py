@@ -164,12 +164,17 @@ class PolicyIterationConfig:
     max_iterations : int
     damping : float
         ``w <- (1 - damping) w + damping w_new``; 1 is plain policy iteration.
+    adaptive_damping : bool
+        Halve the damping (down to 1/8) whenever the weight change fails to shrink by 10%
+        (from the third iteration on): approximate policy iteration can cycle between two
+        weight vectors, and the damped map converges to a point between them.
     """
 
     ridge: float = 1e-6
     tolerance: float = 1e-3
     max_iterations: int = 30
     damping: float = 1.0
+    adaptive_damping: bool = True
 
     def __post_init__(self) -> None:
         if not self.ridge >= 0:
@@ -336,6 +341,7 @@ def policy_iteration(
         )
     history: list[tuple[float, float]] = []
     change, residual = np.inf, np.inf
+    damping = config.damping
     for it in range(1, config.max_iterations + 1):
         a, b = _rows(prep, data, policy_map, w, initial_policy)
         with np.errstate(all="ignore"):
@@ -345,7 +351,10 @@ def policy_iteration(
             return PolicyIterationResult(fallback, False, it, change, residual,
                                          "policy evaluation gave non-finite weights", history)
         if w is not None:
-            w_new = (1 - config.damping) * w + config.damping * w_new
+            if (config.adaptive_damping and len(history) >= 2
+                    and history[-1][0] > 0.9 * history[-2][0]):
+                damping = max(damping / 2, 0.125)
+            w_new = (1 - damping) * w + damping * w_new
             change = float(np.linalg.norm(w_new - w) / max(np.linalg.norm(w), 1e-300))
         history.append((change, residual))
         w = w_new

@@ -128,7 +128,8 @@ def test_online_single_robot_arrives_near_optimal_within_bounds() -> None:
     assert out["J"][0] <= 1.10 * J_STAR_ROBOT_1
     assert out["max_abs_u"] <= 1.0
     summary = out["learner"]
-    assert summary["mode"] == "online" and summary["converged"]
+    assert summary["mode"] == "online" and summary["accepted"] > 10
+    assert "home (sensed)" in summary["reason"]  # learning ran until the robot was home
     assert summary["basis_size"] == 4
 
 
@@ -203,3 +204,12 @@ def test_short_trip_with_a_tail_wind_arrives() -> None:
     problem = TeamProblem(starts=[[10.0, 5.0]], goals=[[0.0, 0.0]])
     out = run_exact_episode(problem, IRLController(), (-3.0, 0.0), rng=0, duration=40.0)
     assert np.isfinite(out["arrival_times"][0])
+
+
+def test_policy_iteration_damps_a_two_cycle() -> None:
+    """Adaptive damping turns an oscillating approximate PI into a converging one."""
+    data = _lq_data(0.01, n_traj=4, length=10)
+    basis = QuadraticBasis(2)
+    damped = policy_iteration(basis, B, LinearPolicyMap(R), data,
+                              initial_policy=lambda x: -x @ K0.T)
+    assert damped.converged, damped.reason

@@ -43,7 +43,24 @@ def _irl(options: ControllerOptions) -> Controller:
     return IRLController(episodes=options.episodes)
 
 
-CONTROLLERS: dict[str, Callable[[ControllerOptions], Controller]] = {"pd": _pd, "irl": _irl}
+def _orca(options: ControllerOptions) -> Controller:
+    from harness.baselines.orca import ORCAController  # needs the optional extra "peers"
+
+    return ORCAController()
+
+
+def _cbf(options: ControllerOptions) -> Controller:
+    from harness.baselines.cbf import CBFController  # needs the optional extra "peers"
+
+    return CBFController()
+
+
+CONTROLLERS: dict[str, Callable[[ControllerOptions], Controller]] = {
+    "pd": _pd,
+    "irl": _irl,
+    "orca": _orca,
+    "cbf": _cbf,
+}
 
 
 def make_controller(name: str, options: ControllerOptions | None = None) -> Controller:

@@ -13,13 +13,16 @@ IRL, no pair term    the per-robot learner alone (robots ignore each other): the
 PD+APF               the baseline of :mod:`mtepp.pd`
 ORCA / CBF           the peers of :mod:`harness.baselines`, when their packages are installed
 paper (printed)      J = 190.5, V = 196.4, T = 40 s, 315 s on a laptop (section V)
-optimum              the offline optimum with the wind known: ``--reference`` solves it with
-                     :func:`mtepp.reference.solve_reference`, else DESIGN.md's numbers
+optimum              the offline optimum with the wind known, solved by
+                     :func:`mtepp.reference.solve_reference` (CasADi; ``--no-reference`` or a
+                     missing CasADi shows DESIGN.md's numbers instead)
 ==================== ==========================================================================
 
 Columns: arrived, T_i (s), J_team = rho max T_i + int U'PU (and / J*_team = 70.47), J_per_robot =
 sum_i int_0^T_i (rho + U_i'PU_i) (and / J*_per_robot = 153.30), V (eq. 4 in the paper's form),
-|J - V| / J for the per-robot J, min separation (m), violations, max |u|, wall and CPU seconds
+|J_team - V| / J_team (V is eq. 4 as printed, whose single tanh over the stacked
+errors approximates the team accounting; the paper's row compares its printed J and V), min
+separation (m), violations, max |u|, wall and CPU seconds
 (learning plus the 80 s run; the CPU column is the honest one on a loaded machine).
 
 A second table runs the *same* learner, untouched, on the other team scenarios of ``models/``
@@ -31,7 +34,7 @@ Examples
 python bench/paper_scenario.py                          # the table (MuJoCo harness)
 python bench/paper_scenario.py --world exact            # the closed-form numpy world (fast)
 python bench/paper_scenario.py --rows irl-online --pair '{"price": 0}'    # an ablation row
-python bench/paper_scenario.py --reference              # also solve the offline optimum
+python bench/paper_scenario.py --no-reference           # DESIGN.md's optimum, no CasADi
 """
 
 from __future__ import annotations
@@ -182,17 +185,20 @@ def _row(label, arrival, j_team, j_pr, v, min_sep, violations, max_u, wall, cpu,
                max_u, wall, cpu, note)
 
 
-def _print(rows: list[Row], title: str, markdown: bool) -> None:
+def _print(rows: list[Row], title: str, markdown: bool, *, ratios: bool = True) -> None:
     head = ["controller", "arrived", "T_i (s)", "J_team", "/70.47", "J_per_robot", "/153.30",
-            "V", "|J-V|/J", "min sep", "viol", "max|u|", "wall s", "cpu s", "notes"]
+            "V", "|J_team-V|/J_team", "min sep", "viol", "max|u|", "wall s", "cpu s", "notes"]
     body = []
     for r in rows:
-        gap = (abs(r.j_per_robot - r.v) / r.j_per_robot
-               if r.j_per_robot and r.v is not None else None)
+        # V (eq. 4 as printed: one team tanh) approximates the team accounting of eq. 3; the
+        # paper's printed row compares its J and V as printed
+        j_ref = r.j_team if r.j_team else r.j_per_robot
+        gap = abs(j_ref - r.v) / j_ref if j_ref and r.v is not None else None
         body.append([r.label, r.arrived, r.times, _fmt(r.j_team),
-                     _fmt(r.j_team / J_STAR["team"] if r.j_team else None, ".3f"),
+                     _fmt(r.j_team / J_STAR["team"] if r.j_team and ratios else None, ".3f"),
                      _fmt(r.j_per_robot),
-                     _fmt(r.j_per_robot / J_STAR["per-robot"] if r.j_per_robot else None, ".3f"),
+                     _fmt(r.j_per_robot / J_STAR["per-robot"] if r.j_per_robot and ratios
+                          else None, ".3f"),
                      _fmt(r.v), _fmt(gap, ".3f"), _fmt(r.min_sep), _fmt(r.violations, "d"),
                      _fmt(r.max_u, ".3f"), _fmt(r.wall, ".1f"), _fmt(r.cpu, ".1f"), r.note])
     print(f"\n{title}")
@@ -209,9 +215,18 @@ def _print(rows: list[Row], title: str, markdown: bool) -> None:
 
 
 def _reference_rows(solve: bool) -> list[Row]:
+    if solve:
+        try:
+            from mtepp.reference import _import_casadi  # noqa: PLC0415
+
+            _import_casadi()
+        except Exception as error:  # noqa: BLE001 - CasADi is the optional extra 'reference'
+            print(f"(offline optimum not solved: {error}; DESIGN.md numbers shown)",
+                  file=sys.stderr)
+            solve = False
     if not solve:
         return [Row("optimum, per-robot (DESIGN.md)", "3/3", "39.7/41.8/29.7", None, 153.30,
-                    note="offline, wind known; --reference to solve"),
+                    note="offline, wind known (DESIGN.md)"),
                 Row("optimum, team (DESIGN.md)", "3/3", "50.7 (team T)", 70.47, None,
                     note="offline, wind known")]
     from mtepp.reference import solve_reference  # noqa: PLC0415
@@ -222,13 +237,16 @@ def _reference_rows(solve: bool) -> list[Row]:
         started = time.perf_counter()
         res = solve_reference(problem, wind=(2.0, 2.0), accounting=accounting)
         wall = time.perf_counter() - started
-        arrival = getattr(res, "arrival_times", None)
-        times = "-" if arrival is None else "/".join(f"{t:.1f}" for t in np.ravel(arrival))
+        if res.arrival_times is not None:
+            times = "/".join(f"{t:.1f}" for t in np.ravel(res.arrival_times))
+        else:
+            times = f"{res.T:.1f} (team T)"
         rows.append(Row(f"optimum, {accounting} (solved)", "3/3", times,
-                        res.cost if accounting == "team" else None,
-                        res.cost if accounting == "per-robot" else None,
-                        min_sep=getattr(res, "min_separation", None), wall=wall,
-                        note="offline, wind known"))
+                        res.J if accounting == "team" else None,
+                        res.J if accounting == "per-robot" else None,
+                        min_sep=res.min_separation, max_u=res.max_abs_u, wall=wall,
+                        note=f"offline, wind known, {res.starts} starts, "
+                             f"{'converged' if res.converged else res.message}"))
     return rows
 
 
@@ -246,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", default=str(PAPER), help="scenario file (default: paper)")
     parser.add_argument("--wind", default=None,
                         help=f"disturbance spec (default: {WIND} on the paper, else the file's)")
-    parser.add_argument("--reference", action="store_true", help="solve the offline optimum")
+    parser.add_argument("--no-reference", action="store_true",
+                        help="take the optimum from DESIGN.md instead of solving it (~20 s)")
     parser.add_argument("--no-others", action="store_true", help="skip the other scenarios")
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args(argv)
@@ -264,11 +283,11 @@ def main(argv: list[str] | None = None) -> int:
                            key == "irl-episodic"))
     if not paper:
         _print(rows, f"{scenario.name}, wind {wind or 'from the file'} (hidden), world "
-               f"{args.world}, pair term {args.pair}", args.markdown)
+               f"{args.world}, pair term {args.pair}", args.markdown, ratios=False)
         return 0
     rows.append(Row("paper (printed, sec. V)", "3/3", "40/40/-", None, 190.5, 196.4,
                     wall=315.0, note="J accounting not stated; 315 s on a laptop"))
-    rows += _reference_rows(args.reference)
+    rows += _reference_rows(not args.no_reference)
     _print(rows, f"paper_three_robots.xml, wind {WIND} (current, hidden), world {args.world}, "
            f"r_s = 30 m, pair term {args.pair}, time cost {args.time_accounting}", args.markdown)
     if not args.no_others and "irl-online" in builders:
@@ -281,7 +300,8 @@ def main(argv: list[str] | None = None) -> int:
                 others.append(row)
         if others:
             _print(others, "the same learner, untouched, on the other team scenarios "
-                   "(each file's own wind, hidden)", args.markdown)
+                   "(each file's own wind, hidden; the J* ratios are the paper's, so left out)",
+                   args.markdown, ratios=False)
     return 0
 
 

@@ -9,40 +9,35 @@ The team value is decomposed as
 with ``w_i^T psi(z_i)`` each robot's learned time-energy value in its ground frame
 ``z_i = (L_i - L_if, V_i + w_hat_i)`` (:mod:`mtepp.irl`, eqs. 16-20) and ``V_ij`` a pairwise term
 that carries the collision part of eq. 4. The policy of eq. 15 reads only ``dV/dV_i``, so the pair
-term is built from the *relative ground velocity* ``q = g_i - g_j``: with ``p = L_i - L_j`` the
-constant-velocity prediction of the closest approach has time and *signed* miss distance
+term is built from the *relative ground velocity* ``q = g_i - g_j`` and the offset
+``p = L_i - L_j``. Under constant relative velocity the closest approach is at
 
 .. math::
 
     t^* = -\\frac{p \\cdot q}{|q|^2 + \\epsilon^2}, \\qquad
-    s = \\frac{p \\times q}{\\sqrt{|q|^2 + \\epsilon^2}}
+    d^2 = |p|^2 - (|q|^2 + \\epsilon^2) \\max(t^*, 0)^2
 
-(``|s|`` is ``d_cpa``; ``s > 0`` when each robot keeps the other on its left, i.e. both keep
-right), and
-
-.. math::
-
-    V_{ij} = K\\, \\Gamma_{ij}\\, G(t^*)\\, b(s), \\qquad
-    b(s) = \\Big(1 - \\big(\\tfrac{s - s_0}{R_b}\\big)^2\\Big)_+^3,
-
-a smooth compact barrier of the predicted miss distance centred at ``s_0 = -bias`` with
-half-width ``R_b = R + bias`` (``R = r_s + margin`` plus the radii): zero for ``s >= R`` (passing
-on the right with margin) and for ``s <= -R - 2 bias`` (passing on the left with a larger
-margin), so a head-on pair (``s = 0``) is pushed to the right: the symmetry of identical policies
-is broken. ``G`` gates on the time of the conflict (full for ``0 <= t* <= horizon``, fading over
-``fade`` seconds after the closest approach and ``horizon_fade`` beyond the horizon), and
-``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)`` switches the term off when both robots are
-home (the weights of eq. 11, with a width). ``K`` is the price of a conflict (a setting, like the
-paper's ``beta``: see ``docs/learner_team.md`` for why it is not learned from data inside
-``r_s``). Its gradient,
+(``d`` is ``d_cpa`` while the pair closes, the current distance once it opens), and
 
 .. math::
 
-    \\frac{\\partial V_{ij}}{\\partial g_i} = -\\frac{\\partial V_{ij}}{\\partial g_j}
-    = K \\Gamma \\big(G'(t^*) b(s) \\nabla_q t^* + G(t^*) b'(s) \\nabla_q s\\big),
+    V_{ij} = K\\, \\Gamma_{ij}\\, G_{ij}\\, \\Big(1 - \\frac{d^2}{R^2}\\Big)_+^3
+             \\big(1 - \\chi\\, \\sigma e^{(1 - \\sigma^2)/2}\\big), \\qquad
+    \\sigma = \\frac{p \\times q}{|p|\\, v_s},
 
-enters eq. 15 next to the robot's own value gradient, so each robot of a conflicting pair
-swerves by an input that grows with the time left to the conflict (cheap early corrections).
+a smooth compact barrier of the predicted miss distance (``R = r_s + margin`` plus the radii)
+tilted by the relative velocity across the line of centres ``q_perp = p x q / |p|``: the tilt is
+odd in ``q_perp`` (positive when both robots keep right), so a head-on pair (``q_perp = 0``) gets a
+push to the right and the symmetry of identical policies is broken, and it returns to 1 for pairs
+crossing fast, which keep the full barrier. ``G_ij`` is 1 while the pair closes, fades over
+``fade`` seconds after the closest approach, and fades out with *distance* (``range``; a gate in
+``t*`` would reward delaying the conflict). ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)``
+switches the term off when both robots are home (eq. 11's weights, with a width). ``K`` is the
+price of a conflict (a setting, like the paper's ``beta``: ``docs/learner_team.md`` says why it is
+not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15 next to the
+robot's own value gradient, shared by :func:`responsibility` (a robot at its goal keeps still),
+so each robot of a conflicting pair swerves by an input that grows with the time left to the
+conflict (cheap early corrections).
 
 The per-robot values keep learning off-policy (eq. 19 with the correction term), the pair
 term's deviation from each robot's own policy being part of the behaviour input.
@@ -96,9 +91,11 @@ class PairTerm:
     margin : float
         Metres added to ``r_s`` (and the radii) for the barrier's outer edge ``R``.
     bias : float
-        ``chi`` in ``[0, 1)``: the barrier is scaled by ``1 - chi tanh(q_perp / side_speed)``, so
-        passing on the right is cheaper; 0 keeps a symmetric barrier (head-on pairs then rely
-        on noise to separate).
+        ``chi`` in ``[0, 1)``: the barrier is scaled by ``1 - chi s exp((1 - s^2) / 2)`` with
+        ``s = q_perp / side_speed``: odd in ``q_perp``, so a head-on pair gets a push to the
+        right, largest (``1 - chi``) at ``q_perp = side_speed`` and back to 1 for pairs already
+        crossing fast (the full barrier then still acts); 0 keeps a symmetric barrier
+        (head-on pairs then rely on noise to separate).
     side_speed : float
         m/s scale of the side preference.
     range : float
@@ -109,6 +106,12 @@ class PairTerm:
         Seconds after the closest approach (``t* < 0``) over which the gate fades out.
     goal_gate : float
         Metres: ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)``.
+    near_price : float
+        Weight of a second, short-range barrier on the distance predicted ``near_lookahead``
+        seconds ahead, ``(1 - |p + q tau|^2 / (r_s + near_margin)^2)_+^3`` (its gradient brakes
+        the approach along the line of centres); 0 disables it.
+    near_lookahead, near_margin : float
+        ``tau`` in seconds and the metres added to ``r_s`` for that barrier.
     yield_gate : float
         Metres: a robot this close to its goal leaves the swerving to the other
         (:func:`responsibility`); 0 shares equally.
@@ -117,7 +120,7 @@ class PairTerm:
     """
 
     price: float = 12.0
-    margin: float = 18.0
+    margin: float = 24.0
     bias: float = 0.5
     side_speed: float = 1.0
     range: float = 250.0
@@ -125,16 +128,19 @@ class PairTerm:
     fade: float = 2.0
     goal_gate: float = 5.0
     yield_gate: float = 20.0
+    near_price: float = 0.0
+    near_lookahead: float = 3.0
+    near_margin: float = 6.0
     speed_floor: float = 0.2
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
             raise PairTermError(f"PairTerm.bias must be in [0, 1); got {self.bias}")
-        for name in ("price", "margin", "yield_gate"):
+        for name in ("price", "margin", "yield_gate", "near_price", "near_margin"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise PairTermError(f"PairTerm.{name} must be a number >= 0; got {value}")
-        for name in ("range", "range_fade", "fade", "goal_gate", "speed_floor",
+        for name in ("range", "range_fade", "fade", "near_lookahead", "goal_gate", "speed_floor",
                      "side_speed"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -214,9 +220,10 @@ def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.
     base = np.where(inside, 1 - x, 0.0)
     b = base**3
     db_dd2 = np.where(inside, -3 * base**2 / outer_distance**2, 0.0)
-    side = np.tanh(q_perp / term.side_speed)
-    tilt = 1 - term.bias * side
-    dtilt = -term.bias * (1 - side**2) / term.side_speed
+    sv = q_perp / term.side_speed
+    bump = np.exp(0.5 * (1 - sv * sv))
+    tilt = 1 - term.bias * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond
+    dtilt = -term.bias * (1 - sv * sv) * bump / term.side_speed
     on, d_on = _smoothstep((t_star + term.fade) / term.fade)
     # the range gate reads distance, not t*: a gate in t* would reward delaying the conflict
     far, _ = _smoothstep((term.range - np.linalg.norm(p, axis=1)) / term.range_fade)
@@ -231,6 +238,17 @@ def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.
         + (gate * db_dd2 * tilt)[:, None] * dd2_dq
         + (gate * b * dtilt)[:, None] * dqp_dq
     )
+    if term.near_price > 0:
+        # short-lookahead barrier: the distance predicted near_lookahead seconds ahead
+        tau = term.near_lookahead
+        ahead = p + q * tau
+        near = (outer_distance - term.margin + term.near_margin) ** 2
+        y = np.sum(ahead * ahead, axis=1) / near
+        inside_n = y < 1
+        base_n = np.where(inside_n, 1 - y, 0.0)
+        values = values + term.near_price * gamma * base_n**3
+        dv_dq = dv_dq + (term.near_price * gamma * np.where(inside_n, -3 * base_n**2 / near, 0.0)
+                         )[:, None] * (2 * tau * ahead)
     return values, dv_dq
 
 

@@ -48,9 +48,10 @@ def test_closest_approach_matches_brute_force():
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_pair_gradient_matches_finite_differences(seed):
+@pytest.mark.parametrize("near_price", [0.0, 5.0])
+def test_pair_gradient_matches_finite_differences(seed, near_price):
     positions, velocities, goals, pairs = _random_pairs(seed)
-    term = PairTerm(range=120.0, range_fade=40.0)
+    term = PairTerm(range=120.0, range_fade=40.0, near_price=near_price)
     outer = np.full(len(pairs), 48.0)
     values, dv = pair_values(positions, velocities, goals, pairs, outer, term)
     assert np.any(values > 0)

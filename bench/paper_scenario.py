@@ -187,7 +187,8 @@ def _row(label, arrival, j_team, j_pr, v, min_sep, violations, max_u, wall, cpu,
 
 def _print(rows: list[Row], title: str, markdown: bool, *, ratios: bool = True) -> None:
     head = ["controller", "arrived", "T_i (s)", "J_team", "/70.47", "J_per_robot", "/153.30",
-            "V", "|J_team-V|/J_team", "min sep", "viol", "max|u|", "wall s", "cpu s", "notes"]
+            "V", "gap (J_team-V)/J_team", "min sep", "viol", "max abs u", "wall s", "cpu s",
+            "notes"]
     body = []
     for r in rows:
         # V (eq. 4 as printed: one team tanh) approximates the team accounting of eq. 3; the
@@ -267,6 +268,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-reference", action="store_true",
                         help="take the optimum from DESIGN.md instead of solving it (~20 s)")
     parser.add_argument("--no-others", action="store_true", help="skip the other scenarios")
+    parser.add_argument("--winds", type=int, default=0,
+                        help="also run IRL online under this many random constant winds up to "
+                             "3 m/s (any direction) on the paper layout")
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args(argv)
     runner = _harness_row if args.world == "harness" else _exact_row
@@ -302,6 +306,18 @@ def main(argv: list[str] | None = None) -> int:
             _print(others, "the same learner, untouched, on the other team scenarios "
                    "(each file's own wind, hidden; the J* ratios are the paper's, so left out)",
                    args.markdown, ratios=False)
+    if args.winds:
+        draw = np.random.default_rng(args.seed + 123)
+        rows = []
+        for k in range(args.winds):
+            speed, angle = draw.uniform(0, 3), draw.uniform(0, 2 * np.pi)
+            spec = f"constant:{speed * np.cos(angle):.3f},{speed * np.sin(angle):.3f}"
+            rows.append(runner(f"IRL online, wind {spec[9:]}", builders["irl-online"](), PAPER,
+                               spec, k, False))
+        clean = sum(r.arrived == "3/3" and r.violations == 0 for r in rows)
+        _print(rows, f"random constant winds up to 3 m/s on the paper layout (hidden): {clean}/"
+               f"{len(rows)} with all arrived and no violation; the J* ratios are W=(2,2)'s",
+               args.markdown, ratios=False)
     return 0
 
 

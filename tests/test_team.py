@@ -168,3 +168,24 @@ def test_paper_scenario_arrives_without_violation_in_the_harness():
     assert d["max_abs_u"] <= 1.0
     assert d["J_per_robot"] < 190.5 and d["J_team"] < 190.5
     assert d["learner"]["time_cost"] == "per-robot"
+
+
+def test_one_robot_is_the_single_robot_learner():
+    from mtepp.irl import IRLController
+
+    lone = TeamProblem(starts=[[185, 160]], goals=[[0, 0]])
+    a = run_exact_episode(lone, IRLController(), (2.0, 2.0), rng=3, duration=20.0)
+    b = run_exact_episode(lone, TeamIRLController(), (2.0, 2.0), rng=3, duration=20.0)
+    np.testing.assert_allclose(a["rollout"].inputs, b["rollout"].inputs, atol=1e-9)
+
+
+def test_team_accounting_is_reported_with_its_shares():
+    problem = TeamProblem(starts=[[185, 160], [0, 160], [90, 150]],
+                          goals=[[0, 0], [185, 0], [0, 60]])
+    controller = TeamIRLController(team=TeamConfig(time_accounting="team"))
+    out = run_exact_episode(problem, controller, (2.0, 2.0), rng=0, duration=3.0)
+    summary = out["learner"]
+    assert summary["time_cost"] == "team"
+    assert controller.running_cost.time_cost == "team"
+    assert sum(summary["time_shares"]) == pytest.approx(1.0)
+    assert summary["team_time_s"] > 0

@@ -64,12 +64,13 @@ SEED = 0
 def _orca_perturbed() -> Controller:
     from harness.baselines.orca import ORCAController, ORCAParameters
 
-    return ORCAController(ORCAParameters(perturbation=0.5))
+    return ORCAController(ORCAParameters(perturbation=0.1))
 
 
 VARIANTS: dict[str, Callable[[], Controller]] = {"orca-perturbed": _orca_perturbed}
 """Benchmark-only settings of registered controllers: ``orca-perturbed`` adds the usual
-remedy for symmetric deadlocks (0.5 m/s of seeded noise on the preferred velocities)."""
+remedy for symmetric deadlocks (0.1 m/s of seeded noise on the preferred velocities; 0.5 m/s
+costs 25% on the paper scenario, 0.01 m/s does not unjam the eight-robot swap)."""
 
 
 @dataclass

@@ -263,7 +263,7 @@ def test_orca_passes_an_exact_head_on(tmp_path):
 @needs_pyrvo
 def test_orca_deadlocks_on_the_antipodal_swap():
     """The eight-robot swap, measured: the tuned ORCA jams at the centre (nobody arrives in
-    120 s, no violation); 0.5 m/s of noise on the preferred velocities unjams it; the faster,
+    120 s, no violation); 0.1 m/s of noise on the preferred velocities unjams it; the faster,
     softer prototype setting pushes through but crosses r_s (ORCA assumes instant velocity
     changes, a bounded double integrator cannot make them in a crowd)."""
     from harness.baselines.orca import ORCAController, ORCAParameters
@@ -274,7 +274,7 @@ def test_orca_deadlocks_on_the_antipodal_swap():
     assert all(t is None for t in jammed.arrival_times)
     assert len(jammed.safety.violations) == 0
     assert max(jammed.learner["stalled_time_s"]) > 60
-    perturbed = ORCAController(ORCAParameters(perturbation=0.5))
+    perturbed = ORCAController(ORCAParameters(perturbation=0.1))
     assert_safe_arrival(run_episode(scenario, perturbed, settings=settings, rng=0))
     pushy = ORCAController(ORCAParameters(max_speed=9, tracking_gain=1))
     crowded = run_episode(scenario, pushy, settings=settings, rng=0)

@@ -25,8 +25,10 @@ Two bases, both linear in the weights as the paper's VFA is:
   ``int (rho + c_E |a|^2) dt`` problem, whose value ``rho tau + c_E (12|e|^2/tau^3 +
   12 e.g/tau^2 + 4|g|^2/tau)`` then lies in the span of ``family="iso2"``. With ``kappa = 24``
   the largest root jumps when the robot closes in fast (two local optima of the arrival
-  time), so the default ``kappa = 16`` keeps a single positive root for every state and makes
-  the features smooth; the learned weights absorb the difference.
+  time). Below ``kappa ~ 22.64`` the quartic has a single positive root for every state (the
+  worst case is ``e.g = -|e||g|``), so the default ``kappa = 20`` keeps the features smooth
+  while staying close to the exact shape; the learned weights absorb the difference (the
+  ablation in ``docs/learner.md`` shows 16 and 0 are worse).
 * :class:`QuadraticBasis`, all monomials ``x_i x_j`` (``i <= j``): the linear-quadratic test
   case, where the value ``x^T P x`` is exact.
 
@@ -182,15 +184,15 @@ class TimeToGoBasis:
     rho : float
         Weight of time (eq. 3).
     cross_coefficient : float
-        ``kappa`` in the quartic for ``tau`` (24 is the exact optimum; must be <= 20 for a
-        unique positive root).
+        ``kappa`` in the quartic for ``tau`` (24 is the exact optimum; a unique positive root
+        needs ``kappa < 22.64``; this class accepts ``[0, 20]``).
     """
 
     family: Family = "iso2"
     tau_floor: float = 1.0
     energy_weight: float = 0.8292
     rho: float = 1.0
-    cross_coefficient: float = 16.0
+    cross_coefficient: float = 20.0
     names: tuple[str, ...] = field(init=False, repr=False)
     _features: list[list[_Monomial]] = field(init=False, repr=False, compare=False)
     _monomials: np.ndarray = field(init=False, repr=False, compare=False)

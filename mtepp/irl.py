@@ -122,7 +122,7 @@ class IRLConfig:
     mode: Mode = "online"
     family: Family = "iso2"
     tau_floor: float = 1.0
-    cross_coefficient: float = 16.0
+    cross_coefficient: float = 20.0
     control_period: float = 0.05
     interval_steps: int = 3
     initial_gains: tuple[float, float] = (0.02, 0.4)

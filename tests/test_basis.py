@@ -122,3 +122,16 @@ def test_local_form_of_the_nominal_value() -> None:
     expected = np.block([[12 * c * np.eye(2), 6 * c * np.eye(2)],
                          [6 * c * np.eye(2), 4 * c * np.eye(2)]])
     np.testing.assert_allclose(form, expected)
+
+
+def test_single_root_up_to_the_accepted_cross_coefficient() -> None:
+    """The worst case e.g = -|e||g|: one positive root for kappa = 20, three for 24."""
+    c = 0.8292
+
+    def n_positive(kappa: float, g: float) -> int:
+        roots = np.roots([1, 0, -4 * c * g**2, kappa * c * g, -36 * c])
+        return int(np.sum((np.abs(roots.imag) < 1e-9 * np.abs(roots)) & (roots.real > 0)))
+
+    speeds = np.geomspace(1e-2, 1e2, 2000)
+    assert max(n_positive(20.0, g) for g in speeds) == 1
+    assert max(n_positive(24.0, g) for g in speeds) == 3

@@ -119,7 +119,7 @@ class PairTerm:
         ``epsilon`` (m/s) regularising ``t*`` and ``s`` when the relative velocity vanishes.
     """
 
-    price: float = 12.0
+    price: float = 18.0
     margin: float = 24.0
     bias: float = 0.5
     side_speed: float = 1.0

@@ -88,6 +88,11 @@ def _optimum_job(key: tuple) -> tuple[float, float]:
 
 
 # ---------------------------------------------------------------------------- cases
+PROBES = [  # start, goal (0, 0), wind: short and long trips, head / tail / cross winds
+    ((10.0, 5.0), (2.0, 2.0)), ((10.0, 5.0), (-3.0, 0.0)), ((-40.0, 60.0), (2.0, 2.0)),
+    ((-40.0, 60.0), (-3.0, 0.0)), ((300.0, -250.0), (2.0, 2.0)), ((90.0, 90.0), (0.0, 3.0)),
+    ((0.0, 160.0), (3.0, 0.0)), ((185.0, 160.0), (-2.0, -2.0)),
+]
 def random_winds(n: int, seed: int = 2024, max_speed: float = 3.0) -> list[tuple[float, float]]:
     """``n`` constant winds, uniform over the disc of radius ``max_speed``."""
     rng = np.random.default_rng(seed)
@@ -166,7 +171,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--world", choices=("mujoco", "exact"), default="mujoco")
     p.add_argument("--mode", choices=("online", "episodic", "both"), default="both")
     p.add_argument("--cases", default="r1,r2,r3,winds",
-                   help="comma list of r1, r2, r3 (W = (2, 2)) and winds (robot 1, random winds)")
+                   help="comma list of r1, r2, r3 (W = (2, 2)), winds (robot 1, random winds) "
+                        "and probes (other trips and winds, one seed each)")
     p.add_argument("--seeds", type=int, default=10, help="learner seeds per paper robot")
     p.add_argument("--winds", type=int, default=20, help="random winds (one seed each)")
     p.add_argument("--duration", type=float, default=80.0)
@@ -198,8 +204,10 @@ def main(argv: list[str] | None = None) -> int:
             runs = [(PAPER_ROBOTS[case], (2.0, 2.0), s) for s in range(args.seeds)]
         elif case == "winds":
             runs = [(PAPER_ROBOTS["r1"], w, s) for s, w in enumerate(random_winds(args.winds))]
+        elif case == "probes":
+            runs = [((start, (0.0, 0.0)), w, 0) for start, w in PROBES]
         else:
-            p.error(f"unknown case {case!r}; use r1, r2, r3 or winds")
+            p.error(f"unknown case {case!r}; use r1, r2, r3, winds or probes")
         plan += [(case, start, goal, wind, seed) for (start, goal), wind, seed in runs]
     keys = sorted({(start, goal, wind) for _, start, goal, wind, _ in plan})
     started = time.perf_counter()
@@ -212,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
             config = replace(IRLConfig(), mode=mode, **overrides)
             jobs.append({"case": case, "seed": seed, "start": start, "goal": goal,
                          "wind": wind, "J_star": j_star, "T_star": t_star,
-                         "world": args.world, "duration": args.duration,
+                         "world": args.world, "duration": max(args.duration, 2 * t_star),
                          "variant": args.variant, "config": config.__dict__})
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:

@@ -89,11 +89,16 @@ def format_result(result: EpisodeResult) -> str:
     ]
     learner = data["learner"]
     if learner and learner.get("mode") not in (None, "none"):
-        fields = ", ".join(
-            f"{k} {v}" for k, v in learner.items() if not isinstance(v, (dict, list))
-        )
-        lines.append(f"learner: {fields}")
+        shown = ("mode", "time_cost", "converged", "iterations", "weight_change", "basis_size")
+        fields = [f"{key} {_short(learner[key])}" for key in shown if key in learner]
+        lines.append("learner: " + ", ".join(fields))
+        if learner.get("reason"):
+            lines.append(f"  {learner['reason']}")
     return "\n".join(lines)
+
+
+def _short(value: object) -> str:
+    return format(value, ".4g") if isinstance(value, float) else str(value)
 
 
 def _json_default(value: object) -> object:

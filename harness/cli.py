@@ -137,7 +137,9 @@ def _run(args: argparse.Namespace) -> int:
         _writable(getattr(args, flag), f"--{flag}")
     scenario = load_scenario(args.file)
     spec = parse_disturbance(args.wind) if args.wind else None
-    options = ControllerOptions(episodes=args.episodes, safety_filter=args.safety_filter)
+    options = ControllerOptions(
+        episodes=args.episodes, safety_filter=args.safety_filter, time_cost=args.time_cost
+    )
     controller = make_controller(args.controller, options)
     logger = None
     if args.mcap:
@@ -240,6 +242,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--safety-filter",
         action="store_true",
         help="filter inputs through the explicit safety layer (reported)",
+    )
+    run.add_argument(
+        "--time-cost",
+        choices=("per-robot", "team"),
+        help="time term the learner optimises: per-robot sum_i tanh(|e_i|^2) (default) or the "
+        "paper's team-stacked tanh(|e|^2) (irl only)",
     )
     run.add_argument("--json", metavar="OUT", help="write the result as JSON")
     run.add_argument("--trajectory", metavar="OUT.npz", help="write the sampled trajectory")

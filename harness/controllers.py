@@ -24,11 +24,14 @@ class ControllerOptions:
         Learn over this many simulated episodes before the run (episodic mode); ``None`` learns
         online during the run.
     safety_filter : bool
-        Wrap the controller's inputs in the explicit, reported safety filter.
+        Wrap the controller's inputs in the explicit, reported safety filter (``irl`` only).
+    time_cost : {"per-robot", "team"} or None
+        The time term the learner optimises (``irl`` only; default per-robot for a team).
     """
 
     episodes: int | None = None
     safety_filter: bool = False
+    time_cost: str | None = None
 
 
 def _pd(options: ControllerOptions) -> Controller:
@@ -38,9 +41,13 @@ def _pd(options: ControllerOptions) -> Controller:
 
 
 def _irl(options: ControllerOptions) -> Controller:
-    from mtepp.irl import IRLController  # noqa: PLC0415 - optional until the learner lands
+    from mtepp.team import SafetyFilter, TeamConfig, TeamIRLController
 
-    return IRLController(episodes=options.episodes)
+    team = TeamConfig(
+        time_accounting=options.time_cost or "per-robot",
+        safety_filter=SafetyFilter() if options.safety_filter else None,
+    )
+    return TeamIRLController(episodes=options.episodes, team=team)
 
 
 def _orca(options: ControllerOptions) -> Controller:
@@ -69,4 +76,15 @@ def make_controller(name: str, options: ControllerOptions | None = None) -> Cont
         raise UnknownControllerError(
             f"unknown controller {name!r} (known: {', '.join(sorted(CONTROLLERS))})"
         )
-    return CONTROLLERS[name](options or ControllerOptions())
+    options = options or ControllerOptions()
+    if name != "irl":
+        for flag, value in (
+            ("--episodes", options.episodes),
+            ("--safety-filter", options.safety_filter or None),
+            ("--time-cost", options.time_cost),
+        ):
+            if value is not None:
+                raise UnknownControllerError(
+                    f"{flag} applies to the learning controller only (use --controller irl)"
+                )
+    return CONTROLLERS[name](options)

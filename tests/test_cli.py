@@ -43,3 +43,20 @@ def test_argument_errors_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
+
+
+def test_learner_options_are_refused_for_other_controllers(capsys):
+    for flag in (["--safety-filter"], ["--episodes", "2"], ["--time-cost", "team"]):
+        assert main(["run", "models/single_robot.xml", "--controller", "pd", *flag]) == 2
+        err = capsys.readouterr().err
+        assert "applies to the learning controller only" in err and "Traceback" not in err
+
+
+def test_irl_reports_which_time_cost_it_optimised(tmp_path):
+    out = tmp_path / "irl.json"
+    argv = ["run", "models/single_robot.xml", "--controller", "irl", "--duration", "60"]
+    assert main([*argv, "--time-cost", "team", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["learner"]["mode"] == "online"
+    assert data["learner"]["time_cost"] == "team"
+    assert data["arrived"] == [True]

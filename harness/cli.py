@@ -225,7 +225,12 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     run.add_argument("file", metavar="FILE")
-    run.add_argument("--controller", default="pd", choices=sorted(CONTROLLERS))
+    run.add_argument(
+        "--controller",
+        default="irl",
+        choices=sorted(CONTROLLERS),
+        help="irl: the learning planner (default); pd, cbf, orca: baselines and peers",
+    )
     run.add_argument(
         "--wind", metavar="SPEC", help="disturbance (default: the scenario's mtepp_wind)"
     )

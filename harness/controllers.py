@@ -35,6 +35,7 @@ class ControllerOptions:
 
 
 def _pd(options: ControllerOptions) -> Controller:
+    _refuse_learner_options("pd", options)
     from mtepp.pd import PDController
 
     return PDController()
@@ -51,12 +52,14 @@ def _irl(options: ControllerOptions) -> Controller:
 
 
 def _orca(options: ControllerOptions) -> Controller:
+    _refuse_learner_options("orca", options)
     from harness.baselines.orca import ORCAController  # needs the optional extra "peers"
 
     return ORCAController()
 
 
 def _cbf(options: ControllerOptions) -> Controller:
+    _refuse_learner_options("cbf", options)
     from harness.baselines.cbf import CBFController  # needs the optional extra "peers"
 
     return CBFController()
@@ -76,15 +79,18 @@ def make_controller(name: str, options: ControllerOptions | None = None) -> Cont
         raise UnknownControllerError(
             f"unknown controller {name!r} (known: {', '.join(sorted(CONTROLLERS))})"
         )
-    options = options or ControllerOptions()
-    if name != "irl":
-        for flag, value in (
-            ("--episodes", options.episodes),
-            ("--safety-filter", options.safety_filter or None),
-            ("--time-cost", options.time_cost),
-        ):
-            if value is not None:
-                raise UnknownControllerError(
-                    f"{flag} applies to the learning controller only (use --controller irl)"
-                )
-    return CONTROLLERS[name](options)
+    return CONTROLLERS[name](options or ControllerOptions())
+
+
+def _refuse_learner_options(name: str, options: ControllerOptions) -> None:
+    """Controllers that do not learn take none of the learner's options."""
+    for flag, value in (
+        ("--episodes", options.episodes),
+        ("--safety-filter", options.safety_filter or None),
+        ("--time-cost", options.time_cost),
+    ):
+        if value is not None:
+            raise UnknownControllerError(
+                f"{flag} applies to the learning controller only, not to '{name}' "
+                "(use --controller irl)"
+            )

@@ -922,9 +922,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--coupling", default="current", choices=COUPLINGS)
     parser.add_argument(
         "--controller",
-        default="pd",
+        default="irl",
         metavar="NAME",
-        help="registered name (pd, irl) or package.module:factory",
+        help="registered name (irl: the learning planner, default; pd, cbf, orca) or "
+        "package.module:factory",
     )
     parser.add_argument("--seed", type=_whole_number(0), default=0, metavar="S")
     parser.add_argument("--duration", type=_seconds, default=80.0, metavar="SECONDS")

@@ -91,6 +91,13 @@ def test_arrival_requires_holding_position_and_speed(single):
     assert result.arrival_times == (None,)
 
 
+def _without_timings(data):
+    """Drop the wall-clock fields (named ``*wall_time_s``) at any depth."""
+    if isinstance(data, dict):
+        return {k: _without_timings(v) for k, v in data.items() if not k.endswith("wall_time_s")}
+    return data
+
+
 def test_same_seed_gives_identical_json(paper, tmp_path):
     outputs = []
     for name in ("a", "b"):
@@ -112,9 +119,7 @@ def test_same_seed_gives_identical_json(paper, tmp_path):
             )
             == 0
         )
-        data = json.loads(path.read_text())
-        data.pop("wall_time_s")
-        outputs.append(data)
+        outputs.append(_without_timings(json.loads(path.read_text())))
     assert outputs[0] == outputs[1]
     path = tmp_path / "c.json"
     main(

@@ -336,6 +336,61 @@ class IRLController:
         self.config = replace(base, **overrides) if overrides else base
         self.control_period = self.config.control_period
         self.running_cost: RunningCost | None = None
+        self._loaded_state: dict[str, object] | None = None
+
+    # -- learn once, reuse (Monte Carlo suites) -------------------------------------------
+    def export_state(self) -> dict[str, object]:
+        """What learning produced, JSON-ready: each robot's weights and the learner's report.
+
+        :meth:`load_state` on a fresh controller with the same config reuses it, so a suite
+        learns once (episodic mode) and every run starts from the learned policy.
+        """
+        if not hasattr(self, "robots"):
+            raise IRLConfigError("export_state() before reset(): nothing has been learned yet")
+        return {
+            "weights": [None if r.weights is None else r.weights.tolist() for r in self.robots],
+            "converged": bool(self.converged),
+            "reason": self.reason,
+            "iterations": int(self.iterations),
+            "weight_change": float(self.weight_change),
+            "learning_wall_time_s": float(self.learning_wall),
+        }
+
+    def load_state(self, state: dict[str, object]) -> None:
+        """Use a state from :meth:`export_state` instead of learning at the next ``reset``."""
+        weights = state.get("weights") if isinstance(state, dict) else None
+        if not isinstance(weights, list):
+            raise IRLConfigError(
+                "load_state needs the dict export_state() returned (with a 'weights' list); "
+                f"got {type(state).__name__}"
+            )
+        self._loaded_state = dict(state)
+
+    def learner_settings(self) -> dict[str, object]:
+        """Every setting that changes what is learned (the key of a suite's policy cache)."""
+        return {"class": type(self).__name__, **vars(self.config)}
+
+    def _apply_state(self, state: dict[str, object]) -> None:
+        weights = state["weights"]
+        if len(weights) != len(self.robots):
+            raise IRLConfigError(
+                f"the loaded state has weights for {len(weights)} robots; this problem has "
+                f"{len(self.robots)} (relearn for this scenario)"
+            )
+        for robot, w in zip(self.robots, weights):
+            if w is not None and len(w) != robot.basis.n_features:
+                raise IRLConfigError(
+                    f"the loaded weights have {len(w)} entries; the basis has "
+                    f"{robot.basis.n_features} (relearn with these settings)"
+                )
+            robot.weights = None if w is None else np.asarray(w, dtype=float)
+        self.learning = False
+        self.converged = bool(state.get("converged", False))
+        self.iterations = int(state.get("iterations", 0))
+        self.weight_change = float(state.get("weight_change", float("nan")))
+        self.learning_wall = 0.0
+        self.reason = f"policy loaded from an earlier learning run ({state.get('reason', '')})"
+        self._begin_run()
 
     # -- Controller protocol --------------------------------------------------------------
     def reset(self, problem: TeamProblem, *, rng: np.random.Generator | int | None = None,
@@ -362,6 +417,9 @@ class IRLController:
         self._last_fit = -np.inf
         self.check_costs: list[float] = []
         self._begin_run()
+        if self._loaded_state is not None:
+            self._apply_state(self._loaded_state)
+            return
         if cfg.mode == "episodic":
             if simulator is None:
                 raise IRLConfigError(

@@ -213,3 +213,29 @@ def test_policy_iteration_damps_a_two_cycle() -> None:
     damped = policy_iteration(basis, B, LinearPolicyMap(R), data,
                               initial_policy=lambda x: -x @ K0.T)
     assert damped.converged, damped.reason
+
+
+def test_a_learned_policy_is_exported_and_reused_without_learning() -> None:
+    import json
+
+    learned = IRLController(mode="episodic")
+    first = run_exact_episode(ROBOT_1, learned, (2.0, 2.0), rng=0, episodic=True)
+    state = json.loads(json.dumps(learned.export_state()))  # JSON-ready
+    reused = IRLController(mode="episodic")
+    reused.load_state(state)
+    second = run_exact_episode(ROBOT_1, reused, (2.0, 2.0), rng=0, episodic=True)
+    assert second["learner"]["weights"] == first["learner"]["weights"]
+    assert second["J"][0] == pytest.approx(first["J"][0], rel=1e-9)
+    assert second["learner"]["reason"].startswith("policy loaded")
+    assert second["learner"]["learning_wall_time_s"] == 0.0
+
+
+def test_a_state_that_does_not_fit_is_refused() -> None:
+    with pytest.raises(IRLConfigError, match="export_state\\(\\) before reset"):
+        IRLController().export_state()
+    with pytest.raises(IRLConfigError, match="'weights' list"):
+        IRLController().load_state({"w": 1})
+    controller = IRLController(mode="episodic")
+    controller.load_state({"weights": [[1.0, 2.0]]})
+    with pytest.raises(IRLConfigError, match="the basis has 4"):
+        run_exact_episode(ROBOT_1, controller, (2.0, 2.0), rng=0, episodic=True)

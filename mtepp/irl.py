@@ -416,6 +416,7 @@ class IRLController:
         self._settle = 0
         self._last_fit = -np.inf
         self.check_costs: list[float] = []
+        self.history: list[dict[str, object]] = []
         self._begin_run()
         if self._loaded_state is not None:
             self._apply_state(self._loaded_state)
@@ -431,6 +432,19 @@ class IRLController:
             self.learning_wall = wallclock.perf_counter() - started
             self.learning = False
             self._begin_run()
+
+    def _log_fit(self, time: float | None, *, accepted: bool, cost: float | None = None) -> None:
+        """One entry of the ``history`` the summary reports (plots and logs draw it)."""
+        self.history.append(
+            {
+                "iteration": len(self.history) + 1,
+                "time_s": time,
+                "policy_iterations": int(self.iterations),
+                "weight_change": float(self.weight_change),
+                "accepted": bool(accepted),
+                "cost": cost,
+            }
+        )
 
     def _begin_run(self) -> None:
         self.estimator = WindEstimator(time_constant=self.config.wind_time_constant)
@@ -494,6 +508,7 @@ class IRLController:
             "intervals": int(sum(len(r.costs) for r in robots)),
             "weights": [None if r.weights is None else r.weights.tolist() for r in robots],
             "check_costs": list(self.check_costs),
+            "history": list(getattr(self, "history", [])),
         }
 
     # -- internals ------------------------------------------------------------------------
@@ -574,6 +589,7 @@ class IRLController:
             settled = converged_all and self.policy_change < self.config.settle_change
             self._settle = self._settle + 1 if settled else 0
             self.reason = f"accepted fit at t={t:.2f} s"
+            self._log_fit(t, accepted=True)
             self.converged = self._settle >= self.config.settle_fits
             if self.converged:
                 if self.converged_at is None:
@@ -593,6 +609,7 @@ class IRLController:
             self.converged_at = None
             worst = max(r.last.residual for r in self.robots if r.last)
             self.reason = f"fit rejected at t={t:.2f} s (residual {worst:.3f})"
+            self._log_fit(t, accepted=False)
         self.learning_wall += wallclock.perf_counter() - started
 
     # -- episodic -------------------------------------------------------------------------
@@ -666,6 +683,7 @@ class IRLController:
                     break
             if not accepted:
                 self.rejected += 1
+                self._log_fit(None, accepted=False, cost=float(cost))
                 self.reason = (f"episode {episode + 1}: no candidate passed the check rollout "
                                f"(arrive and lower cost than {best:.3f}); kept the last policy"
                                + (" (converged, accepted earlier)" if self.converged else ""))
@@ -678,6 +696,7 @@ class IRLController:
             for robot, w in zip(self.robots, weights):
                 robot.weights = w
             self.weight_change = float(change)
+            self._log_fit(None, accepted=True, cost=float(cost))
             # the stopping rule of issue 3: policy iteration converged (weight change below
             # the tolerance) and the improved policy passed the check rollout
             self.converged = alpha == 1.0 and all(r.converged for r in results)

@@ -509,6 +509,7 @@ class TeamIRLController(IRLController):
         if n_ok < len(passed):
             self.rejected += 1
         self.weight_change = float(max(changes))
+        self._log_fit(t, accepted=n_ok == len(passed))
         settled = n_ok == len(passed) and self.weight_change < cfg.settle_change
         self._settle = self._settle + 1 if settled else 0
         self.reason = f"fit at t={t:.2f} s: {n_ok}/{len(passed)} robots accepted"

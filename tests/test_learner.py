@@ -239,3 +239,14 @@ def test_a_state_that_does_not_fit_is_refused() -> None:
     controller.load_state({"weights": [[1.0, 2.0]]})
     with pytest.raises(IRLConfigError, match="the basis has 4"):
         run_exact_episode(ROBOT_1, controller, (2.0, 2.0), rng=0, episodic=True)
+
+
+def test_the_summary_reports_a_history_of_fits() -> None:
+    out = run_exact_episode(ROBOT_1, IRLController(), (2.0, 2.0), rng=0)
+    learner = out["learner"]
+    history = learner["history"]
+    assert len(history) == learner["accepted"] + learner["rejected"] > 5
+    assert [h["iteration"] for h in history] == list(range(1, len(history) + 1))
+    times = [h["time_s"] for h in history]
+    assert times == sorted(times) and times[0] >= 1.0  # the first refit after the warm-up
+    assert sum(h["accepted"] for h in history) == learner["accepted"]

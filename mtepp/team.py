@@ -34,9 +34,9 @@ crossing fast, which keep the full barrier. ``G_ij`` is 1 while the pair closes,
 ``t*`` would reward delaying the conflict). ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)``
 switches the term off when both robots are home (eq. 11's weights, with a width). ``K`` is the
 price of a conflict (a setting, like the paper's ``beta``; ``docs/learner.md``, part 2, says
-why it is not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15 next to the
-robot's own value gradient, shared by :func:`responsibility` (a robot at its goal keeps still),
-so each robot of a conflicting pair swerves by an input that grows with the time left to the
+why it is not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15
+next to the robot's own value gradient, shared by :func:`responsibility` (a robot at its goal
+keeps still), so each robot of a conflicting pair swerves by an input that grows with the time left to the
 conflict (cheap early corrections).
 
 The per-robot values keep learning off-policy (eq. 19 with the correction term), the pair

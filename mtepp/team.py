@@ -36,8 +36,8 @@ switches the term off when both robots are home (eq. 11's weights, with a width)
 price of a conflict (a setting, like the paper's ``beta``; ``docs/learner.md``, part 2, says
 why it is not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15
 next to the robot's own value gradient, shared by :func:`responsibility` (a robot at its goal
-keeps still), so each robot of a conflicting pair swerves by an input that grows with the time left to the
-conflict (cheap early corrections).
+keeps still), so each robot of a conflicting pair swerves by an input that grows with the time
+left to the conflict (cheap early corrections).
 
 The per-robot values keep learning off-policy (eq. 19 with the correction term), the pair
 term's deviation from each robot's own policy being part of the behaviour input.

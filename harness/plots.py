@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -38,12 +38,11 @@ from matplotlib.transforms import Affine2D  # noqa: E402
 from mtepp.problem import TeamProblem  # noqa: E402
 
 if TYPE_CHECKING:
-    from harness.runner import EpisodeResult
+    from harness.runner import EpisodeResult, Trajectory
     from harness.scenario import Scenario
 
 __all__ = [
     "ROBOT_COLORS",
-    "TrajectoryLike",
     "robot_color",
     "write_run_plots",
     "write_suite_plots",
@@ -65,19 +64,6 @@ ROBOT_COLORS: tuple[tuple[float, float, float], ...] = (
 """One colour per robot (RGB in 0..1), shared by plots, renders and logs."""
 
 _DPI = 110
-
-
-class TrajectoryLike(Protocol):
-    """What the plots read (:class:`~harness.runner.Trajectory` has it)."""
-
-    times: np.ndarray
-    positions: np.ndarray
-    velocities: np.ndarray
-    ground_velocities: np.ndarray
-    wind: np.ndarray
-    inputs: np.ndarray
-    separations: np.ndarray
-    cost_terms: np.ndarray
 
 
 def robot_color(index: int) -> tuple[float, float, float]:
@@ -124,7 +110,7 @@ def write_run_plots(scenario: Scenario, result: EpisodeResult, out_dir: str | Pa
 
 def write_trajectory_plots(
     problem: TeamProblem,
-    trajectory: TrajectoryLike,
+    trajectory: Trajectory,
     out_dir: str | Path,
     *,
     summary: dict | None = None,

@@ -31,8 +31,7 @@ from PIL import Image, ImageDraw, ImageFont
 from harness.plots import robot_color
 
 if TYPE_CHECKING:
-    from harness.plots import TrajectoryLike
-    from harness.runner import EpisodeResult
+    from harness.runner import EpisodeResult, Trajectory
     from harness.scenario import Scenario
 
 __all__ = [
@@ -185,7 +184,7 @@ class Frames:
     def __init__(
         self,
         scenario: Scenario,
-        trajectory: TrajectoryLike,
+        trajectory: Trajectory,
         *,
         width: int,
         height: int,

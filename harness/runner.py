@@ -221,7 +221,11 @@ class _Episode:
     def __init__(self, world: World, declared: RunningCost, paper: RunningCost) -> None:
         self.world = world
         self.declared, self.paper = declared, paper
-        self.same_cost = declared.describe() == paper.describe()
+        self.same_time = (declared.time_cost, declared.goal_width) == (
+            paper.time_cost,
+            paper.goal_width,
+        )
+        self.same_collision = declared.beta == paper.beta
         problem = world.scenario.problem
         self.pairs = problem.pairs
         self._pair_i, self._pair_j = self.pairs[:, 0], self.pairs[:, 1]
@@ -249,16 +253,14 @@ class _Episode:
         weights[[0, -1]] = 0.5 * dt
         duration = substeps * dt
         time_term, collision_term = self.paper.state_terms(positions)
-        energy = float(self.paper.energy(inputs))
-        self.paper_terms += [weights @ time_term, energy * duration, weights @ collision_term]
-        if self.same_cost:
-            self.cost_integral += float(weights @ (time_term + collision_term)) + energy * duration
-        else:
-            time_term, collision_term = self.declared.state_terms(positions)
-            self.cost_integral += (
-                float(weights @ (time_term + collision_term))
-                + float(self.declared.energy(inputs)) * duration
-            )
+        # Phi(U) depends on the problem only, so both costs share it; the others when equal
+        energy = float(self.paper.energy(inputs)) * duration
+        self.paper_terms += [weights @ time_term, energy, weights @ collision_term]
+        if not self.same_time:
+            time_term = self.declared.time_term(positions)
+        if not self.same_collision:
+            collision_term = self.declared.collision_term(positions)
+        self.cost_integral += float(weights @ (time_term + collision_term)) + energy
         return times, positions[1:], ground
 
     def observation(self) -> Observation:

@@ -225,24 +225,40 @@ class RunningCost:
 
     def state_terms(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The time and collision terms of eq. 4, each ``(...,)`` for ``(..., n_robots, 2)``."""
-        problem = self.problem
+        error_sq = self._goal_error_sq(positions)
+        return self._time_term(error_sq), self._collision_term(positions, error_sq)
+
+    def time_term(self, positions: np.ndarray) -> np.ndarray:
+        """``rho tanh(|L - L_f|^2 / w^2)`` (team) or its per-robot sum, ``(...,)``."""
+        return self._time_term(self._goal_error_sq(positions))
+
+    def collision_term(self, positions: np.ndarray) -> np.ndarray:
+        """``Omega_R^T f_R(D)`` (eqs. 9-11), ``(...,)``."""
+        return self._collision_term(positions, self._goal_error_sq(positions))
+
+    def _goal_error_sq(self, positions: np.ndarray) -> np.ndarray:
         positions = np.asarray(positions, dtype=float)
-        raw_error_sq = np.sum((positions - problem.goals) ** 2, axis=-1)
+        return np.sum((positions - self.problem.goals) ** 2, axis=-1)
+
+    def _time_term(self, raw_error_sq: np.ndarray) -> np.ndarray:
         error_sq = raw_error_sq / self.goal_width**2
         if self.time_cost == "team":
-            time = problem.rho * np.tanh(np.sum(error_sq, axis=-1))
-        else:
-            time = problem.rho * np.sum(np.tanh(error_sq), axis=-1)
+            return self.problem.rho * np.tanh(np.sum(error_sq, axis=-1))
+        return self.problem.rho * np.sum(np.tanh(error_sq), axis=-1)
+
+    def _collision_term(self, positions: np.ndarray, raw_error_sq: np.ndarray) -> np.ndarray:
+        problem = self.problem
         pairs = problem.pairs
         if not len(pairs):
-            return time, np.zeros_like(time)
+            return np.zeros(raw_error_sq.shape[:-1])
+        positions = np.asarray(positions, dtype=float)
         i, j = pairs[:, 0], pairs[:, 1]
         distance = np.linalg.norm(positions[..., i, :] - positions[..., j, :], axis=-1)
         distance = distance - problem.robot_radius[i] - problem.robot_radius[j]
         c, sigma = problem.repulsor_shape
         # eq. 11 uses the unscaled goal errors: it cancels the repulsor's tail at the goals.
         weights = self.beta * np.tanh(raw_error_sq[..., i] + raw_error_sq[..., j])
-        return time, np.sum(weights * repulsor(distance, c, sigma), axis=-1)
+        return np.sum(weights * repulsor(distance, c, sigma), axis=-1)
 
     def __call__(self, positions: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """``r(X, U)`` of eq. 4, ``(...,)``."""

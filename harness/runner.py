@@ -443,9 +443,8 @@ def run_episode(
         sample(observation, inputs[k])
 
     times = np.array([s.time for s in samples])
-    arrival = np.where(np.isnan(held_since), np.nan, held_since)
     j_team, j_per_robot = arrival_cost(
-        times, inputs, arrival, rho=problem.rho, energy_weight=problem.energy_weight
+        times, inputs, held_since, rho=problem.rho, energy_weight=problem.energy_weight
     )
     trajectory = Trajectory(
         times=times,
@@ -463,7 +462,7 @@ def run_episode(
         controller=controller.name,
         disturbance={"spec": spec.text, "coupling": settings.coupling, **wind.describe()},
         robots=problem.robot_names,
-        arrival_times=tuple(None if np.isnan(t) else float(t) for t in arrival),
+        arrival_times=tuple(None if np.isnan(t) else float(t) for t in held_since),
         j_team=j_team,
         j_per_robot=j_per_robot,
         v=float(terms.sum()),

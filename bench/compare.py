@@ -4,10 +4,11 @@ Run ``python bench/compare.py`` (all of ``models/``), or e.g.
 ``python bench/compare.py --scenarios models/paper_three_robots.xml --markdown``.
 
 Per scenario it runs, in this one process and one after the other, each controller of
-:data:`harness.controllers.CONTROLLERS` that is importable (``pd``, ``cbf``, ``orca``, and ``irl``
-once :mod:`mtepp.irl` exists), with the wind hidden from them, and then, when
-:mod:`mtepp.reference` and CasADi are importable and the wind is constant, the offline optimum
-with the wind *known* in both accountings (a lower bound, not a competitor). It prints one table:
+:data:`harness.controllers.CONTROLLERS` that is importable (``pd``, ``cbf``, ``orca``, and ``irl``,
+the team learner :class:`mtepp.team.TeamIRLController`), with the wind hidden from them, and
+then, when :mod:`mtepp.reference` and CasADi are importable and the wind is constant, the
+offline optimum with the wind *known* in both accountings (a lower bound, not a competitor). It
+prints one table:
 
 ========== ================================================================================
 arrived    robots within 1 m of their goal, ground speed below 0.1 m/s, held to the end
@@ -24,7 +25,14 @@ notes      what the controller reports about itself (QP relaxations, stalls, con
 
 The reference rows evaluate the optimal plan with the same arrival test and cost functions as
 the controllers (``mtepp.cost.arrival_cost``), so both accountings appear for both plans; their
-wall time is the solver's, not a simulation's.
+wall time is the solver's, not a simulation's. The optimum is a multi-start search over arrival
+orders (``per-robot``) and passing sides: teams below :data:`LARGE_TEAM` robots get
+:data:`SMALL_TEAM_STARTS` starts, larger ones :data:`LARGE_TEAM_STARTS` (an eight-robot team has
+8! orders and 2^28 side patterns), and every solve has a wall-time budget
+(``--reference-budget``, default :data:`DEFAULT_REFERENCE_BUDGET` s: no new start after it).
+When the starts do not cover every combination the notes say how many were searched and that
+``J*`` is then the best plan found, an upper bound on the optimum (so ``/J*`` may understate a
+controller's true ratio). ``--reference-starts N`` sets the starts for every scenario.
 
 ``--sweep NAME`` (``orca``, ``orca-fine``, ``cbf``, ``cbf-fine``) instead runs that tuning grid
 on the paper scenario (in parallel with ``--jobs``) and prints every setting, best first; the
@@ -59,6 +67,46 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "models" / "paper_three_robots.xml"
 DEFAULT_CONTROLLERS = ("pd", "cbf", "orca", "orca-perturbed", "irl", "reference")
 SEED = 0
+LARGE_TEAM = 5
+"""Teams of this many robots or more get :data:`LARGE_TEAM_STARTS` optimum starts by default."""
+LARGE_TEAM_STARTS = 2
+"""Starts per accounting for a large team: the two coherent roundabouts (every pair passing the
+same way round, in either sense) in the guessed arrival order."""
+SMALL_TEAM_STARTS = 64
+DEFAULT_REFERENCE_BUDGET = 120.0
+"""Seconds of solver wall time per optimum (scenario and accounting), see ``--reference-budget``."""
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """How hard the offline optimum is searched.
+
+    Attributes
+    ----------
+    starts : int or None
+        Starts per accounting; ``None``: :data:`SMALL_TEAM_STARTS`, or :data:`LARGE_TEAM_STARTS`
+        from :data:`LARGE_TEAM` robots on.
+    time_budget : float or None
+        Wall-time budget of one solve (``solve_reference(time_budget=...)``), seconds.
+    """
+
+    starts: int | None = None
+    time_budget: float | None = DEFAULT_REFERENCE_BUDGET
+
+    def __post_init__(self) -> None:
+        if self.starts is not None and (int(self.starts) != self.starts or self.starts < 1):
+            raise ValueError(f"reference starts must be a positive integer; got {self.starts!r}")
+        budget = self.time_budget
+        if budget is not None and not (math.isfinite(budget) and budget > 0):
+            raise ValueError(
+                f"reference budget must be a positive number of seconds; got {budget!r}"
+            )
+
+    def starts_for(self, n_robots: int) -> int:
+        """Starts for a team of ``n_robots``."""
+        if self.starts is not None:
+            return int(self.starts)
+        return LARGE_TEAM_STARTS if n_robots >= LARGE_TEAM else SMALL_TEAM_STARTS
 
 
 def _orca_perturbed() -> Controller:
@@ -99,7 +147,7 @@ def available_controllers(names: Iterable[str]) -> tuple[list[str], list[str]]:
         if name == "reference":
             reason = _reference_missing()
         elif name == "irl":
-            reason = None if importlib.util.find_spec("mtepp.irl") else "mtepp.irl not present"
+            reason = None if importlib.util.find_spec("mtepp.team") else "mtepp.team not present"
         elif name not in CONTROLLERS and name not in VARIANTS:
             known = ", ".join([*sorted(CONTROLLERS), *VARIANTS, "reference"])
             reason = f"unknown (known: {known})"
@@ -140,7 +188,7 @@ def _notes(name: str, summary: dict) -> str:
         worst = max(stalled, default=0.0)
         return f"longest stall {worst:.1f} s" if worst > 1.0 else ""
     if name == "irl":
-        keys = ("mode", "converged", "iterations")
+        keys = ("mode", "time_cost", "converged", "iterations")
         return ", ".join(f"{k} {summary[k]}" for k in keys if k in summary)
     return ""
 
@@ -205,14 +253,27 @@ def _plan_arrivals(result: object, wind: np.ndarray, goals: np.ndarray) -> np.nd
     return arrival
 
 
-def run_reference(scenario: Scenario, wind: np.ndarray, accounting: str) -> Row:
+def run_reference(
+    scenario: Scenario,
+    wind: np.ndarray,
+    accounting: str,
+    settings: ReferenceSettings | None = None,
+) -> Row:
     """Solve the offline optimum in ``accounting`` and tabulate its plan."""
     from mtepp.reference import solve_reference
 
+    settings = settings or ReferenceSettings()
     problem = scenario.problem
     started = time.perf_counter()
     try:
-        result = solve_reference(problem, wind=wind, accounting=accounting)
+        result = solve_reference(
+            problem,
+            wind=wind,
+            accounting=accounting,
+            starts=settings.starts_for(problem.n_robots),
+            time_budget=settings.time_budget,
+            rng=SEED,
+        )
     except Exception as error:
         message = f"{type(error).__name__}: {error}"
         return Row(
@@ -236,10 +297,6 @@ def run_reference(scenario: Scenario, wind: np.ndarray, accounting: str) -> Row:
         j_team = float(result.J)  # the solver's own objective (same paths, no 1 m tolerance)
     else:
         j_per_robot = float(result.J)
-    notes = (
-        f"wind known; {'converged' if result.converged else 'NOT converged'}, "
-        f"best of {result.starts} starts hit {result.best_hits}x"
-    )
     return Row(
         controller=f"optimum ({accounting})",
         arrived="plan",
@@ -250,16 +307,47 @@ def run_reference(scenario: Scenario, wind: np.ndarray, accounting: str) -> Row:
         violations=None,
         max_abs_u=float(result.max_abs_u),
         wall_time_s=float(result.solve_time_s),
-        notes=notes,
+        notes=_reference_notes(result, problem.n_robots),
         is_reference=True,
     )
 
 
+def _reference_notes(result: object, n_robots: int) -> str:
+    """Convergence, the starts, and how much of the search space they covered."""
+    grid = result.grid
+    notes = [
+        f"wind known; {'converged' if result.converged else 'NOT converged'}",
+        f"best of {result.starts} starts hit {result.best_hits}x",
+    ]
+    combinations = grid.get("combinations")
+    if combinations is not None and result.starts < combinations:
+        sides = f"2^{len(grid.get('conflicting_pairs', []))}"
+        if grid.get("orders_total", 1) > 1:
+            space = (
+                f"{n_robots}! x {sides} (order, passing sides) combinations "
+                f"({grid['orders_searched']} of {grid['orders_total']} orders)"
+            )
+        else:
+            space = f"{sides} passing-side patterns"
+        notes.append(f"searched {result.starts} of {space}: J* is an upper bound")
+    if grid.get("budget_exhausted"):
+        notes.append(
+            f"budget {grid['time_budget_s']:g} s spent after {result.starts} of "
+            f"{grid['planned_starts']} starts"
+        )
+    return "; ".join(notes)
+
+
 # --------------------------------------------------------------------------- tables
 def compare_scenario(
-    scenario: Scenario, controllers: Sequence[str], *, wind: str | None, duration: float
+    scenario: Scenario,
+    controllers: Sequence[str],
+    *,
+    wind: str | None,
+    duration: float,
+    reference: ReferenceSettings | None = None,
 ) -> list[Row]:
-    """Run every controller (and the optimum) on one scenario."""
+    """Run every controller (and the optimum, searched as ``reference`` says) on one scenario."""
     rows = [
         run_controller(scenario, n, wind=wind, duration=duration)
         for n in controllers
@@ -268,7 +356,9 @@ def compare_scenario(
     if "reference" in controllers:
         vector = constant_wind(scenario, wind)
         if vector is not None:
-            rows += [run_reference(scenario, vector, a) for a in ("team", "per-robot")]
+            rows += [
+                run_reference(scenario, vector, a, reference) for a in ("team", "per-robot")
+            ]
     optimum = {
         "team": next((r.j_team for r in rows if r.controller == "optimum (team)"), None),
         "per-robot": next(
@@ -507,6 +597,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=120.0,
         help="simulated seconds per run (default: %(default)s)",
     )
+    parser.add_argument(
+        "--reference-starts",
+        type=int,
+        metavar="N",
+        help=(
+            f"optimum starts per accounting (default: {SMALL_TEAM_STARTS}, or "
+            f"{LARGE_TEAM_STARTS} for teams of {LARGE_TEAM}+ robots)"
+        ),
+    )
+    parser.add_argument(
+        "--reference-budget",
+        type=float,
+        default=DEFAULT_REFERENCE_BUDGET,
+        metavar="SECONDS",
+        help=(
+            "solver wall time per optimum; no new start after it, 0 for none "
+            "(default: %(default)g)"
+        ),
+    )
     parser.add_argument("--markdown", action="store_true", help="print Markdown tables")
     parser.add_argument(
         "--sweep",
@@ -519,6 +628,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.sweep:
         print(sweep(args.sweep, jobs=args.jobs, duration=args.duration, markdown=args.markdown))
         return 0
+    try:
+        reference = ReferenceSettings(
+            starts=args.reference_starts, time_budget=args.reference_budget or None
+        )
+    except ValueError as error:
+        parser.error(str(error))
     if args.wind:
         parse_disturbance(args.wind)  # fail on a typo before any run
     names = [n.strip() for n in args.controllers.split(",") if n.strip()]
@@ -528,7 +643,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for path in scenario_paths(args.scenarios):
         scenario = load_scenario(path)
         wind = args.wind or scenario.wind or "none"
-        rows = compare_scenario(scenario, controllers, wind=args.wind, duration=args.duration)
+        rows = compare_scenario(
+            scenario, controllers, wind=args.wind, duration=args.duration, reference=reference
+        )
         title = (
             f"{scenario.name} ({scenario.problem.n_robots} robots, wind {wind}, "
             f"{args.duration:g} s, seed {SEED})"

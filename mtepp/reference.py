@@ -629,6 +629,7 @@ def solve_reference(
     final_time: float | None = None,
     rng: int | np.random.Generator | None = None,
     max_iter: int = 3000,
+    time_budget: float | None = None,
 ) -> ReferenceResult:
     """Solve Problem 1 (eq. 3) offline with the wind known, multi-start over passing sides.
 
@@ -663,6 +664,14 @@ def solve_reference(
         Seeds the sampling of starts (only used when not all combinations fit).
     max_iter : int
         IPOPT's iteration limit per solve.
+    time_budget : float or None
+        Wall-time budget of the whole call, seconds. No new start begins once it is spent (the
+        first always runs), only the best search optimum is refined after that, and every IPOPT
+        solve is capped at ``time_budget`` (``ipopt.max_wall_time``). A soft bound: the solves
+        under way when it runs out finish. ``grid`` reports ``planned_starts``,
+        ``budget_exhausted``, ``combinations`` (arrival orders times passing-side patterns) and
+        ``orders_searched`` of ``orders_total``; with fewer starts than combinations the result
+        is the best local optimum found, an upper bound on the optimum. ``None``: no budget.
 
     Returns
     -------
@@ -697,6 +706,12 @@ def solve_reference(
     if int(collision_substeps) != collision_substeps or collision_substeps < 0:
         raise ReferenceError(
             f"collision_substeps must be a non-negative integer; got {collision_substeps!r}"
+        )
+    if time_budget is not None and not (
+        isinstance(time_budget, (int, float)) and math.isfinite(time_budget) and time_budget > 0
+    ):
+        raise ReferenceError(
+            f"time_budget must be None or a positive number of seconds; got {time_budget!r}"
         )
     if final_time is not None:
         if accounting != "team" and n > 1:
@@ -741,6 +756,9 @@ def solve_reference(
         "ipopt.tol": 1e-9,
         "ipopt.acceptable_tol": 1e-6,
     }
+    if time_budget is not None:
+        options["ipopt.max_wall_time"] = float(time_budget)
+    deadline = math.inf if time_budget is None else clock + float(time_budget)
     build = _Structure(
         problem,
         wind,
@@ -755,7 +773,8 @@ def solve_reference(
     _, guess_positions = _guess(problem, wind, search_layout, phase_guess, natural)
     side_nodes = _side_constraints(problem, wind, guess_positions) if collision_avoidance else []
     plan = _start_plan(n, guessed_arrival, len(side_nodes), per_robot, int(starts), generator)
-    outcomes = _search(ca, build, search_layout, phase_guess, side_nodes, plan)
+    n_orders = math.factorial(n) if per_robot else 1
+    outcomes = _search(ca, build, search_layout, phase_guess, side_nodes, plan, deadline)
     good = [o for o in outcomes if o.success]
     pool = sorted(good or outcomes, key=lambda o: o.cost)
     hits = sum(1 for o in good if o.cost - pool[0].cost <= _HIT_TOLERANCE * abs(pool[0].cost))
@@ -777,6 +796,8 @@ def solve_reference(
         g_lb, g_ub = nlp.constraint_bounds(None)
         fine = []
         for outcome in candidates:
+            if fine and time.perf_counter() > deadline:
+                break  # out of budget: the best search optimum is refined, no more
             lbx, ubx = _variable_bounds(build, layout, outcome.order)
             x0 = np.clip(_resample(problem, wind, search_layout, outcome.x, layout), lbx, ubx)
             solution = nlp.polish(x0=x0, lbx=lbx, ubx=ubx, lbg=g_lb, ubg=g_ub)
@@ -811,6 +832,12 @@ def solve_reference(
         per_robot=per_robot,
         extra_grid={
             "search_intervals": search_layout.n_intervals,
+            "planned_starts": len(plan),
+            "time_budget_s": None if time_budget is None else float(time_budget),
+            "budget_exhausted": len(outcomes) < len(plan) or time.perf_counter() > deadline,
+            "combinations": n_orders * 2 ** len(side_nodes),
+            "orders_total": n_orders,
+            "orders_searched": len({o.order for o in outcomes}),
             "refined_candidates": refined,
             "conflicting_pairs": [list(p[:2]) for p in side_nodes],
         },
@@ -833,13 +860,17 @@ def _search(
     phase_guess: np.ndarray,
     side_nodes: list,
     plan: list,
+    deadline: float = math.inf,
 ) -> list[_Outcome]:
-    """Every start: solve with its passing sides imposed, then released (warm-started)."""
+    """Every start: solve with its passing sides imposed, then released (warm-started); no new
+    start after ``deadline`` (``time.perf_counter()`` seconds), the first always runs."""
     problem, wind = build.problem, build.wind
     nlp = _build_nlp(ca, build, layout, side_nodes)
     g_lb, g_ub = nlp.constraint_bounds(None)
     outcomes = []
     for order, sides in plan:
+        if outcomes and time.perf_counter() > deadline:
+            break
         x0, _ = _guess(problem, wind, layout, phase_guess, order)
         lbx, ubx = _variable_bounds(build, layout, order)
         x0 = np.clip(x0, lbx, ubx)

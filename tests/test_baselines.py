@@ -304,6 +304,33 @@ def test_compare_prints_one_table_per_scenario(capsys):
     assert "skipping nope" in captured.err
 
 
+def test_compare_reference_options(capsys):
+    pytest.importorskip("casadi")
+    compare = _compare_module()
+    assert compare.ReferenceSettings().starts_for(8) == compare.LARGE_TEAM_STARTS
+    assert compare.ReferenceSettings().starts_for(3) == compare.SMALL_TEAM_STARTS
+    assert compare.ReferenceSettings(starts=5).starts_for(8) == 5
+    status = compare.main(
+        [
+            "--scenarios",
+            "models/single_robot.xml",
+            "--controllers",
+            "reference",
+            "--reference-starts",
+            "1",
+            "--reference-budget",
+            "60",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert status == 0
+    assert "optimum (team)" in out and "optimum (per-robot)" in out
+    assert "best of 1 starts" in out and "upper bound" not in out  # one robot: one combination
+    with pytest.raises(SystemExit):
+        compare.main(["--reference-budget", "-1", "--scenarios", "models/single_robot.xml"])
+    assert "reference budget" in capsys.readouterr().err
+
+
 def test_compare_markdown_and_ratios():
     compare = _compare_module()
     rows = [

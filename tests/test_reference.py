@@ -232,6 +232,8 @@ def test_accounting_typo_is_caught_before_the_wind_array() -> None:
         ({"search_nodes": 1}, "search_nodes"),
         ({"final_time": -1.0}, "final_time"),
         ({"final_time": 40.0, "accounting": "per-robot"}, "final_time"),
+        ({"time_budget": 0.0}, "time_budget"),
+        ({"time_budget": float("inf")}, "time_budget"),
     ],
 )
 def test_bad_arguments_are_rejected(kwargs, match) -> None:
@@ -253,6 +255,36 @@ def test_sampled_starts_are_reproducible() -> None:
     b = solve_reference(paper_problem(), rng=7, **kwargs)
     assert a.starts == b.starts == 3
     assert a.J == b.J and a.order == b.order
+
+
+@needs_casadi
+def test_time_budget_stops_starting_new_starts(monkeypatch) -> None:
+    import mtepp.reference as reference
+
+    class Clock:  # every reading is 100 s later: the 50 s budget is spent after the first start
+        now = 0.0
+
+        @classmethod
+        def perf_counter(cls) -> float:
+            cls.now += 100.0
+            return cls.now
+
+    monkeypatch.setattr(reference, "time", Clock)
+    result = solve_reference(
+        paper_problem(),
+        wind=WIND,
+        accounting="per-robot",
+        nodes=24,
+        starts=3,
+        rng=7,
+        time_budget=50.0,
+    )
+    grid = result.grid
+    assert result.starts == 1 and grid["planned_starts"] == 3
+    assert grid["budget_exhausted"] and grid["time_budget_s"] == 50.0
+    assert grid["orders_total"] == 6 and grid["orders_searched"] == 1
+    assert grid["combinations"] == 6 * 2 ** len(grid["conflicting_pairs"])
+    assert result.converged  # IPOPT's own cap (the real 50 s) was not reached
 
 
 # --------------------------------------------------------------------------- command line

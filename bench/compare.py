@@ -399,7 +399,7 @@ def format_table(title: str, rows: Sequence[Row], *, markdown: bool, safety_dist
         "/J*_robot",
         f"min sep (r_s {safety_distance:g})",
         "viol",
-        "max|u|",
+        "max abs u",
         "wall (s)",
         "wall/fastest",
         "notes",

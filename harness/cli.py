@@ -14,6 +14,8 @@ import math
 import sys
 from pathlib import Path
 
+from harness.arguments import positive_number, whole_number
+from harness.baselines import PeerUnavailable
 from harness.controllers import (
     CONTROLLERS,
     ControllerOptions,
@@ -180,26 +182,6 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``mtepp`` argument parser."""
     parser = argparse.ArgumentParser(
@@ -235,11 +217,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--wind", metavar="SPEC", help="disturbance (default: the scenario's mtepp_wind)"
     )
     run.add_argument("--coupling", default="current", choices=COUPLINGS)
-    run.add_argument("--duration", type=_positive_float, default=80.0, metavar="SECONDS")
+    run.add_argument("--duration", type=positive_number, default=80.0, metavar="SECONDS")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument(
         "--episodes",
-        type=_positive_int,
+        type=whole_number(1),
         metavar="K",
         help="learn over K simulated episodes first (episodic mode)",
     )
@@ -260,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--frames", metavar="DIR", help="render the run as PNG frames")
     run.add_argument(
         "--video-speed",
-        type=_positive_float,
+        type=positive_number,
         default=4.0,
         metavar="X",
         help="simulated seconds per video second (default 4: an 80 s run is a 20 s video)",
@@ -290,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         ProblemError,
         CouplingError,
         UnknownControllerError,
+        PeerUnavailable,
     ) as exc:
         print(f"mtepp: error: {exc}", file=sys.stderr)
         return USAGE_ERROR

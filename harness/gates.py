@@ -38,6 +38,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
+from harness.arguments import finite_number, fraction, whole_number
+
 __all__ = [
     "CONFIDENCE",
     "Gate",
@@ -436,36 +438,6 @@ def _check_command(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _fraction(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a fraction like 0.01, got {text!r}") from None
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text}")
-    return value
-
-
-def _metres(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of metres, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text}")
-    return value
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``mtepp check`` to the CLI's subcommands."""
     parser = subparsers.add_parser(
@@ -477,20 +449,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("summary", metavar="SUMMARY", help="DIR/summary.json (or DIR)")
     parser.add_argument(
         "--min-margin",
-        type=_metres,
+        type=finite_number,
         metavar="M",
         help="worst margin min_separation - r_s at least M metres",
     )
     parser.add_argument(
         "--max-collision-rate",
-        type=_fraction,
+        type=fraction,
         metavar="P",
         help="95%% Clopper-Pearson upper bound on the collision rate at most P",
     )
-    parser.add_argument("--min-success-rate", type=_fraction, metavar="P")
+    parser.add_argument("--min-success-rate", type=fraction, metavar="P")
     parser.add_argument(
         "--max-errors",
-        type=_count,
+        type=whole_number(0),
         default=0,
         metavar="N",
         help="runs that raised allowed (default 0)",
@@ -505,7 +477,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--tolerance",
-        type=_fraction,
+        type=fraction,
         default=0.05,
         metavar="T",
         help="allowed drop vs baseline: success rate by T, worst margin by "
@@ -513,7 +485,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--margin-tolerance",
-        type=_metres,
+        type=finite_number,
         metavar="M",
         help="allowed drop of the worst margin vs baseline, metres (overrides T)",
     )

@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.arguments import positive_number, whole_number
 from harness.controllers import ControllerOptions, make_controller
 from harness.disturbance import DISTURBANCE_HELP, parse_disturbance
 from harness.gates import format_summary, summarise
@@ -882,29 +883,6 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _whole_number(minimum: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {text}")
-        return value
-
-    return parse
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
-    return value
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``mtepp montecarlo`` to the CLI's subcommands."""
     parser = subparsers.add_parser(
@@ -917,7 +895,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("file", metavar="FILE")
-    parser.add_argument("--runs", type=_whole_number(1), required=True, metavar="N")
+    parser.add_argument("--runs", type=whole_number(1), required=True, metavar="N")
     parser.add_argument("--disturbance", required=True, metavar="SPEC")
     parser.add_argument("--coupling", default="current", choices=COUPLINGS)
     parser.add_argument(
@@ -927,21 +905,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="registered name (irl: the learning planner, default; pd, cbf, orca) or "
         "package.module:factory",
     )
-    parser.add_argument("--seed", type=_whole_number(0), default=0, metavar="S")
-    parser.add_argument("--duration", type=_seconds, default=80.0, metavar="SECONDS")
+    parser.add_argument("--seed", type=whole_number(0), default=0, metavar="S")
+    parser.add_argument("--duration", type=positive_number, default=80.0, metavar="SECONDS")
     parser.add_argument(
         "--out", metavar="DIR", help="suite folder (default montecarlo-<scenario>-seed<S>)"
     )
     parser.add_argument(
         "--workers",
-        type=_whole_number(1),
+        type=whole_number(1),
         metavar="K",
         help="local processes (default: all cores; 1 runs in this process)",
     )
     parser.add_argument("--executor", default="local", metavar="local|dask://HOST:PORT")
     parser.add_argument(
         "--episodes",
-        type=_whole_number(1),
+        type=whole_number(1),
         metavar="K",
         help="episodic learning over K simulated episodes (learned once, cached)",
     )

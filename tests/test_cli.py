@@ -60,3 +60,16 @@ def test_irl_reports_which_time_cost_it_optimised(tmp_path):
     assert data["learner"]["mode"] == "online"
     assert data["learner"]["time_cost"] == "team"
     assert data["arrived"] == [True]
+
+
+def test_a_missing_peer_package_is_one_line(monkeypatch, capsys):
+    import harness.controllers as controllers
+    from harness.baselines import PeerUnavailable
+
+    def missing(options):
+        raise PeerUnavailable("the orca controller needs pyrvo: pip install 'mtepp[peers]'")
+
+    monkeypatch.setitem(controllers.CONTROLLERS, "orca", missing)
+    assert main(["run", "models/single_robot.xml", "--controller", "orca"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'mtepp[peers]'" in err and "Traceback" not in err

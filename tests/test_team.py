@@ -189,3 +189,16 @@ def test_team_accounting_is_reported_with_its_shares():
     assert controller.running_cost.time_cost == "team"
     assert sum(summary["time_shares"]) == pytest.approx(1.0)
     assert summary["team_time_s"] > 0
+
+
+@pytest.mark.parametrize("wind", ["constant:0.1,0", "constant:-0.5,0.05", "constant:0,0"])
+def test_a_nearly_symmetric_head_on_pass_keeps_the_safety_distance(wind):
+    # Regression: with the side preference saturating at 1 m/s of sideways relative speed, a
+    # head-on pair in a weak wind along its line swerved ~5 m and passed 0.3 m apart.
+    from harness.runner import run_episode
+    from harness.scenario import load_scenario
+
+    scenario = load_scenario("models/two_robot_head_on.xml")
+    result = run_episode(scenario, TeamIRLController(), rng=0, disturbance=wind)
+    assert all(result.arrived)
+    assert result.safety.min_separation >= scenario.problem.safety_distance

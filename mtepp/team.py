@@ -122,7 +122,7 @@ class PairTerm:
     price: float = 18.0
     margin: float = 24.0
     bias: float = 0.5
-    side_speed: float = 3.0
+    side_speed: float = 1.5
     range: float = 250.0
     range_fade: float = 50.0
     fade: float = 2.0

@@ -1,0 +1,134 @@
+"""Scenario options and parameters: ``<option>`` and the ``mtepp_*`` ``<custom>`` elements.
+
+:data:`NUMERICS` are the ``<numeric>`` parameters of the team problem (defaults: the paper's
+section V) and :data:`TEXTS` the ``<text>`` ones (the test environment's wind). Their values are
+read as given, then checked against the number of robots ``N`` once the robots are known.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+import mujoco
+import numpy as np
+
+from harness.disturbance import DisturbanceError, parse_disturbance
+from harness.scenario_findings import _Findings
+
+__all__ = ["NUMERICS", "TEXTS"]
+
+# name -> (allowed value counts, default); 0 means "2 * n_robots", -1 "n_robots".
+NUMERICS: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
+    "mtepp_rho": ((1,), (1.0,)),
+    "mtepp_beta": ((1,), (1.0,)),
+    "mtepp_safety_distance": ((1,), (30.0,)),
+    "mtepp_repulsor_kappa": ((2,), (0.95, 0.2)),
+    "mtepp_repulsor_delta": ((1,), (1.0,)),
+    "mtepp_energy_weight": ((1, 2, 0), (1.0,)),
+    "mtepp_robot_radius": ((1, -1), (0.0,)),
+}
+TEXTS = ("mtepp_wind",)
+_POSITIVE = ("mtepp_rho", "mtepp_beta", "mtepp_safety_distance", "mtepp_repulsor_delta",
+             "mtepp_energy_weight")
+
+
+def _check_options(model: mujoco.MjModel, found: _Findings) -> None:
+    timestep = float(model.opt.timestep)
+    if not timestep > 0:
+        found.error("option", f'timestep must be positive; got {timestep:g} (timestep="0.01")')
+    if model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+        found.warning(
+            "option",
+            "integrator is not RK4: the wind coupling and cost integrals are exact to O(dt) only "
+            '(add <option integrator="RK4"/>)',
+        )
+    if np.any(model.opt.gravity[:2] != 0):
+        found.warning(
+            "option",
+            f"gravity {model.opt.gravity.tolist()} pushes the robots in the plane, a force eq. 1 "
+            'does not model (gravity="0 0 0")',
+        )
+
+
+def _read_parameters(spec: mujoco.MjSpec, found: _Findings) -> dict:
+    """The ``mtepp_*`` numerics as given (counts and ranges are checked later) and the wind."""
+    values: dict = {}
+    known = list(NUMERICS) + list(TEXTS)
+
+    def unknown(kind: str, name: str) -> None:
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.75)
+        if name.startswith("mtepp") or close:
+            hint = f"did you mean '{close[0]}'?" if close else f"known: {', '.join(known)}"
+            found.error(f"{kind} '{name}'", f"unknown mtepp parameter ({hint})")
+
+    for numeric in spec.numerics:
+        name = numeric.name
+        if name in TEXTS:
+            found.error(f"numeric '{name}'", f'must be a <text name="{name}" data="..."/>')
+        elif name not in NUMERICS:
+            unknown("numeric", name)
+        else:
+            values[name] = [float(x) for x in numeric.data]
+    values["wind"] = None
+    for text in spec.texts:
+        name = text.name
+        if name in NUMERICS:
+            found.error(f"text '{name}'", f'must be a <numeric name="{name}" data="..."/>')
+        elif name not in TEXTS:
+            unknown("text", name)
+        else:
+            try:
+                parse_disturbance(text.data)
+            except DisturbanceError as exc:
+                found.error(f"text '{name}'", str(exc))
+            values["wind"] = text.data
+    return values
+
+
+def _count_label(count: int, n_robots: int) -> str:
+    return {0: f"2*N = {2 * n_robots}", -1: f"N = {n_robots}"}.get(count, str(count))
+
+
+def _resolve_parameters(raw: dict, n_robots: int, found: _Findings) -> dict[str, list[float]]:
+    """Defaults filled in; counts and ranges checked now that ``N`` is known."""
+    values = {name: list(default) for name, (_, default) in NUMERICS.items()}
+    for name, (counts, _) in NUMERICS.items():
+        if name not in raw:
+            continue
+        data = raw[name]
+        element = f"numeric '{name}'"
+        allowed = [{0: 2 * n_robots, -1: n_robots}.get(c, c) for c in counts]
+        if len(data) not in allowed:
+            labels = " or ".join(_count_label(c, n_robots) for c in counts)
+            found.error(
+                element,
+                f"expects {labels} value(s); got {len(data)} (set data=\"...\" accordingly)",
+            )
+            continue
+        if name in _POSITIVE and not all(x > 0 for x in data):
+            found.error(element, f"values must be positive; got {data}")
+            continue
+        if name == "mtepp_robot_radius" and not all(x >= 0 for x in data):
+            found.error(element, f"radii must be >= 0 (0: point masses); got {data}")
+            continue
+        if name == "mtepp_repulsor_kappa" and not 0 < data[1] < data[0] < 1:
+            found.error(
+                element,
+                f"needs 0 < kappa_2 < kappa_1 < 1 (eqs. 9-10); got kappa_1 = {data[0]:g}, "
+                f'kappa_2 = {data[1]:g} (the paper uses data="0.95 0.2")',
+            )
+            continue
+        values[name] = data
+    return values
+
+
+def _energy_weight(data: list[float]) -> np.ndarray | float:
+    if len(data) == 1:
+        return data[0]
+    if len(data) == 2:
+        return np.asarray(data)
+    return np.asarray(data).reshape(-1, 2)
+
+
+def _per_robot(data: list[float]) -> np.ndarray | float:
+    return data[0] if len(data) == 1 else np.asarray(data)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.stats import beta
 
-from harness import gates, montecarlo
+from harness import gates, montecarlo, montecarlo_runs
 from harness.controllers import CONTROLLERS
 from harness.montecarlo import SuiteConfig, SuiteError, read_results, run_suite, strip_timings
 from mtepp.pd import PDController
@@ -83,7 +83,7 @@ def test_the_drawn_disturbance_of_an_error_line_is_the_one_the_run_would_draw() 
         rng=seed,
         settings=RunSettings(duration=1.0),
     )
-    drawn = montecarlo._drawn_disturbance(WIND, seed, "current")
+    drawn = montecarlo_runs._drawn_disturbance(WIND, seed, "current")
     assert drawn == result.to_dict()["disturbance"]
 
 
@@ -196,7 +196,7 @@ def test_a_raising_run_is_an_error_line_and_the_suite_goes_on(
     records = read_results(tmp_path / "results.jsonl")
     assert [r["status"] for r in records] == ["error"] * 3
     assert records[0]["error"] == "ZeroDivisionError: the controller divided by zero"
-    assert records[0]["disturbance"] == montecarlo._drawn_disturbance(
+    assert records[0]["disturbance"] == montecarlo_runs._drawn_disturbance(
         WIND, records[0]["seed"], "current"
     )
     assert summary["errors"] == 3 and summary["completed"] == 0

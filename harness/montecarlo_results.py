@@ -1,0 +1,96 @@
+"""Monte Carlo suite files: ``results.jsonl`` and JSON written safely.
+
+:func:`read_results` reads (and repairs) the resumable ``results.jsonl``; :func:`strip_timings`
+removes the :data:`TIMING_KEYS`, the only fields that differ between reruns. The helpers
+``_plain`` (JSON-ready data), ``_line`` (one record as a JSON line) and ``_atomic_write`` are
+how the suite writes its files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from harness.montecarlo_config import SuiteError
+
+__all__ = ["TIMING_KEYS", "read_results", "strip_timings"]
+
+TIMING_KEYS = frozenset({"wall_time_s", "learning_wall_time_s", "run_wall_time_s"})
+"""Keys whose values are wall-clock timings: the only fields that differ between reruns."""
+
+
+def _plain(value: object) -> object:
+    """JSON-ready plain data: numpy to Python, non-finite floats to null."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _line(record: Mapping[str, object]) -> str:
+    return json.dumps(_plain(record), allow_nan=False, separators=(",", ":")) + "\n"
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
+    temporary = path.with_name(f".{path.name}.tmp")
+    with open(temporary, "w") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
+
+
+def strip_timings(value: object) -> object:
+    """``value`` without the :data:`TIMING_KEYS` (at any depth): what reruns must reproduce."""
+    if isinstance(value, dict):
+        return {k: strip_timings(v) for k, v in value.items() if k not in TIMING_KEYS}
+    if isinstance(value, list):
+        return [strip_timings(v) for v in value]
+    return value
+
+
+def read_results(path: str | Path, *, repair: bool = False) -> list[dict[str, object]]:
+    """Read ``results.jsonl``; a torn last line (an interrupted write) is dropped, and cut
+    from the file if ``repair``. A damaged line elsewhere raises :class:`SuiteError`."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    records: list[dict[str, object]] = []
+    good_end = 0
+    for number, raw in enumerate(lines, start=1):
+        last = number == len(lines)
+        if not raw.strip():
+            good_end += len(raw) + (0 if last else 1)
+            continue
+        try:
+            record = json.loads(raw)
+            if last or not isinstance(record, dict) or not isinstance(record.get("run"), int):
+                raise ValueError("incomplete")
+        except ValueError:
+            if last or number == len(lines) - 1 and lines[-1] == b"":
+                break  # torn tail
+            raise SuiteError(
+                f"{path}: line {number} is not a run record; the file was edited or damaged "
+                "(remove that line, or start a new --out folder)"
+            ) from None
+        records.append(record)
+        good_end += len(raw) + 1
+    if repair and good_end < len(data):
+        with open(path, "r+b") as handle:
+            handle.truncate(good_end)
+    return records

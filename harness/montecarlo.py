@@ -30,7 +30,8 @@ The code, one module per concept: :mod:`harness.montecarlo_config` (:class:`Suit
 :mod:`harness.montecarlo_results` (``results.jsonl`` and safe JSON writes),
 :mod:`harness.montecarlo_learning` (learn once, cache the policy),
 :mod:`harness.montecarlo_suite` (:func:`run_suite`); this module is the ``mtepp montecarlo``
-command and exports their public names. The statistics are :mod:`harness.gates`'.
+command and exports their public names. The statistics and the report are in
+:mod:`harness.gates` (:func:`summarise`, :func:`~harness.gates.format_summary`).
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ MuJoCo's own errors (markup, unknown attributes, repeated names, zero masses) be
 so do its warnings (it would otherwise print them and write ``MUJOCO_LOG.TXT``). MuJoCo accepts
 ``nan`` and ``inf`` in any number silently; the checker rejects them before MuJoCo sees the file.
 A bug in the checker itself is not turned into a finding: it raises.
+
 The checker's stages live beside this module: :mod:`harness.scenario_findings` (what it
 reports), :mod:`harness.scenario_markup` (XML, includes, finite numbers),
 :mod:`harness.scenario_parameters` (options and ``mtepp_*`` parameters) and

@@ -218,7 +218,7 @@ def _print(rows: list[Row], title: str, markdown: bool, *, ratios: bool = True) 
 def _reference_rows(solve: bool) -> list[Row]:
     if solve:
         try:
-            from mtepp.reference import _import_casadi  # noqa: PLC0415
+            from mtepp.shooting import _import_casadi  # noqa: PLC0415
 
             _import_casadi()
         except Exception as error:  # noqa: BLE001 - CasADi is the optional extra 'reference'

@@ -1,0 +1,136 @@
+"""The settings of the IRL controller (:class:`IRLConfig`) and their validation.
+
+A frozen dataclass validated in ``__post_init__``; :class:`mtepp.irl.IRLController` and its
+subclass :class:`mtepp.team.TeamIRLController` take one (or keyword overrides of its fields).
+The defaults are the documented design (``docs/learner.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from mtepp.basis import Family
+from mtepp.cost import TimeCost
+
+__all__ = ["IRLConfig", "IRLConfigError"]
+
+Mode = Literal["online", "episodic"]
+
+
+class IRLConfigError(ValueError):
+    """An IRL controller setting is out of range or inconsistent."""
+
+
+@dataclass(frozen=True)
+class IRLConfig:
+    """Settings of :class:`IRLController` (defaults are the documented design).
+
+    Parameters
+    ----------
+    mode : {"online", "episodic"}
+        ``online``: one run, no resets, learns while moving. ``episodic``: learns over
+        ``episodes`` simulated episodes first (needs the harness's simulator).
+    family, tau_floor, cross_coefficient
+        The basis (:class:`mtepp.basis.TimeToGoBasis`).
+    control_period : float
+        Seconds between actions.
+    interval_steps : int
+        Control periods per IRL interval (``T_s = interval_steps * control_period``).
+    initial_gains : (float, float)
+        ``(k_p, k_d)`` of the initial admissible PD on the ground frame.
+    probing_amplitude : float
+        Amplitude of the probing signal inside ``phi`` (a sum of six sinusoids per axis,
+        0.3-3 Hz, random phases from ``rng``).
+    warmup, refit_every : float
+        Seconds before the first fit and between fits (online).
+    settle_fits, settle_change
+        Online convergence: that many accepted fits in a row whose policy iteration converged
+        (weight change below ``tolerance``) and whose policy differs from the deployed one by a
+        relative ``settle_change`` on every stored state
+        (:meth:`mtepp.irl_robot._RobotLearner.policy_change`; the weights themselves are poorly
+        identified along one trajectory).
+    stop_when_settled : bool
+        Online: stop learning and probing once converged. Off by default: on the first
+        seconds of data the policy can look settled long before the data cover the trip, so
+        the learner keeps learning until it is home (sensed: within 1 m and below 0.1 m/s over
+        ground for 2 s) and ``converged`` reports the state of the last fits.
+    max_residual : float
+        Online acceptance: relative residual of eq. 19 above which a fit is rejected.
+    stability_horizon : float
+        Online acceptance: when the robot's time to go ``tau`` is below this many seconds, also
+        require the improved policy (eq. 20) to stabilise the goal of the ground-frame double
+        integrator to first order (:meth:`mtepp.irl_robot._RobotLearner.locally_stable`; uses
+        only ``B_s``, ``R`` and the weights). Fits on a few seconds of data can be consistent
+        with the data and still drive the robot away; far from the goal the near-goal law does
+        not act yet and later fits (with near-goal data) decide it. ``0`` disables the check.
+    ridge, tolerance, max_iterations
+        Policy iteration (:class:`mtepp.learner.PolicyIterationConfig`); the paper's 1e-3.
+    wind_time_constant : float
+        Low-pass of the wind estimate, seconds.
+    ground_frame : bool
+        Learn in ``(e, V + w_hat)`` (default). ``False`` is the paper's literal coordinates
+        ``(e, V)`` (``w_hat = 0``), kept as an ablation: the PD then has the steady offset
+        ``(k_d / k_p) W`` and the time-to-go shape is misplaced by the wind.
+    time_cost, goal_width
+        The declared running cost (:class:`mtepp.cost.RunningCost`); defaults are the paper's.
+    episodes, episode_duration, check_duration
+        Episodic mode: number of learning episodes and rollout lengths.
+    """
+
+    mode: Mode = "online"
+    family: Family = "iso2"
+    tau_floor: float = 1.0
+    cross_coefficient: float = 20.0
+    control_period: float = 0.05
+    interval_steps: int = 3
+    initial_gains: tuple[float, float] = (0.02, 0.4)
+    probing_amplitude: float = 0.1
+    warmup: float = 1.0
+    refit_every: float = 1.0
+    settle_fits: int = 3
+    settle_change: float = 1e-2
+    stop_when_settled: bool = False
+    max_residual: float = 0.25
+    stability_horizon: float = 10.0
+    ridge: float = 1e-6
+    tolerance: float = 1e-3
+    max_iterations: int = 30
+    wind_time_constant: float = 0.1
+    ground_frame: bool = True
+    time_cost: TimeCost = "team"
+    goal_width: float = 1.0
+    episodes: int = 2
+    episode_duration: float = 50.0
+    check_duration: float = 60.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("online", "episodic"):
+            raise IRLConfigError(f"mode must be 'online' or 'episodic'; got {self.mode!r}")
+        positive = ("tau_floor", "control_period", "refit_every", "settle_change", "max_residual",
+                    "tolerance", "episode_duration", "check_duration", "goal_width")
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise IRLConfigError(f"{name} must be a positive number; got {value}")
+        for name in ("probing_amplitude", "warmup", "ridge", "wind_time_constant",
+                     "stability_horizon"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise IRLConfigError(f"{name} must be >= 0; got {value}")
+        for name in ("interval_steps", "settle_fits", "max_iterations", "episodes"):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise IRLConfigError(f"{name} must be a positive integer; got {value}")
+        kp, kd = self.initial_gains
+        if not (kp > 0 and kd > 0):
+            raise IRLConfigError(
+                f"initial_gains (k_p, k_d) must be positive; got {self.initial_gains}"
+            )
+
+    @property
+    def interval(self) -> float:
+        """``T_s`` in seconds."""
+        return self.interval_steps * self.control_period

@@ -1,0 +1,155 @@
+"""One robot's share of the IRL controller: its learner, the probing signal, the ground frame.
+
+:class:`_RobotLearner` holds a robot's time-to-go basis (:mod:`mtepp.basis`), its policies (the
+initial admissible PD and eq. 15/20 from the weights), its replay buffer of IRL intervals and
+the off-policy policy iteration on them (:func:`mtepp.learner.policy_iteration`, eqs. 16-19),
+with the online acceptance tests (policy change, local stability of the goal). :class:`_Probe`
+is the probing signal ``n(t)`` added inside ``phi``; :func:`_ground_frame` and
+:func:`_wind_track` give the learner's coordinates ``z = (L - L_f, V + w_hat)`` from what it
+senses. These are the internals of :class:`mtepp.irl.IRLController` (and of its subclass
+:class:`mtepp.team.TeamIRLController`), not a public API.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mtepp.basis import TimeToGoBasis
+from mtepp.cost import saturation
+from mtepp.interface import Observation, Rollout
+from mtepp.irl_config import IRLConfig
+from mtepp.learner import (
+    IntervalData,
+    PolicyIterationConfig,
+    PolicyIterationResult,
+    SaturatedPolicyMap,
+    policy_iteration,
+)
+from mtepp.pd import WindEstimator
+from mtepp.problem import TeamProblem
+
+__all__: list[str] = []  # package internals of mtepp.irl
+
+
+class _Probe:
+    """Sum of six sinusoids per axis with random frequencies and phases."""
+
+    def __init__(self, amplitude: float, rng: np.random.Generator, n_robots: int) -> None:
+        self.amplitude = amplitude
+        self.freq = rng.uniform(0.3, 3.0, size=(6, n_robots, 2))
+        self.phase = rng.uniform(0.0, 2 * np.pi, size=(6, n_robots, 2))
+
+    def __call__(self, t: float) -> np.ndarray:
+        if self.amplitude == 0:
+            return np.zeros(self.freq.shape[1:])
+        waves = np.sin(2 * np.pi * self.freq * t + self.phase).sum(axis=0)
+        return self.amplitude * waves / np.sqrt(3.0)
+
+
+class _RobotLearner:
+    """One robot's basis, policy, replay buffer and policy-iteration state."""
+
+    def __init__(self, problem: TeamProblem, index: int, config: IRLConfig) -> None:
+        self.config = config
+        self.index = index
+        gain = problem.input_gain[index]
+        self.bound = problem.input_bound[index]
+        self.weight = problem.input_weight[index]
+        self.goal = problem.goals[index]
+        self.basis = TimeToGoBasis(
+            family=config.family, tau_floor=config.tau_floor, rho=problem.rho,
+            energy_weight=float(np.mean(self.weight / gain**2)),
+            cross_coefficient=config.cross_coefficient,
+        )
+        self.input_matrix = np.vstack([np.zeros((2, 2)), np.diag(gain)])
+        self.policy_map = SaturatedPolicyMap(self.bound, self.weight)
+        self.pi_config = PolicyIterationConfig(
+            ridge=config.ridge, tolerance=config.tolerance, max_iterations=config.max_iterations
+        )
+        self.weights: np.ndarray | None = None
+        self.time_to_go_now = np.inf
+        self.states: list[np.ndarray] = []
+        self.inputs: list[np.ndarray] = []
+        self.costs: list[float] = []
+        self.last: PolicyIterationResult | None = None
+
+    # -- policies --------------------------------------------------------------------
+    def pd_argument(self, z: np.ndarray) -> np.ndarray:
+        kp, kd = self.config.initial_gains
+        return -(kp * z[:, :2] + kd * z[:, 2:])
+
+    def initial_policy(self, z: np.ndarray) -> np.ndarray:
+        """The admissible PD on the ground frame, ``(N, 4) -> (N, 2)``."""
+        return saturation(self.pd_argument(z), self.bound)
+
+    def argument(self, z: np.ndarray, weights: np.ndarray | None) -> np.ndarray:
+        """The argument of ``phi`` in eq. 15/20 (or of the PD), ``(N, 2)``."""
+        if weights is None:
+            return self.pd_argument(z)
+        _, grad = self.basis.evaluate(z)
+        b_grad = np.einsum("nkd,du,k->nu", grad, self.input_matrix, weights)
+        return -0.5 * b_grad / self.weight
+
+    def policy_change(self, old: np.ndarray, new: np.ndarray) -> float:
+        """Relative change of the argument of ``phi`` in eq. 20 over the stored states.
+
+        ``max |xi_new - xi_old| / max(max |xi_old|, U_M)``, with ``xi = 1/2 R^-1 B^T dV/dX``;
+        measured before the saturation, which would hide changes where ``|U| = U_M``.
+        """
+        z = np.array(self.states)[:, 0]
+        xi_old, xi_new = self.argument(z, old), self.argument(z, new)
+        scale = max(float(np.max(np.abs(xi_old))), float(np.max(self.bound)))
+        return float(np.max(np.abs(xi_new - xi_old)) / scale)
+
+    def locally_stable(self, weights: np.ndarray) -> bool:
+        """Does eq. 20 with ``weights`` stabilise the goal of ``de/dt = g, dg/dt = B_s U``?
+
+        Near the goal ``V ~ const + tau_0 v^T M v`` (``v = (e/tau_0^2, g/tau_0)``,
+        :meth:`~mtepp.basis.TimeToGoBasis.local_form`), so to first order
+        ``U = -R^-1 B_s (M_ge e / tau_0^2 + M_gg g / tau_0)``; the test is that the linear
+        closed loop has all eigenvalues in the open left half plane.
+        """
+        form = self.basis.local_form(weights)
+        tau0 = self.basis.tau_floor
+        b_s = np.diag(self.input_matrix[2:])
+        acceleration = (b_s**2 / self.weight)[:, None]  # dg/dt = -B_s R^-1 B_s (...)
+        kp = acceleration * form[2:, :2] / tau0**2
+        kd = acceleration * form[2:, 2:] / tau0
+        closed = np.block([[np.zeros((2, 2)), np.eye(2)], [-kp, -kd]])
+        return bool(np.max(np.linalg.eigvals(closed).real) < 0)
+
+    # -- data ------------------------------------------------------------------------
+    def add_interval(self, states: np.ndarray, inputs: np.ndarray, state_cost: float) -> None:
+        if np.all(np.isfinite(states)) and np.all(np.isfinite(inputs)) and np.isfinite(state_cost):
+            self.states.append(states)
+            self.inputs.append(inputs)
+            self.costs.append(float(state_cost))
+
+    def data(self) -> IntervalData:
+        return IntervalData(np.array(self.states), np.array(self.inputs), np.array(self.costs),
+                            step=self.config.control_period)
+
+    def fit(self) -> PolicyIterationResult:
+        self.last = policy_iteration(
+            self.basis, self.input_matrix, self.policy_map, self.data(),
+            initial_weights=self.weights, initial_policy=self.initial_policy,
+            config=self.pi_config,
+        )
+        return self.last
+
+
+def _ground_frame(positions: np.ndarray, velocities: np.ndarray, wind: np.ndarray,
+                  goals: np.ndarray) -> np.ndarray:
+    """``z = (L - L_f, V + w_hat)`` per robot, ``(n_robots, 4)``."""
+    return np.concatenate([positions - goals, velocities + wind], axis=1)
+
+
+def _wind_track(rollout: Rollout, time_constant: float) -> np.ndarray:
+    """The learner's own wind estimate along a rollout, ``(n_steps + 1, n_robots, 2)``."""
+    estimator = WindEstimator(time_constant=time_constant)
+    out = np.zeros_like(rollout.positions)
+    for k, t in enumerate(rollout.times):
+        obs = Observation(float(t), rollout.positions[k], rollout.velocities[k],
+                          float(rollout.cost_integrals[k]))
+        out[k] = estimator.update(obs)
+    return out

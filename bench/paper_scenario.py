@@ -55,7 +55,7 @@ sys.path.insert(0, str(ROOT))
 from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 from mtepp.cost import RunningCost, arrival_cost  # noqa: E402
-from mtepp.irl import ExactSimulator  # noqa: E402
+from mtepp.exact_world import ExactSimulator  # noqa: E402
 from mtepp.pd import PDController  # noqa: E402
 from mtepp.team import PairTerm, SafetyFilter, TeamConfig, TeamIRLController  # noqa: E402
 
@@ -136,7 +136,7 @@ def _harness_row(label: str, controller, path: Path, wind: str | None, seed: int
 
 def _exact_row(label: str, controller, path: Path, wind: str | None, seed: int,
                episodic: bool) -> Row:
-    """The same measurements in :class:`mtepp.irl.ExactSimulator` (constant winds only)."""
+    """The same measurements in :class:`mtepp.exact_world.ExactSimulator` (constant winds only)."""
     scenario = load_scenario(path)
     problem = scenario.problem
     spec = wind or scenario.wind or "constant:0,0"

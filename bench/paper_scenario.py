@@ -55,7 +55,7 @@ sys.path.insert(0, str(ROOT))
 from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 from mtepp.cost import RunningCost, arrival_cost  # noqa: E402
-from mtepp.irl import ExactSimulator  # noqa: E402
+from mtepp.exact_world import ExactSimulator  # noqa: E402
 from mtepp.pd import PDController  # noqa: E402
 from mtepp.team import PairTerm, SafetyFilter, TeamConfig, TeamIRLController  # noqa: E402
 
@@ -136,7 +136,7 @@ def _harness_row(label: str, controller, path: Path, wind: str | None, seed: int
 
 def _exact_row(label: str, controller, path: Path, wind: str | None, seed: int,
                episodic: bool) -> Row:
-    """The same measurements in :class:`mtepp.irl.ExactSimulator` (constant winds only)."""
+    """The same measurements in :class:`mtepp.exact_world.ExactSimulator` (constant winds only)."""
     scenario = load_scenario(path)
     problem = scenario.problem
     spec = wind or scenario.wind or "constant:0,0"
@@ -218,7 +218,7 @@ def _print(rows: list[Row], title: str, markdown: bool, *, ratios: bool = True) 
 def _reference_rows(solve: bool) -> list[Row]:
     if solve:
         try:
-            from mtepp.reference import _import_casadi  # noqa: PLC0415
+            from mtepp.shooting import _import_casadi  # noqa: PLC0415
 
             _import_casadi()
         except Exception as error:  # noqa: BLE001 - CasADi is the optional extra 'reference'

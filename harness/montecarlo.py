@@ -14,6 +14,8 @@ each under its own draw of ``SPEC``, in local processes or on a Dask cluster, an
     in run order, so a finished suite is the same file whatever the number of workers.
 ``DIR/summary.json``
     :func:`summarise` of the results so far, replaced atomically as the suite progresses.
+``DIR/plots/suite_*.png``
+    With ``--plots``: :func:`harness.plots.write_suite_plots` of the results.
 
 Reproducibility: run ``k`` of seed ``S`` uses the seed :func:`run_seed` ``(S, k)``; every line
 carries the ``mtepp run`` command that replays it alone. The same command gives the same
@@ -38,7 +40,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from harness.arguments import positive_number, whole_number
@@ -63,37 +65,13 @@ __all__ = [
 ]
 
 
-def _write_plots(out: Path, records: Sequence[Mapping[str, object]]) -> list[Path]:
+def _suite_plotter() -> Callable[[Sequence[Mapping[str, object]], Path], list[Path]]:
+    """:func:`harness.plots.write_suite_plots`, or a :class:`SuiteError` saying what to install."""
     try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise SuiteError("--plots needs matplotlib (pip install matplotlib)") from None
-    ok = [r for r in records if r.get("status") == "ok" and r.get("worst_margin") is not None]
-    folder = out / "plots"
-    folder.mkdir(exist_ok=True)
-    paths = []
-    figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
-    margins = [r["worst_margin"] for r in ok]
-    left.hist(margins, bins=min(40, max(5, len(ok) // 5)))
-    left.axvline(0.0, color="red")
-    left.set(xlabel="worst margin  min separation - r_s (m)", ylabel="runs")
-    direction = [r["disturbance"].get("direction") for r in ok]
-    speed = [r["disturbance"].get("speed") for r in ok]
-    if all(d is not None for d in direction) and ok:
-        scatter = right.scatter(direction, margins, c=speed, s=10)
-        figure.colorbar(scatter, ax=right, label="wind speed (m/s)")
-        right.set(xlabel="wind direction (rad)", ylabel="worst margin (m)")
-    else:
-        right.hist([r["J_team"] for r in ok if r.get("J_team") is not None], bins=30)
-        right.set(xlabel="J_team", ylabel="runs")
-    figure.tight_layout()
-    paths.append(folder / "margins.png")
-    figure.savefig(paths[-1], dpi=120)
-    plt.close(figure)
-    return paths
+        from harness.plots import write_suite_plots
+    except ImportError as exc:
+        raise SuiteError(f"--plots needs matplotlib (pip install matplotlib): {exc}") from None
+    return write_suite_plots
 
 
 def _montecarlo_command(args: argparse.Namespace) -> int:
@@ -102,6 +80,7 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
     from harness.scenario import ScenarioError
 
     try:
+        write_suite_plots = _suite_plotter() if args.plots else None  # fail before the runs
         config = SuiteConfig(
             scenario=args.file,
             runs=args.runs,
@@ -135,9 +114,12 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
         return 2
     print(format_summary(summary))
     print(f"wrote {out / 'results.jsonl'} and {out / 'summary.json'}")
-    if args.plots:
-        for path in _write_plots(out, read_results(out / "results.jsonl")):
+    if write_suite_plots is not None:
+        paths = write_suite_plots(read_results(out / "results.jsonl"), out / "plots")
+        for path in paths:
             print(f"wrote {path}")
+        if not paths:
+            print(f"no plots written: no finished run in {out / 'results.jsonl'} has data to plot")
     return 0
 
 
@@ -197,5 +179,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--retry-errors", action="store_true", help="rerun the runs recorded as errors"
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.add_argument("--plots", action="store_true", help="write DIR/plots/margins.png")
+    parser.add_argument(
+        "--plots",
+        action="store_true",
+        help="write DIR/plots/suite_*.png: safety margins (histogram, against wind direction "
+        "and speed), costs (histograms, against wind speed)",
+    )
     parser.set_defaults(handler=_montecarlo_command)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -360,6 +361,74 @@ def test_runs_zero_and_a_missing_scenario_and_an_unwritable_out(tmp_path: Path, 
 
 
 # --- the command, plots -------------------------------------------------------------------
+SUITE_PLOTS = (
+    "suite_margin.png",
+    "suite_margin_vs_wind.png",
+    "suite_cost.png",
+    "suite_cost_vs_wind.png",
+)
+
+
+def _plotted_suite(tmp_path: Path, runs: int, controller: str = "pd") -> int:
+    return cli(
+        "montecarlo",
+        PAPER,
+        "--runs",
+        str(runs),
+        "--disturbance",
+        WIND,
+        "--duration",
+        "5",
+        "--workers",
+        "1",
+        "--controller",
+        controller,
+        "--out",
+        str(tmp_path),
+        "--quiet",
+        "--plots",
+    )
+
+
+def test_the_command_plots_a_suite_with_an_error_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    made = iter(range(100))  # the second controller made explodes, whichever run it serves
+    monkeypatch.setitem(
+        CONTROLLERS,
+        "one-explodes",
+        lambda options: _Exploding() if next(made) == 1 else PDController(),
+    )
+    assert _plotted_suite(tmp_path, 3, "one-explodes") == 0
+    statuses = [r["status"] for r in read_results(tmp_path / "results.jsonl")]
+    assert sorted(statuses) == ["error", "ok", "ok"]
+    report = capsys.readouterr().out
+    for name in SUITE_PLOTS:
+        assert (tmp_path / "plots" / name).stat().st_size > 0, name
+        assert f"wrote {tmp_path / 'plots' / name}\n" in report
+
+
+def test_the_command_says_so_when_only_errors_are_left_to_plot(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    monkeypatch.setitem(CONTROLLERS, "exploding", lambda options: _Exploding())
+    assert _plotted_suite(tmp_path, 1, "exploding") == 0
+    assert "no plots written: no finished run" in capsys.readouterr().out
+    assert not list((tmp_path / "plots").glob("*.png"))
+
+
+def test_plots_without_matplotlib_is_one_line_before_any_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises
+    monkeypatch.delitem(sys.modules, "harness.plots", raising=False)
+    assert _plotted_suite(tmp_path / "suite", 1) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1, error
+    assert error.startswith("mtepp: error: --plots needs matplotlib (pip install matplotlib)")
+    assert not (tmp_path / "suite").exists()
+
+
 def test_the_command_prints_the_report_and_plots(tmp_path: Path, capsys) -> None:
     assert (
         cli(
@@ -382,7 +451,10 @@ def test_the_command_prints_the_report_and_plots(tmp_path: Path, capsys) -> None
     )
     report = capsys.readouterr().out
     assert "0 collisions in 2 runs: rate below 77.6% with 95% confidence" in report
-    assert "worst run" in report and (tmp_path / "plots" / "margins.png").stat().st_size > 0
+    assert "worst run" in report
+    for name in SUITE_PLOTS:
+        assert (tmp_path / "plots" / name).stat().st_size > 0, name
+        assert f"wrote {tmp_path / 'plots' / name}\n" in report
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["suite"]["disturbance"] == "random-constant:max_speed=2.0,min_speed=0.0"
     assert json.loads((tmp_path / "suite.json").read_text())["seed"] == 0

@@ -83,36 +83,75 @@ def test_replay_of_a_missing_log_is_one_line(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
+SUITE_PLOTS = {
+    "suite_margin.png",
+    "suite_margin_vs_wind.png",
+    "suite_cost.png",
+    "suite_cost_vs_wind.png",
+}
+
+
+def _suite_record(run, rng):
+    """A ``results.jsonl`` line of a finished run under a random constant wind."""
+    speed, direction = rng.uniform(0, 3), rng.uniform(0, 2 * np.pi)
+    separation = 30 + rng.normal(10, 5)
+    return {
+        "run": run,
+        "status": "ok",
+        "min_separation": separation,
+        "safety_distance": 30.0,
+        "worst_margin": separation - 30.0,
+        "J_team": 70 + rng.normal(0, 3),
+        "J_per_robot": 150 + rng.normal(0, 5),
+        "success": bool(rng.random() > 0.1),
+        "disturbance": {
+            "spec": "random-constant:max_speed=3",
+            "kind": "random-constant",
+            "speed": speed,
+            "direction": direction,
+            "wx": speed * np.cos(direction),
+            "wy": speed * np.sin(direction),
+        },
+    }
+
+
 def test_suite_plots(tmp_path):
     rng = np.random.default_rng(0)
-    results = [
-        {
-            "min_separation": 30 + rng.normal(10, 5),
-            "safety_distance": 30.0,
-            "J_team": 70 + rng.normal(0, 3),
-            "J_per_robot": 150 + rng.normal(0, 5),
-            "success": bool(rng.random() > 0.1),
-            "disturbance": {
-                "spec": "random-constant",
-                "wx": rng.normal(2, 1),
-                "wy": rng.normal(2, 1),
-            },
-        }
-        for _ in range(40)
-    ]
-    results.append(
+    results = [_suite_record(k, rng) for k in range(40)]
+    results.append(  # an `mtepp run --json` dict of a single robot without wind: nothing to plot
         {
             "min_separation": None,
             "safety_distance": 30.0,
+            "worst_margin": None,
             "J_team": None,
             "J_per_robot": None,
             "disturbance": {"spec": "none"},
         }
     )
     paths = write_suite_plots(results, tmp_path)
-    assert {p.name for p in paths} == {
-        "suite_margin.png",
-        "suite_cost.png",
-        "suite_cost_vs_wind.png",
-    }
-    assert all(_is_picture(p) for p in paths)
+    assert {p.name for p in paths} == SUITE_PLOTS
+    assert all(p.stat().st_size > 0 and _is_picture(p) for p in paths)
+
+
+def test_suite_plots_leave_error_runs_out(tmp_path):
+    rng = np.random.default_rng(1)
+    results = [_suite_record(k, rng) for k in range(12)]
+    drawn = dict(results[0]["disturbance"])
+    results += [  # the lines of runs that raised: no margin, no cost, maybe no disturbance
+        {"run": 12, "status": "error", "disturbance": drawn, "error": "RuntimeError: boom"},
+        {"run": 13, "status": "error", "disturbance": None, "error": "RuntimeError: boom"},
+        {"run": 14, "status": "error", "worst_margin": -99.0, "J_team": "nan?"},
+    ]
+    paths = write_suite_plots(results, tmp_path / "mixed")
+    assert {p.name for p in paths} == SUITE_PLOTS
+    assert all(p.stat().st_size > 0 and _is_picture(p) for p in paths)
+    assert write_suite_plots(results[12:], tmp_path / "only-errors") == []
+
+
+def test_suite_plots_without_pairs_skip_the_margins(tmp_path):
+    rng = np.random.default_rng(2)
+    results = [
+        {**_suite_record(k, rng), "min_separation": None, "worst_margin": None} for k in range(6)
+    ]
+    paths = write_suite_plots(results, tmp_path)
+    assert {p.name for p in paths} == {"suite_cost.png", "suite_cost_vs_wind.png"}

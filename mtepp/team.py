@@ -39,6 +39,27 @@ next to the robot's own value gradient, shared by :func:`responsibility` (a robo
 keeps still), so each robot of a conflicting pair swerves by an input that grows with the time
 left to the conflict (cheap early corrections).
 
+A second pair term prices *urgency*, what the soft barrier cannot: its gradient in ``q`` vanishes
+as ``t* -> 0`` (the miss distance no longer depends on the velocity), so robots squeezed between
+neighbours, or caught late, drift inside ``r_s``. With ``D = r_s + urgency_margin`` (plus radii),
+the deficit ``Delta = (D - d)_+`` and the time ``t_in`` until the pair would enter the disc of
+radius ``D`` (0 once inside),
+
+.. math::
+
+    r_{ij} = \\frac{a_{req}}{a_{max}} = \\frac{2\\,\\Delta}{a_{max}\\,(t_{in} + t_r)^2}, \\qquad
+    V^u_{ij} = K_u\\, \\Gamma_{ij}\\, f(r_{ij}), \\quad f(r) = r^2 \\ (r \\le 1),\\ 2r - 1
+    \\ (r > 1),
+
+the sideways relative acceleration the pair needs to open the miss distance to ``D`` in time, over
+the acceleration it has (``a_max = U_M b_i + U_M b_j``), ``t_r`` a reaction time. Its gradient
+swerves *and* brakes (``t_in`` grows when the pair closes more slowly) harder the later the
+conflict is caught, which the bounded soft barrier cannot. It is timed by the entry ``t_in``, not
+by ``t*``: at a fixed sideways speed ``t*`` grows with the closing speed, so ``1/t*^2`` rewarded
+closing, and two robots caught inside ``D`` side by side pulled each other along (in one run of
+the eight-robot swap they fled 400 m together). Like ``K``, ``K_u`` is a setting
+(``docs/learner.md``, part 2).
+
 The per-robot values keep learning off-policy (eq. 19 with the correction term), the pair
 term's deviation from each robot's own policy being part of the behaviour input.
 """
@@ -112,6 +133,15 @@ class PairTerm:
         the approach along the line of centres); 0 disables it.
     near_lookahead, near_margin : float
         ``tau`` in seconds and the metres added to ``r_s`` for that barrier.
+    urgency_price : float
+        Weight ``K_u`` of the urgency term ``K_u Gamma (a_req / a_max)^2`` (:func:`pair_values`):
+        the relative acceleration the pair needs to open its predicted miss distance to
+        ``r_s + urgency_margin`` before the closest approach, over the one it has; 0 disables it.
+    urgency_margin : float
+        Metres added to ``r_s`` (and the radii) for the urgency term's miss distance.
+    reaction_time : float
+        Seconds added to ``t*`` in the urgency term (``a_req = 2 deficit / (t* + reaction)^2``),
+        so that it stays finite at the closest approach.
     yield_gate : float
         Metres: a robot this close to its goal leaves the swerving to the other
         (:func:`responsibility`); 0 shares equally.
@@ -131,17 +161,21 @@ class PairTerm:
     near_price: float = 0.0
     near_lookahead: float = 3.0
     near_margin: float = 6.0
+    urgency_price: float = 150.0
+    urgency_margin: float = 4.0
+    reaction_time: float = 0.5
     speed_floor: float = 0.2
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
             raise PairTermError(f"PairTerm.bias must be in [0, 1); got {self.bias}")
-        for name in ("price", "margin", "yield_gate", "near_price", "near_margin"):
+        for name in ("price", "margin", "yield_gate", "near_price", "near_margin",
+                     "urgency_price", "urgency_margin"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise PairTermError(f"PairTerm.{name} must be a number >= 0; got {value}")
         for name in ("range", "range_fade", "fade", "near_lookahead", "goal_gate", "speed_floor",
-                     "side_speed"):
+                     "side_speed", "reaction_time"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
@@ -192,8 +226,8 @@ def conflict_geometry(offsets: np.ndarray, relative_velocities: np.ndarray, spee
 
 
 def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.ndarray,
-                pairs: np.ndarray, outer_distance: np.ndarray, term: PairTerm
-                ) -> tuple[np.ndarray, np.ndarray]:
+                pairs: np.ndarray, outer_distance: np.ndarray, term: PairTerm, *,
+                acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``V_ij`` and ``dV_ij/dq`` for every pair (module docstring).
 
     Parameters
@@ -204,6 +238,9 @@ def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.
     outer_distance : (n_pairs,) array
         ``R = r_s + margin + radius_i + radius_j``, centre to centre.
     term : PairTerm
+    acceleration : (n_pairs,) array
+        ``a_max``, m/s^2: the relative acceleration the pair has in any direction
+        (``U_M b_i + U_M b_j``, the box bound's smaller side), for the urgency term.
 
     Returns
     -------
@@ -249,6 +286,33 @@ def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.
         values = values + term.near_price * gamma * base_n**3
         dv_dq = dv_dq + (term.near_price * gamma * np.where(inside_n, -3 * base_n**2 / near, 0.0)
                          )[:, None] * (2 * tau * ahead)
+    if term.urgency_price > 0:
+        # urgency: r = a_req / a_max, a_req = 2 deficit / (t_in + reaction)^2: the relative
+        # acceleration across the line of sight that opens the miss distance to `inner` before the
+        # pair would enter that disc (t_in; 0 once inside). Timing by the entry, not by t*: t*
+        # grows with the closing speed at a fixed sideways speed, so 1/t*^2 would reward closing
+        inner = outer_distance - term.margin + term.urgency_margin
+        d = np.sqrt(d2)
+        deficit = np.maximum(inner - d, 0.0)
+        closing = t_star > 0
+        n2 = np.sum(q * q, axis=1) + term.speed_floor**2
+        chord = np.sqrt(np.maximum(inner**2 - d2, 0.0))
+        t_in = t_star - chord / np.sqrt(n2)
+        ahead = closing & (deficit > 0) & (t_in > 0)
+        safe_chord = np.where(ahead, chord, 1.0)
+        dtin_dq = np.where(ahead[:, None],
+                           dt_dq + dd2_dq / (2 * safe_chord * np.sqrt(n2))[:, None]
+                           + (safe_chord / n2**1.5)[:, None] * q, 0.0)
+        t_eff = np.where(ahead, t_in, 0.0) + term.reaction_time
+        r = 2 * deficit / (acceleration * t_eff**2)
+        dd_dq = np.where((deficit > 0)[:, None] & (d > 1e-9)[:, None],
+                         dd2_dq / (2 * np.maximum(d, 1e-9))[:, None], 0.0)
+        dr_dq = (-(2 / (acceleration * t_eff**2))[:, None] * dd_dq
+                 - (2 * r / t_eff)[:, None] * dtin_dq)
+        weight = term.urgency_price * gamma * far
+        # r^2 up to r = 1 (infeasible), then its tangent 2r - 1: C1 and bounded in slope
+        values = values + weight * np.where(r < 1, r**2, 2 * r - 1)
+        dv_dq = dv_dq + (weight * 2 * np.minimum(r, 1.0))[:, None] * dr_dq
     return values, dv_dq
 
 
@@ -391,6 +455,9 @@ class TeamIRLController(IRLController):
         self._pairs = pairs
         self._outer = (problem.safety_distance + self.team.pair.margin
                        + problem.robot_radius[pairs[:, 0]] + problem.robot_radius[pairs[:, 1]])
+        # the acceleration each robot has in any direction (the box bound's smaller side)
+        reach = np.min(problem.input_bound * problem.input_gain, axis=1)
+        self._acceleration = reach[pairs[:, 0]] + reach[pairs[:, 1]]
         self.filter_periods = 0
         self.pair_active_periods = 0
         self.problem = problem
@@ -530,7 +597,8 @@ class TeamIRLController(IRLController):
             return out
         goals = self.problem.goals
         positions = z[:, :2] + goals
-        _, dv = pair_values(positions, z[:, 2:], goals, self._pairs, self._outer, self.team.pair)
+        _, dv = pair_values(positions, z[:, 2:], goals, self._pairs, self._outer, self.team.pair,
+                            acceleration=self._acceleration)
         share_i, share_j = responsibility(z[:, :2], self._pairs, self.team.pair.yield_gate)
         np.add.at(out, self._pairs[:, 0], share_i[:, None] * dv)
         np.add.at(out, self._pairs[:, 1], -share_j[:, None] * dv)

@@ -47,13 +47,22 @@ def test_closest_approach_matches_brute_force():
     assert q_perp[0] > 0
 
 
+ACCELERATION = 2.0  # m/s^2, two robots with |u| <= 1 and unit gain
+
+
+def _values(positions, velocities, goals, pairs, outer, term):
+    return pair_values(positions, velocities, goals, pairs, outer, term,
+                       acceleration=np.full(len(pairs), ACCELERATION))
+
+
 @pytest.mark.parametrize("seed", range(4))
-@pytest.mark.parametrize("near_price", [0.0, 5.0])
-def test_pair_gradient_matches_finite_differences(seed, near_price):
+@pytest.mark.parametrize("near_price, urgency_price", [(0.0, 0.0), (5.0, 0.0), (0.0, 150.0)])
+def test_pair_gradient_matches_finite_differences(seed, near_price, urgency_price):
     positions, velocities, goals, pairs = _random_pairs(seed)
-    term = PairTerm(range=120.0, range_fade=40.0, near_price=near_price)
+    term = PairTerm(range=120.0, range_fade=40.0, near_price=near_price,
+                    urgency_price=urgency_price)
     outer = np.full(len(pairs), 48.0)
-    values, dv = pair_values(positions, velocities, goals, pairs, outer, term)
+    values, dv = _values(positions, velocities, goals, pairs, outer, term)
     assert np.any(values > 0)
     h = 1e-6
     for robot, sign in ((0, 1.0), (1, -1.0)):  # dV/dg_j = -dV/dg_i: the term reads q = g_i - g_j
@@ -64,9 +73,9 @@ def test_pair_gradient_matches_finite_differences(seed, near_price):
                 up, down = velocities.copy(), velocities.copy()
                 up[one[0, robot], axis] += h
                 down[one[0, robot], axis] -= h
-                numeric[k] = (pair_values(positions, up, goals, one, outer[k:k + 1], term)[0][0]
-                              - pair_values(positions, down, goals, one, outer[k:k + 1],
-                                            term)[0][0]) / (2 * h)
+                numeric[k] = (_values(positions, up, goals, one, outer[k:k + 1], term)[0][0]
+                              - _values(positions, down, goals, one, outer[k:k + 1],
+                                        term)[0][0]) / (2 * h)
             np.testing.assert_allclose(sign * dv[:, axis], numeric, rtol=1e-5, atol=1e-7)
 
 
@@ -75,11 +84,10 @@ def test_keep_right_breaks_head_on_symmetry():
     velocities = np.array([[8.0, 0.0], [-8.0, 0.0]])
     goals = np.array([[150.0, 0.0], [-150.0, 0.0]])
     pairs = np.array([[0, 1]])
-    _, dv = pair_values(positions, velocities, goals, pairs, np.array([48.0]), PairTerm())
+    _, dv = _values(positions, velocities, goals, pairs, np.array([48.0]), PairTerm())
     # eq. 15 descends V: robot 1 (moving +x) is pushed to -y (its right), robot 2 to +y
     assert -dv[0, 1] < 0 and dv[0, 1] > 0
-    _, flat = pair_values(positions, velocities, goals, pairs, np.array([48.0]),
-                          PairTerm(bias=0.0))
+    _, flat = _values(positions, velocities, goals, pairs, np.array([48.0]), PairTerm(bias=0.0))
     assert abs(flat[0, 1]) < 1e-9  # symmetric barrier: no side preferred exactly head-on
 
 
@@ -87,12 +95,53 @@ def test_pair_term_vanishes_at_goals_and_out_of_range():
     goals = np.array([[0.0, 0.0], [40.0, 0.0]])
     pairs = np.array([[0, 1]])
     still = np.zeros((2, 2))
-    values, dv = pair_values(goals, still, goals, pairs, np.array([48.0]), PairTerm())
+    values, dv = _values(goals, still, goals, pairs, np.array([48.0]), PairTerm())
     assert values[0] == 0 and np.all(dv == 0)
     far = np.array([[0.0, 0.0], [400.0, 0.0]])
-    values, _ = pair_values(far, np.array([[5.0, 0], [-5.0, 0]]), goals + 500, pairs,
-                            np.array([48.0]), PairTerm())
+    values, _ = _values(far, np.array([[5.0, 0], [-5.0, 0]]), goals + 500, pairs,
+                        np.array([48.0]), PairTerm())
     assert values[0] == 0
+
+
+URGENT = PairTerm(price=0.0, urgency_price=1.0)  # the urgency term alone
+# r_s 30 m + radii 4 m + urgency margin 4 m: the urgency disc has radius 38 m; soft barrier 58 m
+OUTER = np.array([58.0])
+
+
+def _urgency(offset, relative_velocity):
+    """Urgency value and robot i's push (-dV/dg_i) for a pair with robot j at rest at 0."""
+    goals = np.array([[500.0, 0.0], [-500.0, 0.0]])
+    positions = np.array([offset, [0.0, 0.0]], dtype=float)
+    velocities = np.array([relative_velocity, [0.0, 0.0]], dtype=float)
+    values, dv = _values(positions, velocities, goals, np.array([[0, 1]]), OUTER, URGENT)
+    return values[0], -dv[0]
+
+
+def test_urgency_is_the_acceleration_needed_over_the_acceleration_available():
+    # robot i 100 m away closing at 5 m/s on a line that misses by 20 m: deficit 18 m; it would
+    # enter the 38 m disc after (sqrt(100^2 - 20^2) - sqrt(38^2 - 20^2)) / 5 s (speed floor aside)
+    offset, velocity = [np.sqrt(100**2 - 20**2), 20.0], [-5.0, 0.0]
+    value, push = _urgency(offset, velocity)
+    n2 = 25.0 + URGENT.speed_floor**2
+    t_star = offset[0] * 5.0 / n2
+    miss = np.sqrt(100**2 - n2 * t_star**2)
+    t_in = t_star - np.sqrt(38**2 - miss**2) / np.sqrt(n2)
+    ratio = 2 * (38 - miss) / (ACCELERATION * (t_in + URGENT.reaction_time) ** 2)
+    assert value == pytest.approx(ratio**2, rel=1e-9)
+    assert push[1] > 0 and push[0] > 0  # swerves away (+y) and brakes (+x against -x motion)
+    later, _ = _urgency([np.sqrt(50**2 - 20**2), 20.0], velocity)
+    assert later > value  # the same miss caught later is more urgent
+    clear, _ = _urgency([np.sqrt(100**2 - 40**2), 40.0], velocity)
+    assert clear == 0  # a miss wider than the disc costs nothing
+
+
+def test_urgency_does_not_pull_a_side_by_side_pair_together():
+    # Regression: timed by t*, two robots 24 m apart side by side and barely closing were pulled
+    # together (t* grows with the closing speed when the relative speed is below the speed floor)
+    for closing in (0.005, 0.02, 0.1, 0.5):
+        value, push = _urgency([0.0, 24.0], [0.0, -closing])
+        assert value > 0
+        assert push[1] >= 0, closing  # robot i (above j) is pushed up or not at all
 
 
 def test_responsibility_shares():

@@ -15,7 +15,7 @@ each under its own draw of ``SPEC``, in local processes or on a Dask cluster, an
 ``DIR/summary.json``
     :func:`summarise` of the results so far, replaced atomically as the suite progresses.
 ``DIR/plots/suite_*.png``
-    With ``--plots``: :func:`harness.plots.write_suite_plots` of the results.
+    With ``--plots``: :func:`harness.suite_plots.write_suite_plots` of the results.
 
 Reproducibility: run ``k`` of seed ``S`` uses the seed :func:`run_seed` ``(S, k)``; every line
 carries the ``mtepp run`` command that replays it alone. The same command gives the same
@@ -66,9 +66,10 @@ __all__ = [
 
 
 def _suite_plotter() -> Callable[[Sequence[Mapping[str, object]], Path], list[Path]]:
-    """:func:`harness.plots.write_suite_plots`, or a :class:`SuiteError` saying what to install."""
+    """:func:`harness.suite_plots.write_suite_plots`, or a :class:`SuiteError` saying what to
+    install."""
     try:
-        from harness.plots import write_suite_plots
+        from harness.suite_plots import write_suite_plots
     except ImportError as exc:
         raise SuiteError(f"--plots needs matplotlib (pip install matplotlib): {exc}") from None
     return write_suite_plots

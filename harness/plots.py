@@ -1,4 +1,4 @@
-"""Plots of runs (the paper's Fig. 3) and of Monte Carlo suites, as PNG files.
+"""Plots of one run (the paper's Fig. 3), as PNG files.
 
 :func:`write_run_plots` takes a scenario and its :class:`~harness.runner.EpisodeResult`;
 :func:`write_trajectory_plots` does the same from arrays alone (a
@@ -14,16 +14,8 @@ which is what ``mtepp replay`` calls on a log. Files written:
 ``learner.png``            the learner's weight change per iteration (when it reports a history)
 =========================  ===============================================================
 
-:func:`write_suite_plots` takes the records of a Monte Carlo suite (``results.jsonl``); it is
-what ``mtepp montecarlo --plots`` calls, into ``DIR/plots/``. Files written:
-
-=============================  ===========================================================
-``suite_margin.png``           histogram of the safety margin ``min_separation - r_s``
-``suite_margin_vs_wind.png``   the margin against the wind direction, coloured by wind
-                               speed, failures ringed in red, the worst run annotated
-``suite_cost.png``             histograms of ``J_per_robot`` and ``J_team``
-``suite_cost_vs_wind.png``     J against the wind speed, failures marked ×
-=============================  ===========================================================
+The plots of a Monte Carlo suite are in :mod:`harness.suite_plots`; the robots' colours in
+:mod:`harness.colors`.
 
 Matplotlib runs on the Agg backend: no display is needed.
 """
@@ -31,7 +23,7 @@ Matplotlib runs on the Agg backend: no display is needed.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -41,51 +33,19 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.markers import MarkerStyle  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.transforms import Affine2D  # noqa: E402
 
+from harness.colors import robot_color  # noqa: E402
+from harness.figures import as_number, save_figure  # noqa: E402
 from mtepp.problem import TeamProblem  # noqa: E402
 
 if TYPE_CHECKING:
     from harness.runner import EpisodeResult, Trajectory
     from harness.scenario import Scenario
 
-__all__ = [
-    "ROBOT_COLORS",
-    "robot_color",
-    "write_run_plots",
-    "write_suite_plots",
-    "write_trajectory_plots",
-]
-
-ROBOT_COLORS: tuple[tuple[float, float, float], ...] = (
-    (0.839, 0.153, 0.157),  # red
-    (0.122, 0.467, 0.706),  # blue
-    (0.173, 0.627, 0.173),  # green
-    (1.000, 0.498, 0.055),  # orange
-    (0.580, 0.404, 0.741),  # purple
-    (0.549, 0.337, 0.294),  # brown
-    (0.890, 0.467, 0.761),  # pink
-    (0.498, 0.498, 0.498),  # grey
-    (0.737, 0.741, 0.133),  # olive
-    (0.090, 0.745, 0.812),  # cyan
-)
-"""One colour per robot (RGB in 0..1), shared by plots, renders and logs."""
-
-_DPI = 110
-
-
-def robot_color(index: int) -> tuple[float, float, float]:
-    """The colour of robot ``index`` (0-based), cycling through :data:`ROBOT_COLORS`."""
-    return ROBOT_COLORS[index % len(ROBOT_COLORS)]
-
-
-def _save(figure: Figure, path: Path) -> Path:
-    figure.savefig(path, dpi=_DPI)
-    plt.close(figure)
-    return path
+__all__ = ["write_run_plots", "write_trajectory_plots"]
 
 
 def _arrival_times(summary: dict | None, n_robots: int) -> list[float | None]:
@@ -205,7 +165,7 @@ def _states(problem, trajectory, out, summary, prefix, k) -> Path:
     arrived = f", arrived at {arrival:.1f} s" if arrival is not None else ", not arrived"
     top.set_title(f"{prefix}states of {name}{arrived}", fontsize=10)
     figure.tight_layout()
-    return _save(figure, out / f"states_{name}.png")
+    return save_figure(figure, out / f"states_{name}.png")
 
 
 def _closest_approach(problem, trajectory, summary) -> tuple[float, tuple[int, int] | None]:
@@ -299,7 +259,7 @@ def _plane(problem, trajectory, out, summary, prefix) -> Path:
     axis.legend(loc="best", fontsize=8)
     axis.set_title(f"{prefix}trajectories (circles touch at separation r_s)", fontsize=10)
     figure.tight_layout()
-    return _save(figure, out / "trajectories.png")
+    return save_figure(figure, out / "trajectories.png")
 
 
 def _inputs(problem, trajectory, out, prefix) -> Path:
@@ -330,7 +290,7 @@ def _inputs(problem, trajectory, out, prefix) -> Path:
     axes[-1, 0].set_xlabel("time (s)")
     axes[0, 0].set_title(f"{prefix}control inputs (dotted: bounds ±U_M)", fontsize=10)
     figure.tight_layout()
-    return _save(figure, out / "inputs.png")
+    return save_figure(figure, out / "inputs.png")
 
 
 def _separations(problem, trajectory, out, prefix) -> Path:
@@ -350,21 +310,14 @@ def _separations(problem, trajectory, out, prefix) -> Path:
     smallest = float(np.min(trajectory.separations))
     axis.set_title(f"{prefix}pair separations (sampled minimum {smallest:.1f} m)", fontsize=10)
     figure.tight_layout()
-    return _save(figure, out / "separations.png")
-
-
-def _number(value: object) -> float:
-    try:
-        return float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return math.nan
+    return save_figure(figure, out / "separations.png")
 
 
 def _learner(history: list[dict], out, prefix) -> Path:
-    iterations = np.array([_number(h.get("iteration", k)) for k, h in enumerate(history)])
-    change = np.array([_number(h.get("weight_change")) for h in history])
+    iterations = np.array([as_number(h.get("iteration", k)) for k, h in enumerate(history)])
+    change = np.array([as_number(h.get("weight_change")) for h in history])
     accepted = [h.get("accepted") for h in history]
-    cost = np.array([_number(h.get("cost")) for h in history])
+    cost = np.array([as_number(h.get("cost")) for h in history])
     figure, axis = plt.subplots(figsize=(7, 4))
     if np.any(np.isfinite(change)):
         axis.plot(iterations, change, "-", color="k", lw=1.0)
@@ -391,202 +344,4 @@ def _learner(history: list[dict], out, prefix) -> Path:
         axis.legend(loc="upper right", fontsize=8)
     axis.set_title(f"{prefix}learner iterations", fontsize=10)
     figure.tight_layout()
-    return _save(figure, out / "learner.png")
-
-
-# --- Monte Carlo ----------------------------------------------------------------------------
-
-
-def _finite(values: Sequence[object]) -> np.ndarray:
-    array = np.array([_number(v) for v in values], dtype=float)
-    return array[np.isfinite(array)]
-
-
-def _margin(record: Mapping[str, object]) -> float:
-    """The run's safety margin ``min_separation - safety_distance`` (m); NaN without pairs."""
-    if record.get("worst_margin") is not None:
-        return _number(record["worst_margin"])
-    if record.get("min_separation") is None or record.get("safety_distance") is None:
-        return math.nan
-    return _number(record["min_separation"]) - _number(record["safety_distance"])
-
-
-def _wind(record: Mapping[str, object]) -> tuple[float, float]:
-    """Speed (m/s) and direction (degrees in ``[0, 360)`` from +x, the way the wind blows) of the
-    run's drawn wind; ``(nan, nan)`` when its disturbance reports no ``wx``, ``wy``."""
-    wind = record.get("disturbance")
-    if not isinstance(wind, Mapping) or "wx" not in wind or "wy" not in wind:
-        return math.nan, math.nan
-    wx, wy = _number(wind["wx"]), _number(wind["wy"])
-    speed = _number(wind["speed"]) if "speed" in wind else math.hypot(wx, wy)
-    radians = _number(wind["direction"]) if "direction" in wind else math.atan2(wy, wx)
-    return speed, math.degrees(radians) % 360.0
-
-
-def _failed(record: Mapping[str, object]) -> bool:
-    return record.get("success", True) is False
-
-
-def _bins(size: int) -> int:
-    return min(30, max(5, size // 3))
-
-
-def _errors_note(errors: int) -> str:
-    return f"; {errors} error run(s) not shown" if errors else ""
-
-
-def write_suite_plots(results: Sequence[Mapping[str, object]], out_dir: str | Path) -> list[Path]:
-    """Write the plots of a Monte Carlo suite (what ``mtepp montecarlo --plots`` calls).
-
-    Parameters
-    ----------
-    results : sequence of dict
-        One ``mtepp run --json`` dict per run, as in ``results.jsonl``: ``worst_margin`` (or
-        ``min_separation`` and ``safety_distance``), ``J_team``, ``J_per_robot``, ``success``,
-        ``disturbance`` with ``wx``, ``wy`` (and ``speed``, ``direction`` in rad when drawn).
-        Records whose ``status`` is not ``"ok"`` (runs that raised) are left out of every plot
-        and counted in the titles.
-    out_dir : str or Path
-        Created if missing.
-
-    Returns
-    -------
-    list of Path
-        The files written, of ``suite_margin.png`` (histogram of the margin
-        ``min_separation - r_s``), ``suite_margin_vs_wind.png`` (the margin against the wind
-        direction, coloured by wind speed, failures ringed), ``suite_cost.png`` (histograms of J)
-        and ``suite_cost_vs_wind.png`` (J against the wind speed, failures marked); a plot
-        without data (no pairs, no drawn wind, no finished run) is not written.
-    """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    runs = [r for r in results if r.get("status", "ok") == "ok"]
-    errors = len(results) - len(runs)
-    plots = (
-        _suite_margin(runs, errors, out),
-        _suite_margin_vs_wind(runs, errors, out),
-        _suite_cost(runs, len(results), out),
-        _suite_cost_vs_wind(runs, errors, out),
-    )
-    return [path for path in plots if path is not None]
-
-
-def _suite_margin(runs, errors, out) -> Path | None:
-    margins = _finite([_margin(r) for r in runs])
-    if not margins.size:
-        return None
-    figure, axis = plt.subplots(figsize=(6.5, 4))
-    axis.hist(margins, bins=_bins(margins.size), color=robot_color(1), edgecolor="white")
-    axis.axvline(0, color="red", ls="--", lw=1.2, label="r_s crossed below 0")
-    unsafe = int(np.sum(margins < 0))
-    axis.set_xlabel("safety margin: min separation − r_s (m)")
-    axis.set_ylabel("runs")
-    axis.legend(fontsize=8)
-    axis.set_title(
-        f"safety margin over {margins.size} runs: worst {margins.min():.2f} m, "
-        f"{unsafe} below 0{_errors_note(errors)}",
-        fontsize=10,
-    )
-    axis.grid(alpha=0.3)
-    figure.tight_layout()
-    return _save(figure, out / "suite_margin.png")
-
-
-def _suite_margin_vs_wind(runs, errors, out) -> Path | None:
-    rows = [(_margin(r), *_wind(r), _failed(r), r.get("run")) for r in runs]
-    rows = [row for row in rows if all(math.isfinite(v) for v in row[:3])]
-    if not rows:
-        return None
-    margins, speeds, directions = (np.array([row[k] for row in rows]) for k in range(3))
-    failed = np.array([row[3] for row in rows], dtype=bool)
-    figure, axis = plt.subplots(figsize=(7.5, 4.2))
-    axis.axhspan(min(0.0, margins.min()) - 1.0, 0, color="red", alpha=0.07)
-    axis.axhline(0, color="red", ls="--", lw=1.2, label="r_s crossed below 0")
-    points = axis.scatter(directions, margins, c=speeds, s=22, cmap="viridis", zorder=3)
-    figure.colorbar(points, ax=axis, label="wind speed |W| (m/s)")
-    if failed.any():
-        axis.scatter(
-            directions[failed],
-            margins[failed],
-            s=80,
-            facecolors="none",
-            edgecolors="red",
-            linewidths=1.5,
-            zorder=4,
-            label="failure (not arrived or r_s crossed)",
-        )
-    worst = int(np.argmin(margins))
-    run = rows[worst][4]
-    axis.annotate(
-        f"worst {margins[worst]:.2f} m" + (f" (run {run})" if run is not None else ""),
-        (directions[worst], margins[worst]),
-        fontsize=8,
-        xytext=(-8 if directions[worst] > 180 else 8, -12),
-        textcoords="offset points",
-        ha="right" if directions[worst] > 180 else "left",
-    )
-    axis.set_xlim(0, 360)
-    axis.set_xticks(range(0, 361, 45))
-    axis.set_ylim(bottom=min(0.0, margins.min()) - 0.05 * max(1.0, np.ptp(margins)))
-    axis.set_xlabel("wind direction (degrees from +x, the way the wind blows)")
-    axis.set_ylabel("safety margin: min separation − r_s (m)")
-    axis.legend(loc="best", fontsize=8)
-    axis.grid(alpha=0.3)
-    axis.set_title(
-        f"safety margin against the wind ({len(rows)} runs, {int(failed.sum())} failed"
-        f"{_errors_note(errors)})",
-        fontsize=10,
-    )
-    figure.tight_layout()
-    return _save(figure, out / "suite_margin_vs_wind.png")
-
-
-def _suite_cost(runs, n, out) -> Path | None:
-    costs = {key: _finite([r.get(key) for r in runs]) for key in ("J_per_robot", "J_team")}
-    costs = {key: value for key, value in costs.items() if value.size}
-    if not costs:
-        return None
-    figure, axes = plt.subplots(1, len(costs), figsize=(5.5 * len(costs), 4), squeeze=False)
-    for axis, (key, values) in zip(axes[0], costs.items()):
-        axis.hist(values, bins=_bins(values.size), color=robot_color(2), edgecolor="white")
-        axis.set_xlabel(f"{key.replace('_', ' ')} (s + energy)")
-        axis.set_ylabel("runs")
-        axis.set_title(
-            f"{key}: median {np.median(values):.1f} over {values.size} of {n}", fontsize=10
-        )
-        axis.grid(alpha=0.3)
-    figure.tight_layout()
-    return _save(figure, out / "suite_cost.png")
-
-
-def _suite_cost_vs_wind(runs, errors, out) -> Path | None:
-    keys = [key for key in ("J_per_robot", "J_team") if _finite([r.get(key) for r in runs]).size]
-    if not keys:
-        return None
-    key = keys[0]
-    rows = [(_wind(r)[0], _number(r.get(key)), _failed(r)) for r in runs]
-    rows = [row for row in rows if math.isfinite(row[0]) and math.isfinite(row[1])]
-    if not rows:
-        return None
-    speeds, js = (np.array([row[k] for row in rows]) for k in range(2))
-    failed = np.array([row[2] for row in rows], dtype=bool)
-    figure, axis = plt.subplots(figsize=(6.5, 4))
-    axis.scatter(speeds[~failed], js[~failed], s=18, color=robot_color(1), label="success")
-    if failed.any():
-        axis.scatter(
-            speeds[failed],
-            js[failed],
-            s=24,
-            marker="x",
-            color="red",
-            label="failure (not arrived or r_s crossed)",
-        )
-    axis.set_xlabel("wind speed |W| (m/s)")
-    axis.set_ylabel(f"{key.replace('_', ' ')}")
-    axis.legend(fontsize=8)
-    axis.grid(alpha=0.3)
-    axis.set_title(
-        f"{key} against wind speed ({len(rows)} runs{_errors_note(errors)})", fontsize=10
-    )
-    figure.tight_layout()
-    return _save(figure, out / "suite_cost_vs_wind.png")
+    return save_figure(figure, out / "learner.png")

@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from harness.plots import robot_color
+from harness.colors import robot_color
 
 if TYPE_CHECKING:
     from harness.runner import EpisodeResult, Trajectory

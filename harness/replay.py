@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.log import LogError, read_log
+from harness.log_reader import LogError, read_log
 from harness.plots import write_trajectory_plots
 
 __all__ = ["register", "replay"]

@@ -7,7 +7,8 @@ import pytest
 from mcap.reader import make_reader
 
 from harness.controllers import ControllerOptions, make_controller
-from harness.log import LogError, McapLogger, read_log
+from harness.log import McapLogger
+from harness.log_reader import LogError, read_log
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario
 

@@ -421,7 +421,7 @@ def test_plots_without_matplotlib_is_one_line_before_any_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises
-    monkeypatch.delitem(sys.modules, "harness.plots", raising=False)
+    monkeypatch.delitem(sys.modules, "harness.suite_plots", raising=False)
     assert _plotted_suite(tmp_path / "suite", 1) == 2
     error = capsys.readouterr().err.strip()
     assert len(error.splitlines()) == 1, error

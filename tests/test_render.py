@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from harness.colors import robot_color
 from harness.controllers import ControllerOptions, make_controller
-from harness.plots import robot_color
 from harness.render import Frames, RenderError, gl_backend, render_run
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario

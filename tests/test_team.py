@@ -9,17 +9,9 @@ import numpy as np
 import pytest
 
 from mtepp.irl import run_exact_episode
+from mtepp.pair_term import conflict_geometry, pair_values, responsibility
 from mtepp.problem import TeamProblem
-from mtepp.team import (
-    PairTerm,
-    PairTermError,
-    SafetyFilter,
-    TeamConfig,
-    TeamIRLController,
-    conflict_geometry,
-    pair_values,
-    responsibility,
-)
+from mtepp.team import PairTerm, PairTermError, SafetyFilter, TeamConfig, TeamIRLController
 
 ROOT = Path(__file__).resolve().parents[1]
 

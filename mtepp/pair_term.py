@@ -1,0 +1,328 @@
+"""The pairwise conflict value of the team learner (issue 4): ``V_ij`` and its gradient.
+
+The team value (:mod:`mtepp.team`) is decomposed as
+
+.. math::
+
+    V(X) = \\sum_i w_i^T \\psi(z_i) + \\sum_{i<j} V_{ij}(X),
+
+with ``w_i^T psi(z_i)`` each robot's learned time-energy value in its ground frame
+``z_i = (L_i - L_if, V_i + w_hat_i)`` (:mod:`mtepp.irl`, eqs. 16-20) and ``V_ij`` a pairwise term
+that carries the collision part of eq. 4. The policy of eq. 15 reads only ``dV/dV_i``, so the pair
+term is built from the *relative ground velocity* ``q = g_i - g_j`` and the offset
+``p = L_i - L_j``. Under constant relative velocity the closest approach is at
+
+.. math::
+
+    t^* = -\\frac{p \\cdot q}{|q|^2 + \\epsilon^2}, \\qquad
+    d^2 = |p|^2 - (|q|^2 + \\epsilon^2) \\max(t^*, 0)^2
+
+(``d`` is ``d_cpa`` while the pair closes, the current distance once it opens), and
+
+.. math::
+
+    V_{ij} = K\\, \\Gamma_{ij}\\, G_{ij}\\, \\Big(1 - \\frac{d^2}{R^2}\\Big)_+^3
+             \\big(1 - \\chi\\, \\sigma e^{(1 - \\sigma^2)/2}\\big), \\qquad
+    \\sigma = \\frac{p \\times q}{|p|\\, v_s},
+
+a smooth compact barrier of the predicted miss distance (``R = r_s + margin`` plus the radii)
+tilted by the relative velocity across the line of centres ``q_perp = p x q / |p|``: the tilt is
+odd in ``q_perp`` (positive when both robots keep right), so a head-on pair (``q_perp = 0``) gets a
+push to the right and the symmetry of identical policies is broken, and it returns to 1 for pairs
+crossing fast, which keep the full barrier. ``G_ij`` is 1 while the pair closes, fades over
+``fade`` seconds after the closest approach, and fades out with *distance* (``range``; a gate in
+``t*`` would reward delaying the conflict). ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)``
+switches the term off when both robots are home (eq. 11's weights, with a width). ``K`` is the
+price of a conflict (a setting, like the paper's ``beta``; ``docs/learner.md``, part 2, says
+why it is not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15
+next to the robot's own value gradient, shared by :func:`responsibility` (a robot at its goal
+keeps still), so each robot of a conflicting pair swerves by an input that grows with the time
+left to the conflict (cheap early corrections).
+
+A second pair term prices *urgency*, what the soft barrier cannot: its gradient in ``q`` vanishes
+as ``t* -> 0`` (the miss distance no longer depends on the velocity), so robots squeezed between
+neighbours, or caught late, drift inside ``r_s``. With ``D = r_s + urgency_margin`` (plus radii),
+the deficit ``Delta = (D - d)_+`` and the time ``t_in`` until the pair would enter the disc of
+radius ``D`` (0 once inside),
+
+.. math::
+
+    r_{ij} = \\frac{a_{req}}{a_{max}} = \\frac{2\\,\\Delta}{a_{max}\\,(t_{in} + t_r)^2}, \\qquad
+    V^u_{ij} = K_u\\, \\Gamma_{ij}\\, f(r_{ij}), \\quad f(r) = r^2 \\ (r \\le 1),\\ 2r - 1
+    \\ (r > 1),
+
+the sideways relative acceleration the pair needs to open the miss distance to ``D`` in time, over
+the acceleration it has (``a_max = U_M b_i + U_M b_j``), ``t_r`` a reaction time. Its gradient
+swerves *and* brakes (``t_in`` grows when the pair closes more slowly) harder the later the
+conflict is caught, which the bounded soft barrier cannot. It is timed by the entry ``t_in``, not
+by ``t*``: at a fixed sideways speed ``t*`` grows with the closing speed, so ``1/t*^2`` rewarded
+closing, and two robots caught inside ``D`` side by side pulled each other along (in one run of
+the eight-robot swap they fled 400 m together). Like ``K``, ``K_u`` is a setting
+(``docs/learner.md``, part 2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "PairTerm",
+    "PairTermError",
+    "conflict_geometry",
+    "pair_values",
+    "responsibility",
+]
+
+
+class PairTermError(ValueError):
+    """A pair-term or team setting is out of range."""
+
+
+def _smoothstep(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``S(x) = 3x^2 - 2x^3`` on ``[0, 1]`` (0 below, 1 above) and ``S'(x)``."""
+    c = np.clip(x, 0.0, 1.0)
+    return c * c * (3 - 2 * c), np.where((x > 0) & (x < 1), 6 * c * (1 - c), 0.0)
+
+
+@dataclass(frozen=True)
+class PairTerm:
+    """Settings of the pairwise conflict value ``V_ij`` (module docstring).
+
+    Parameters
+    ----------
+    price : float
+        ``K``, the value of a head-on conflict; 0 disables the pair term (robots then ignore
+        each other, the per-robot design of issue 3).
+    margin : float
+        Metres added to ``r_s`` (and the radii) for the barrier's outer edge ``R``.
+    bias : float
+        ``chi`` in ``[0, 1)``: the barrier is scaled by ``1 - chi s exp((1 - s^2) / 2)`` with
+        ``s = q_perp / side_speed``: odd in ``q_perp``, so a head-on pair gets a push to the
+        right, largest (``1 - chi``) at ``q_perp = side_speed`` and back to 1 for pairs already
+        crossing fast (the full barrier then still acts); 0 keeps a symmetric barrier
+        (head-on pairs then rely on noise to separate).
+    side_speed : float
+        m/s scale of the side preference.
+    range : float
+        Metres (centre to centre) beyond which the pair term is off.
+    range_fade : float
+        Metres over which it fades in inside ``range``.
+    fade : float
+        Seconds after the closest approach (``t* < 0``) over which the gate fades out.
+    goal_gate : float
+        Metres: ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)``.
+    near_price : float
+        Weight of a second, short-range barrier on the distance predicted ``near_lookahead``
+        seconds ahead, ``(1 - |p + q tau|^2 / (r_s + near_margin)^2)_+^3`` (its gradient brakes
+        the approach along the line of centres); 0 disables it.
+    near_lookahead, near_margin : float
+        ``tau`` in seconds and the metres added to ``r_s`` for that barrier.
+    urgency_price : float
+        Weight ``K_u`` of the urgency term ``K_u Gamma (a_req / a_max)^2`` (:func:`pair_values`):
+        the relative acceleration the pair needs to open its predicted miss distance to
+        ``r_s + urgency_margin`` before the closest approach, over the one it has; 0 disables it.
+    urgency_margin : float
+        Metres added to ``r_s`` (and the radii) for the urgency term's miss distance.
+    reaction_time : float
+        Seconds added to ``t*`` in the urgency term (``a_req = 2 deficit / (t* + reaction)^2``),
+        so that it stays finite at the closest approach.
+    yield_gate : float
+        Metres: a robot this close to its goal leaves the swerving to the other
+        (:func:`responsibility`); 0 shares equally.
+    speed_floor : float
+        ``epsilon`` (m/s) regularising ``t*`` and ``s`` when the relative velocity vanishes.
+    """
+
+    price: float = 18.0
+    margin: float = 24.0
+    bias: float = 0.5
+    side_speed: float = 1.5
+    range: float = 250.0
+    range_fade: float = 50.0
+    fade: float = 2.0
+    goal_gate: float = 5.0
+    yield_gate: float = 20.0
+    near_price: float = 0.0
+    near_lookahead: float = 3.0
+    near_margin: float = 6.0
+    urgency_price: float = 150.0
+    urgency_margin: float = 4.0
+    reaction_time: float = 0.5
+    speed_floor: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.bias < 1:
+            raise PairTermError(f"PairTerm.bias must be in [0, 1); got {self.bias}")
+        for name in ("price", "margin", "yield_gate", "near_price", "near_margin",
+                     "urgency_price", "urgency_margin"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise PairTermError(f"PairTerm.{name} must be a number >= 0; got {value}")
+        for name in ("range", "range_fade", "fade", "near_lookahead", "goal_gate", "speed_floor",
+                     "side_speed", "reaction_time"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
+
+
+def conflict_geometry(offsets: np.ndarray, relative_velocities: np.ndarray, speed_floor: float
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                 np.ndarray]:
+    """Predicted closest approach under constant relative ground velocity, with ``q``-gradients.
+
+    .. math::
+
+        t^* = -\\frac{p \\cdot q}{|q|^2 + \\epsilon^2}, \\qquad
+        d^2 = |p|^2 - (|q|^2 + \\epsilon^2)\\,\\max(t^*, 0)^2, \\qquad
+        q_\\perp = \\frac{p \\times q}{|p|}
+
+    ``d`` is the miss distance ``d_cpa`` while the pair closes (``t* > 0``) and the current
+    distance once it opens; ``q_perp`` is the relative velocity across the line of centres,
+    positive when each robot keeps the other on its left (both keep right).
+
+    Parameters
+    ----------
+    offsets : (n, 2) array
+        ``p = L_i - L_j``.
+    relative_velocities : (n, 2) array
+        ``q = g_i - g_j`` (over ground).
+    speed_floor : float
+        ``epsilon``, m/s.
+
+    Returns
+    -------
+    t_star, d2, q_perp : (n,) arrays
+    dt_dq, dd2_dq, dqp_dq : (n, 2) arrays
+    """
+    p, q = offsets, relative_velocities
+    n2 = np.sum(q * q, axis=1) + speed_floor**2
+    pq = np.sum(p * q, axis=1)
+    t_star = -pq / n2
+    dt_dq = -p / n2[:, None] + (2 * pq / n2**2)[:, None] * q
+    closing = t_star > 0
+    t_c = np.where(closing, t_star, 0.0)
+    d2 = np.sum(p * p, axis=1) - n2 * t_c**2
+    dd2_dq = -(2 * t_c**2)[:, None] * q - (2 * n2 * t_c)[:, None] * dt_dq
+    norm = np.maximum(np.linalg.norm(p, axis=1), 1e-9)
+    q_perp = (p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]) / norm
+    dqp_dq = np.stack([-p[:, 1], p[:, 0]], axis=1) / norm[:, None]
+    return t_star, np.maximum(d2, 0.0), q_perp, dt_dq, dd2_dq, dqp_dq
+
+
+def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.ndarray,
+                pairs: np.ndarray, outer_distance: np.ndarray, term: PairTerm, *,
+                acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``V_ij`` and ``dV_ij/dq`` for every pair (module docstring).
+
+    Parameters
+    ----------
+    positions, ground_velocities, goals : (n_robots, 2) arrays
+    pairs : (n_pairs, 2) int array
+        ``(i, j)`` with ``i < j`` (``TeamProblem.pairs``).
+    outer_distance : (n_pairs,) array
+        ``R = r_s + margin + radius_i + radius_j``, centre to centre.
+    term : PairTerm
+    acceleration : (n_pairs,) array
+        ``a_max``, m/s^2: the relative acceleration the pair has in any direction
+        (``U_M b_i + U_M b_j``, the box bound's smaller side), for the urgency term.
+
+    Returns
+    -------
+    values : (n_pairs,) array
+    dv_dq : (n_pairs, 2) array
+        ``dV_ij/dq``: ``dV_ij/dg_i = dv_dq`` and ``dV_ij/dg_j = -dv_dq``.
+    """
+    i, j = pairs[:, 0], pairs[:, 1]
+    p = positions[i] - positions[j]
+    q = ground_velocities[i] - ground_velocities[j]
+    t_star, d2, q_perp, dt_dq, dd2_dq, dqp_dq = conflict_geometry(p, q, term.speed_floor)
+    x = d2 / outer_distance**2
+    inside = x < 1
+    base = np.where(inside, 1 - x, 0.0)
+    b = base**3
+    db_dd2 = np.where(inside, -3 * base**2 / outer_distance**2, 0.0)
+    sv = q_perp / term.side_speed
+    bump = np.exp(0.5 * (1 - sv * sv))
+    tilt = 1 - term.bias * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond
+    dtilt = -term.bias * (1 - sv * sv) * bump / term.side_speed
+    on, d_on = _smoothstep((t_star + term.fade) / term.fade)
+    # the range gate reads distance, not t*: a gate in t* would reward delaying the conflict
+    far, _ = _smoothstep((term.range - np.linalg.norm(p, axis=1)) / term.range_fade)
+    gate = on * far
+    d_gate = d_on * far / term.fade
+    err = np.sum((positions - goals) ** 2, axis=1)
+    gamma = np.tanh((err[i] + err[j]) / term.goal_gate**2)
+    scale = term.price * gamma
+    values = scale * gate * b * tilt
+    dv_dq = scale[:, None] * (
+        (d_gate * b * tilt)[:, None] * dt_dq
+        + (gate * db_dd2 * tilt)[:, None] * dd2_dq
+        + (gate * b * dtilt)[:, None] * dqp_dq
+    )
+    if term.near_price > 0:
+        # short-lookahead barrier: the distance predicted near_lookahead seconds ahead
+        tau = term.near_lookahead
+        ahead = p + q * tau
+        near = (outer_distance - term.margin + term.near_margin) ** 2
+        y = np.sum(ahead * ahead, axis=1) / near
+        inside_n = y < 1
+        base_n = np.where(inside_n, 1 - y, 0.0)
+        values = values + term.near_price * gamma * base_n**3
+        dv_dq = dv_dq + (term.near_price * gamma * np.where(inside_n, -3 * base_n**2 / near, 0.0)
+                         )[:, None] * (2 * tau * ahead)
+    if term.urgency_price > 0:
+        # urgency: r = a_req / a_max, a_req = 2 deficit / (t_in + reaction)^2: the relative
+        # acceleration across the line of sight that opens the miss distance to `inner` before the
+        # pair would enter that disc (t_in; 0 once inside). Timing by the entry, not by t*: t*
+        # grows with the closing speed at a fixed sideways speed, so 1/t*^2 would reward closing
+        inner = outer_distance - term.margin + term.urgency_margin
+        d = np.sqrt(d2)
+        deficit = np.maximum(inner - d, 0.0)
+        closing = t_star > 0
+        n2 = np.sum(q * q, axis=1) + term.speed_floor**2
+        chord = np.sqrt(np.maximum(inner**2 - d2, 0.0))
+        t_in = t_star - chord / np.sqrt(n2)
+        ahead = closing & (deficit > 0) & (t_in > 0)
+        safe_chord = np.where(ahead, chord, 1.0)
+        dtin_dq = np.where(ahead[:, None],
+                           dt_dq + dd2_dq / (2 * safe_chord * np.sqrt(n2))[:, None]
+                           + (safe_chord / n2**1.5)[:, None] * q, 0.0)
+        t_eff = np.where(ahead, t_in, 0.0) + term.reaction_time
+        r = 2 * deficit / (acceleration * t_eff**2)
+        dd_dq = np.where((deficit > 0)[:, None] & (d > 1e-9)[:, None],
+                         dd2_dq / (2 * np.maximum(d, 1e-9))[:, None], 0.0)
+        dr_dq = (-(2 / (acceleration * t_eff**2))[:, None] * dd_dq
+                 - (2 * r / t_eff)[:, None] * dtin_dq)
+        weight = term.urgency_price * gamma * far
+        # r^2 up to r = 1 (infeasible), then its tangent 2r - 1: C1 and bounded in slope
+        values = values + weight * np.where(r < 1, r**2, 2 * r - 1)
+        dv_dq = dv_dq + (weight * 2 * np.minimum(r, 1.0))[:, None] * dr_dq
+    return values, dv_dq
+
+
+def responsibility(errors: np.ndarray, pairs: np.ndarray, yield_gate: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """How the pair gradient is shared: ``2 a_i / (a_i + a_j)`` with ``a_i = tanh(|e_i|^2 /
+    yield_gate^2)`` (a priority rule: a robot at its goal keeps still, the other swerves for
+    both). ``yield_gate = 0`` gives equal shares (1, 1), the gradient of ``V_ij`` itself.
+
+    Parameters
+    ----------
+    errors : (n_robots, 2) array
+        ``e_i = L_i - L_if``.
+    pairs : (n_pairs, 2) int array
+    yield_gate : float
+        Metres.
+
+    Returns
+    -------
+    share_i, share_j : (n_pairs,) arrays
+    """
+    if yield_gate == 0:
+        ones = np.ones(len(pairs))
+        return ones, ones
+    a = np.tanh(np.sum(errors**2, axis=1) / yield_gate**2) + 1e-6
+    ai, aj = a[pairs[:, 0]], a[pairs[:, 1]]
+    return 2 * ai / (ai + aj), 2 * aj / (ai + aj)

@@ -8,8 +8,9 @@ Runs one suite (``harness.montecarlo.run_suite``, IRL online, the wind drawn per
 from the learner) for every scenario and every ``--pair`` setting (JSON fields of
 :class:`mtepp.team.PairTerm` changed from the shipped defaults; ``{}`` is the shipped learner) and
 prints one row each: runs that violate ``r_s``, runs where some robot did not arrive, the worst
-and 1 % / 50 % margins, the mean ``J_per_robot`` and the wall time. ``docs/learner.md`` quotes
-its tables. Suites stream to ``--out`` (default a temporary folder) and resume from it.
+and 1 % / 50 % margins, the mean ``J_per_robot`` over the runs where every robot arrived (``-``
+when none did) and the wall time. ``docs/learner.md`` quotes its tables. Suites stream to
+``--out`` (default a temporary folder) and resume from it.
 """
 
 from __future__ import annotations
@@ -65,6 +66,11 @@ def _row(scenario: str, pair: str, records: list[dict], wall: float) -> dict[str
     }
 
 
+def _number(value: float | None) -> str:
+    """Two decimals, or ``-`` when no run gave the number (e.g. no run arrived: no cost)."""
+    return "-" if value is None else f"{value:.2f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+",
@@ -112,9 +118,9 @@ def main() -> None:
         print("|---|---|---|---|---|---|---|---|")
         for r in rows:
             print(f"| {r['scenario']} | `{r['pair']}` | {r['violating']}/{r['runs']} | "
-                  f"{r['not_arrived']}/{r['runs']} | {r['worst_margin']:.2f} | "
-                  f"{r['margin_1pct']:.2f} / {r['margin_median']:.2f} | "
-                  f"{r['mean_J_per_robot']:.2f} | {r['wall_s']:.0f} |")
+                  f"{r['not_arrived']}/{r['runs']} | {_number(r['worst_margin'])} | "
+                  f"{_number(r['margin_1pct'])} / {_number(r['margin_median'])} | "
+                  f"{_number(r['mean_J_per_robot'])} | {r['wall_s']:.0f} |")
     else:
         for r in rows:
             print(json.dumps(r))

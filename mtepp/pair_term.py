@@ -133,6 +133,12 @@ class PairTerm:
         (:func:`responsibility`); 0 shares equally.
     speed_floor : float
         ``epsilon`` (m/s) regularising ``t*`` and ``s`` when the relative velocity vanishes.
+    detour_speed : bool
+        Read each robot's own speed preference on the heading the pair term holds
+        (:meth:`mtepp.team.TeamIRLController._detour_speed`): the barrier of the miss distance
+        only turns the velocity, and the own value, unaware of the detour, otherwise brakes a
+        robot held off its goal direction to ``|g_des| cos(theta)`` (a robot crawling around a
+        parked neighbour). False restores the plain sum of the two arguments.
     """
 
     price: float = 18.0
@@ -151,6 +157,7 @@ class PairTerm:
     urgency_margin: float = 4.0
     reaction_time: float = 0.5
     speed_floor: float = 0.2
+    detour_speed: bool = True
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:

@@ -321,10 +321,53 @@ class TeamIRLController(IRLController):
         weight = np.array([r.weight for r in robots])
         return -0.5 * b_grad / weight
 
+    def _detour_speed(self, z: np.ndarray, weights, own: np.ndarray, pair: np.ndarray
+                      ) -> np.ndarray:
+        """The own arguments with their along-track part read on the heading the pair term holds.
+
+        The soft barrier prices the predicted miss distance, which depends on the heading of
+        ``q`` only: its gradient turns the velocity and never asks for speed. The own value does
+        not know about the detour: it pulls towards its preferred velocity ``g_des`` (towards the
+        goal), so a robot the barrier holds ``theta`` off its goal direction settles where the
+        turning parts cancel and the along-track part of its own argument vanishes, at
+        ``|g| = |g_des| cos(theta)`` (on the paper layout in a strong wind robot 1 crawled
+        around the parked robot 3 at 1.5-2 m/s with ``|u| ~ 0.1`` for 40 s). Here the
+        along-track part is taken, in proportion ``w`` to how far the pair argument cancels the
+        own turning part (``w = clip(-2 o p / (o^2 + p^2), 0, 1)`` with ``o, p`` the two parts
+        across ``g``, 1 when they cancel) and to ``cos(theta)_+`` (never for a robot heading
+        away from its goal), as the larger of its own value and the own value's along-track
+        part for the same speed pointed at the goal: the detour costs a turn, not speed. The
+        turning parts, and every input without a pair term, are unchanged.
+        """
+        e, g = z[:, :2], z[:, 2:]
+        speed = np.linalg.norm(g, axis=1)
+        dist = np.linalg.norm(e, axis=1)
+        ok = (speed > 1e-3) & (dist > 1e-3)
+        if not np.any(ok):
+            return own
+        gh = g / np.where(ok, speed, 1.0)[:, None]
+        eh = e / np.where(ok, dist, 1.0)[:, None]
+        nh = np.stack([-gh[:, 1], gh[:, 0]], axis=1)
+        op = np.sum(own * nh, axis=1)
+        pp = np.sum(pair * nh, axis=1)
+        w = np.clip(-2 * op * pp / np.maximum(op**2 + pp**2, 1e-12), 0.0, 1.0)
+        w = w * np.clip(-np.sum(gh * eh, axis=1), 0.0, 1.0) * ok
+        if not np.any(w > 0):
+            return own
+        zr = np.concatenate([e, -speed[:, None] * eh], axis=1)
+        a_goal = -np.sum(self._own_arguments(zr, weights) * eh, axis=1)
+        along = np.sum(own * gh, axis=1)
+        new = along + w * (np.maximum(along, a_goal) - along)
+        return own + (new - along)[:, None] * gh
+
     def _inputs(self, z: np.ndarray, t: float, *, probing: bool,
                 weights: list[np.ndarray | None] | None = None) -> np.ndarray:
         weights = [r.weights for r in self.robots] if weights is None else weights
-        arg = self._own_arguments(z, weights) - self._pair_argument(z)
+        own = self._own_arguments(z, weights)
+        pair = self._pair_argument(z)
+        if self.team.pair.detour_speed and np.any(pair):
+            own = self._detour_speed(z, weights, own, -pair)
+        arg = own - pair
         if probing:
             arg = arg + self.probe(t)
         bound = self.problem.input_bound

@@ -243,3 +243,20 @@ def test_a_nearly_symmetric_head_on_pass_keeps_the_safety_distance(wind):
     result = run_episode(scenario, TeamIRLController(), rng=0, disturbance=wind)
     assert all(result.arrived)
     assert result.safety.min_separation >= scenario.problem.safety_distance
+
+
+def test_a_robot_detouring_around_a_parked_neighbour_keeps_its_speed():
+    # Regression: on the paper layout in a strong random wind robot 1 went around the parked
+    # robot 3 (home at (0, 60) from t = 30 s) at 1.5-2 m/s with |u| ~ 0.1: the barrier of the
+    # miss distance only turns the velocity, and the own value, pulling towards the goal
+    # direction, braked it to |g_des| cos(theta); it arrived at ~101 s (PairTerm.detour_speed).
+    from harness.runner import RunSettings, run_episode
+    from harness.scenario import load_scenario
+
+    scenario = load_scenario(ROOT / "models" / "paper_three_robots.xml")
+    result = run_episode(scenario, TeamIRLController(), disturbance="constant:-2.378,1.669",
+                         rng=882857810608604287, settings=RunSettings(duration=80.0))
+    d = result.to_dict()
+    assert d["all_arrived"], d["arrival_times"]
+    assert max(d["arrival_times"]) < 70.0
+    assert d["violations"] == 0 and d["min_separation"] >= scenario.problem.safety_distance

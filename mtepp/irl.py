@@ -49,7 +49,8 @@ from mtepp.cost import RunningCost, input_cost, saturation
 from mtepp.exact_world import ExactSimulator, run_exact_episode
 from mtepp.interface import Observation, Rollout, Simulator
 from mtepp.irl_config import IRLConfig, IRLConfigError
-from mtepp.irl_robot import _ground_frame, _Probe, _RobotLearner, _wind_track
+from mtepp.irl_robot import _disturbance_track, _ground_frame, _Probe, _RobotLearner, _wind_track
+from mtepp.observer import DisturbanceObserver, DisturbanceObserverConfig
 from mtepp.pd import WindEstimator
 from mtepp.problem import TeamProblem
 
@@ -203,9 +204,18 @@ class IRLController:
             }
         )
 
+    def _new_observer(self) -> DisturbanceObserver | None:
+        if not self.config.disturbance_observer:
+            return None
+        config = DisturbanceObserverConfig(time_constant=self.config.observer_time_constant)
+        return DisturbanceObserver(self.problem.input_gain, config=config)
+
     def _begin_run(self) -> None:
         self.estimator = WindEstimator(time_constant=self.config.wind_time_constant)
-        self._open: list[list] | None = None  # per robot: [states, inputs, cost0]
+        self.observer = self._new_observer()
+        self._applied: np.ndarray | None = None  # the input held since the last observation
+        # per robot: [states, model inputs, cost0, applied inputs]
+        self._open: list[list] | None = None
         self._prev_obs: Observation | None = None
         self._home_since: float | None = None
         self._probing = self.learning
@@ -214,6 +224,13 @@ class IRLController:
         """Inputs ``(n_robots, 2)`` for the next control period (eq. 15/20, bounded)."""
         cfg = self.config
         wind = self.estimator.update(observation)
+        if self.observer is not None:
+            self.observer.update(observation.time, observation.velocities, self._applied)
+            if self._applied is not None and self._open is not None and self._open[0][1]:
+                # the period that just ended: record the input the double integrator saw
+                model = self.observer.model_inputs(self._applied)
+                for i, robot_open in enumerate(self._open):
+                    robot_open[1][-1] = model[i].copy()
         if not cfg.ground_frame:
             wind = np.zeros_like(wind)
         z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
@@ -237,9 +254,14 @@ class IRLController:
                     and len(self.robots[0].costs) >= 5):
                 self._online_fit(observation.time)
         u = self._inputs(z, observation.time, probing=self._probing)
+        if self.observer is not None:
+            u = self.observer.compensate(u, self.problem.input_bound)  # cancel d_hat
         if self.learning and self._open is not None:
             for i, robot_open in enumerate(self._open):
+                # the model input is replaced at the next observation (observer on)
                 robot_open[1].append(u[i].copy())
+                robot_open[3].append(u[i].copy())
+        self._applied = u
         self._prev_obs = observation
         return u
 
@@ -266,6 +288,16 @@ class IRLController:
             "weights": [None if r.weights is None else r.weights.tolist() for r in robots],
             "check_costs": list(self.check_costs),
             "history": list(getattr(self, "history", [])),
+            "disturbance_observer": self._observer_summary(),
+        }
+
+    def _observer_summary(self) -> dict[str, object]:
+        observer = getattr(self, "observer", None)
+        return {
+            "on": bool(self.config.disturbance_observer),
+            "time_constant_s": float(self.config.observer_time_constant),
+            "mean_abs_d_hat": None if observer is None else float(observer.mean_abs),
+            "samples": 0 if observer is None else int(observer.samples),
         }
 
     # -- internals ------------------------------------------------------------------------
@@ -299,14 +331,14 @@ class IRLController:
         m = self.config.interval_steps
         if self._open is not None and len(self._open[0][1]) == m:
             for i, robot in enumerate(self.robots):
-                states, inputs, cost0 = self._open[i]
+                states, inputs, cost0, applied = self._open[i]
                 states.append(z[i].copy())
                 s, u = np.array(states), np.array(inputs)
                 robot.add_interval(s, u, self._state_cost(robot, cost0, observation.cost_integral,
-                                                          s, u))
+                                                          s, np.array(applied)))
             self._open = None
         if self._open is None:
-            self._open = [[[z[i].copy()], [], observation.cost_integral]
+            self._open = [[[z[i].copy()], [], observation.cost_integral, []]
                           for i in range(len(self.robots))]
         else:
             for i in range(len(self.robots)):
@@ -372,6 +404,8 @@ class IRLController:
     # -- episodic -------------------------------------------------------------------------
     def _policy_callable(self, weights: list[np.ndarray | None], *, probing: bool):
         estimator = WindEstimator(time_constant=self.config.wind_time_constant)
+        observer = self._new_observer()
+        applied: list[np.ndarray | None] = [None]
 
         def policy(observation: Observation) -> np.ndarray:
             wind = estimator.update(observation)
@@ -379,7 +413,12 @@ class IRLController:
                 wind = np.zeros_like(wind)
             z = _ground_frame(observation.positions, observation.velocities, wind,
                               self.problem.goals)
-            return self._inputs(z, observation.time, probing=probing, weights=weights)
+            u = self._inputs(z, observation.time, probing=probing, weights=weights)
+            if observer is not None:
+                observer.update(observation.time, observation.velocities, applied[0])
+                u = observer.compensate(u, self.problem.input_bound)
+                applied[0] = u
+            return u
 
         return policy
 
@@ -394,14 +433,18 @@ class IRLController:
         wind = _wind_track(rollout, self.config.wind_time_constant)
         if not self.config.ground_frame:
             wind = np.zeros_like(wind)
+        observer = self._new_observer()
+        model = (rollout.inputs if observer is None else
+                 _disturbance_track(rollout, observer))  # the inputs the model saw
         for i, robot in enumerate(self.robots):
             z = np.concatenate([rollout.positions[:, i] - self.problem.goals[i],
                                 rollout.velocities[:, i] + wind[:, i]], axis=1)
             for start in range(1, len(rollout.times) - m, m):
                 s = z[start:start + m + 1]
-                u = rollout.inputs[start:start + m, i]
+                u = model[start:start + m, i]
                 cost = self._state_cost(robot, rollout.cost_integrals[start],
-                                        rollout.cost_integrals[start + m], s, u)
+                                        rollout.cost_integrals[start + m], s,
+                                        rollout.inputs[start:start + m, i])
                 robot.add_interval(s, u, cost)
 
     def _check(self, rollout: Rollout) -> tuple[bool, float]:

@@ -70,6 +70,14 @@ class IRLConfig:
         Policy iteration (:class:`mtepp.learner.PolicyIterationConfig`); the paper's 1e-3.
     wind_time_constant : float
         Low-pass of the wind estimate, seconds.
+    disturbance_observer : bool
+        Estimate the unmodelled acceleration ``d`` in ``dg/dt = B_s U + d`` from the sensed
+        velocities and the applied inputs (:class:`mtepp.observer.DisturbanceObserver`) and
+        cancel it in the input, ``U = clip(U_policy - d_hat / B_s, U_M)``; the learner records
+        the model's input ``U + d_hat / B_s`` (see ``docs/learner.md``). On by default: under
+        eq. 1 (``current`` coupling) ``d_hat = 0`` to rounding and nothing changes.
+    observer_time_constant : float
+        Seconds, the observer's low-pass.
     ground_frame : bool
         Learn in ``(e, V + w_hat)`` (default). ``False`` is the paper's literal coordinates
         ``(e, V)`` (``w_hat = 0``), kept as an ablation: the PD then has the steady offset
@@ -99,6 +107,8 @@ class IRLConfig:
     tolerance: float = 1e-3
     max_iterations: int = 30
     wind_time_constant: float = 0.1
+    disturbance_observer: bool = True
+    observer_time_constant: float = 0.2
     ground_frame: bool = True
     time_cost: TimeCost = "team"
     goal_width: float = 1.0
@@ -116,7 +126,7 @@ class IRLConfig:
             if not (np.isfinite(value) and value > 0):
                 raise IRLConfigError(f"{name} must be a positive number; got {value}")
         for name in ("probing_amplitude", "warmup", "ridge", "wind_time_constant",
-                     "stability_horizon"):
+                     "stability_horizon", "observer_time_constant"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise IRLConfigError(f"{name} must be >= 0; got {value}")

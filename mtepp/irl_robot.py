@@ -25,6 +25,7 @@ from mtepp.learner import (
     SaturatedPolicyMap,
     policy_iteration,
 )
+from mtepp.observer import DisturbanceObserver
 from mtepp.pd import WindEstimator
 from mtepp.problem import TeamProblem
 
@@ -152,4 +153,16 @@ def _wind_track(rollout: Rollout, time_constant: float) -> np.ndarray:
         obs = Observation(float(t), rollout.positions[k], rollout.velocities[k],
                           float(rollout.cost_integrals[k]))
         out[k] = estimator.update(obs)
+    return out
+
+
+def _disturbance_track(rollout: Rollout, observer: DisturbanceObserver) -> np.ndarray:
+    """The inputs the double-integrator model saw along a rollout, ``(n_steps, n_robots, 2)``:
+    ``U_k + d_raw_{k+1} / B_s`` (:meth:`mtepp.observer.DisturbanceObserver.model_inputs`)."""
+    observer.reset()
+    observer.update(float(rollout.times[0]), rollout.velocities[0], None)
+    out = np.empty_like(rollout.inputs)
+    for k in range(len(rollout.inputs)):
+        observer.update(float(rollout.times[k + 1]), rollout.velocities[k + 1], rollout.inputs[k])
+        out[k] = observer.model_inputs(rollout.inputs[k])
     return out

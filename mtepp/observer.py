@@ -1,0 +1,167 @@
+"""A disturbance observer: the unmodelled acceleration of each robot from what it senses.
+
+The learner's model of a robot is the wind-free double integrator of the ground frame,
+``de/dt = g, dg/dt = B_s U`` (eq. 1 after :class:`mtepp.pd.WindEstimator`). A world can add
+an acceleration the model does not have, ``dg/dt = B_s U + d`` (the harness's ``force``
+coupling: a drag ``d = drag_rate (W - dL/dt)``, state dependent). Between two observations
+``dt`` apart with the input ``U_{k-1}`` held, the sensed velocities give the average of ``d``
+over the period exactly,
+
+.. math::
+
+    \\hat d_k^{raw} = \\frac{V_k - V_{k-1}}{dt} - B_s U_{k-1},
+
+and a first-order low-pass with time constant ``time_constant`` gives :math:`\\hat d`. The
+controller cancels it in the input, ``U = phi_{U_M}(U_policy - \\hat d / B_s)``, so that the
+robot again behaves as the double integrator its value was learned for.
+
+What the velocity sensor reads does not matter as long as ``dV/dt`` is the model's
+``dg/dt`` up to ``d``: in the ``current`` coupling ``V`` is the own velocity and
+``dV/dt = B_s U`` exactly (so ``\\hat d = 0`` up to rounding); in ``force`` the sensor reads the
+velocity over ground. The wind is never read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["DisturbanceObserver", "DisturbanceObserverConfig", "DisturbanceObserverError"]
+
+
+class DisturbanceObserverError(ValueError):
+    """A disturbance-observer setting or input is out of range or inconsistent."""
+
+
+@dataclass(frozen=True)
+class DisturbanceObserverConfig:
+    """Settings of :class:`DisturbanceObserver`.
+
+    Parameters
+    ----------
+    time_constant : float
+        Seconds, the first-order low-pass on the raw estimate (``0``: no filtering).
+    max_acceleration : float
+        m/s^2, the estimate is clipped per axis to ``[-max_acceleration, max_acceleration]``
+        (a guard against a sensor glitch; ``inf`` disables it).
+    """
+
+    time_constant: float = 0.2
+    max_acceleration: float = np.inf
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.time_constant) and self.time_constant >= 0):
+            raise DisturbanceObserverError(
+                f"DisturbanceObserverConfig.time_constant must be a number >= 0 (seconds); got "
+                f"{self.time_constant}"
+            )
+        if not (self.max_acceleration > 0):
+            raise DisturbanceObserverError(
+                f"DisturbanceObserverConfig.max_acceleration must be positive (m/s^2, inf for "
+                f"no clip); got {self.max_acceleration}"
+            )
+
+
+class DisturbanceObserver:
+    """Estimates each robot's unmodelled acceleration ``d`` in ``dV/dt = B_s U + d``.
+
+    Parameters
+    ----------
+    input_gain : (n_robots, 2) array
+        ``B_s`` per robot and axis (:attr:`mtepp.problem.TeamProblem.input_gain`).
+    config : DisturbanceObserverConfig, optional
+
+    Attributes
+    ----------
+    estimate : (n_robots, 2) array
+        :math:`\\hat d`, m/s^2 (zero before two observations).
+    last_sample : (n_robots, 2) array or None
+        The raw estimate of the period that just ended (``None`` before two observations).
+    samples : int
+        Raw samples folded in so far.
+    mean_abs : float
+        Mean over the samples and robots of ``|\\hat d_i|`` (Euclidean norm), m/s^2.
+    """
+
+    def __init__(self, input_gain: np.ndarray, *,
+                 config: DisturbanceObserverConfig | None = None) -> None:
+        gain = np.asarray(input_gain, dtype=float)
+        if gain.ndim != 2 or gain.shape[1] != 2 or not np.all(gain > 0):
+            raise DisturbanceObserverError(
+                f"input_gain must be a positive (n_robots, 2) array; got shape {gain.shape}"
+            )
+        self.input_gain = gain
+        self.config = config or DisturbanceObserverConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self.estimate = np.zeros_like(self.input_gain)
+        self.last_sample: np.ndarray | None = None
+        self.samples = 0
+        self._sum_abs = 0.0
+        self._last: tuple[float, np.ndarray] | None = None
+
+    @property
+    def mean_abs(self) -> float:
+        return self._sum_abs / self.samples if self.samples else 0.0
+
+    def update(self, time: float, velocities: np.ndarray,
+               applied: np.ndarray | None) -> np.ndarray:
+        """Fold in one observation; return :math:`\\hat d`, ``(n_robots, 2)``.
+
+        Parameters
+        ----------
+        time : float
+            Seconds.
+        velocities : (n_robots, 2) array
+            The sensed velocities ``V_k``.
+        applied : (n_robots, 2) array or None
+            The input held since the previous observation (after any saturation: what the
+            world applied); ``None`` at the first observation.
+        """
+        velocities = np.asarray(velocities, dtype=float)
+        if velocities.shape != self.input_gain.shape:
+            raise DisturbanceObserverError(
+                f"velocities must have shape {self.input_gain.shape}; got {velocities.shape}"
+            )
+        last, self._last = self._last, (float(time), velocities.copy())
+        if last is None or applied is None or time <= last[0]:
+            return self.estimate
+        dt = float(time) - last[0]
+        raw = (velocities - last[1]) / dt - self.input_gain * np.asarray(applied, dtype=float)
+        cap = self.config.max_acceleration
+        raw = np.clip(raw, -cap, cap)
+        if self.samples == 0:  # start from the first sample, not from zero
+            self.estimate = raw
+        else:
+            blend = dt / (dt + self.config.time_constant)
+            self.estimate = self.estimate + blend * (raw - self.estimate)
+        self.last_sample = raw
+        self.samples += 1
+        self._sum_abs += float(np.mean(np.linalg.norm(self.estimate, axis=1)))
+        return self.estimate
+
+    def compensate(self, inputs: np.ndarray, bound: np.ndarray) -> np.ndarray:
+        """``phi(inputs - d_hat / B_s)``, clipped to ``bound`` per axis, ``(n_robots, 2)``.
+
+        The inputs are already inside the box ``|U| <= U_M``; the compensation is clipped to it
+        too (``phi`` of eq. 6 is the identity inside the box, so a clip is the same map there).
+        """
+        return np.clip(inputs - self.estimate / self.input_gain, -bound, bound)
+
+    def model_inputs(self, applied: np.ndarray) -> np.ndarray:
+        """The input the double-integrator model saw over the period that just ended,
+        ``U_{k-1} + d_raw_k / B_s = (V_k - V_{k-1}) / (B_s dt)``, ``(n_robots, 2)``.
+
+        Call after :meth:`update` with the same ``applied``. This is the input for which the
+        model's ``dg/dt = B_s U`` reproduces the sensed velocity change over the period exactly
+        (with or without saturation of the compensation, and with no lag of the low-pass);
+        without a disturbance it is ``applied`` to rounding. Before two observations it is
+        ``applied``.
+        """
+        applied = np.asarray(applied, dtype=float)
+        if self.last_sample is None:
+            return applied
+        return applied + self.last_sample / self.input_gain

@@ -22,8 +22,9 @@ __all__ = ["ExactSimulator", "run_exact_episode"]
 class ExactSimulator:
     """Episodes of eq. 1 with ``A_s = E_s = I`` under held inputs, solved in closed form.
 
-    ``L(t+h) = L + (V + W) h + B_s U h^2 / 2``, ``V(t+h) = V + B_s U h``; the running cost is
-    integrated by Simpson's rule on ``substeps`` points per control period. Implements
+    ``L(t+h) = L + (V + W) h + (B_s U + d) h^2 / 2``, ``V(t+h) = V + (B_s U + d) h``, with
+    ``d = 0`` (eq. 1) unless an unmodelled constant ``acceleration`` is given; the running cost
+    is integrated by Simpson's rule on ``substeps`` points per control period. Implements
     :class:`mtepp.interface.Simulator`.
 
     Parameters
@@ -32,9 +33,13 @@ class ExactSimulator:
     wind : callable or (2,) array
         Constant wind, or ``wind(t) -> (2,)`` (held per control period: a gust model).
     substeps : int
+    acceleration : (2,) or (n_robots, 2) array, optional
+        ``d``, m/s^2: an acceleration eq. 1 does not have, hidden from the controller like the
+        wind (the tests of :class:`mtepp.observer.DisturbanceObserver`). Default zero.
     """
 
-    def __init__(self, problem: TeamProblem, wind, *, substeps: int = 10) -> None:
+    def __init__(self, problem: TeamProblem, wind, *, substeps: int = 10,
+                 acceleration: np.ndarray | None = None) -> None:
         self.problem = problem
         if callable(wind):
             self.wind = wind
@@ -42,6 +47,9 @@ class ExactSimulator:
             constant = np.asarray(wind, dtype=float)
             self.wind = lambda t: constant
         self.substeps = int(substeps)
+        self.acceleration = np.broadcast_to(
+            np.zeros(2) if acceleration is None else np.asarray(acceleration, dtype=float),
+            problem.starts.shape)
 
     def rollout(self, policy, *, duration: float, control_period: float,
                 running_cost: RunningCost, positions: np.ndarray | None = None,
@@ -65,7 +73,7 @@ class ExactSimulator:
         for k in range(n_steps):
             obs = Observation(float(times[k]), L.copy(), V.copy(), float(costs[k]))
             u = np.clip(np.asarray(policy(obs), dtype=float), -p.input_bound, p.input_bound)
-            a = p.input_gain * u
+            a = p.input_gain * u + self.acceleration
             w = np.asarray(self.wind(times[k]), dtype=float)
             ss = s[:, None, None]
             path = L[None] + (V + w)[None] * ss + 0.5 * a[None] * ss**2
@@ -79,16 +87,19 @@ class ExactSimulator:
 
 def run_exact_episode(problem: TeamProblem, controller, wind, *, duration: float = 80.0,
                       rng: int | np.random.Generator | None = None, episodic: bool = False,
-                      substeps: int = 10) -> dict[str, object]:
+                      substeps: int = 10, acceleration: np.ndarray | None = None
+                      ) -> dict[str, object]:
     """Run ``controller`` in :class:`ExactSimulator` like the harness's ``run_episode``.
 
     Returns a dict with ``arrival_times`` (held within 1 m and below 0.1 m/s over ground to the
     end, ``nan`` if never), ``J`` (per robot: ``int_0^{T_i} (rho + U^T P U) dt``), ``max_abs_u``,
     ``wall_time_s`` (reset, learning and the run) and ``learner`` (``summary()``).
+    ``acceleration`` is :class:`ExactSimulator`'s unmodelled ``d``.
     """
     started = wallclock.perf_counter()
-    sim = ExactSimulator(problem, wind, substeps=substeps)
-    learning_world = ExactSimulator(problem, wind, substeps=substeps) if episodic else None
+    sim = ExactSimulator(problem, wind, substeps=substeps, acceleration=acceleration)
+    learning_world = (ExactSimulator(problem, wind, substeps=substeps, acceleration=acceleration)
+                      if episodic else None)
     controller.reset(problem, rng=np.random.default_rng(rng), simulator=learning_world)
     roll = sim.rollout(controller.act, duration=duration, control_period=controller.control_period,
                        running_cost=controller.running_cost)

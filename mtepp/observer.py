@@ -18,7 +18,8 @@ robot again behaves as the double integrator its value was learned for.
 What the velocity sensor reads does not matter as long as ``dV/dt`` is the model's
 ``dg/dt`` up to ``d``: in the ``current`` coupling ``V`` is the own velocity and
 ``dV/dt = B_s U`` exactly (so ``\\hat d = 0`` up to rounding); in ``force`` the sensor reads the
-velocity over ground. The wind is never read.
+velocity over ground. The wind is never read. Which input the learner records, and the
+measured effect, are in ``docs/observer.md``.
 """
 
 from __future__ import annotations

@@ -73,9 +73,10 @@ class IRLConfig:
     disturbance_observer : bool
         Estimate the unmodelled acceleration ``d`` in ``dg/dt = B_s U + d`` from the sensed
         velocities and the applied inputs (:class:`mtepp.observer.DisturbanceObserver`) and
-        cancel it in the input, ``U = clip(U_policy - d_hat / B_s, U_M)``; the learner records
-        the model's input ``U + d_hat / B_s`` (see ``docs/learner.md``). On by default: under
-        eq. 1 (``current`` coupling) ``d_hat = 0`` to rounding and nothing changes.
+        cancel it in the input, ``U = clip(U_policy - d_hat / B_s, U_M)``; eq. 19 then records
+        the input the double integrator needed for the velocity change it saw,
+        ``(V_{k+1} - V_k) / (B_s dt)`` (``docs/observer.md``). On by default: under eq. 1
+        (``current`` coupling) ``d_hat = 0`` to rounding and nothing changes.
     observer_time_constant : float
         Seconds, the observer's low-pass.
     ground_frame : bool

@@ -217,6 +217,7 @@ class IRLController:
         # per robot: [states, model inputs, cost0, applied inputs]
         self._open: list[list] | None = None
         self._prev_obs: Observation | None = None
+        self._prev_wind: np.ndarray | None = None
         self._home_since: float | None = None
         self._probing = self.learning
 
@@ -233,6 +234,15 @@ class IRLController:
                     robot_open[1][-1] = model[i].copy()
         if not cfg.ground_frame:
             wind = np.zeros_like(wind)
+        if (cfg.ground_inputs and self._prev_wind is not None and self._open is not None
+                and self._open[0][1]):
+            # the period that just ended: g = V + w_hat also changed by the change of w_hat
+            # (dW/dt of a gust, unmodelled by dg/dt = B_s U); record the input the ground-frame
+            # double integrator needed for the g change it saw
+            shift = (wind - self._prev_wind) / (self.problem.input_gain * cfg.control_period)
+            for i, robot_open in enumerate(self._open):
+                robot_open[1][-1] = robot_open[1][-1] + shift[i]
+        self._prev_wind = wind.copy()
         z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
         if self.learning and cfg.mode == "online":
             home = ((np.linalg.norm(z[:, :2], axis=1) < 1.0)
@@ -436,6 +446,9 @@ class IRLController:
         observer = self._new_observer()
         model = (rollout.inputs if observer is None else
                  _disturbance_track(rollout, observer))  # the inputs the model saw
+        if self.config.ground_inputs:  # plus the change of w_hat in g = V + w_hat
+            model = model + (np.diff(wind, axis=0)
+                             / (self.problem.input_gain * self.config.control_period))
         for i, robot in enumerate(self.robots):
             z = np.concatenate([rollout.positions[:, i] - self.problem.goals[i],
                                 rollout.velocities[:, i] + wind[:, i]], axis=1)

@@ -83,6 +83,13 @@ class IRLConfig:
         Learn in ``(e, V + w_hat)`` (default). ``False`` is the paper's literal coordinates
         ``(e, V)`` (``w_hat = 0``), kept as an ablation: the PD then has the steady offset
         ``(k_d / k_p) W`` and the time-to-go shape is misplaced by the wind.
+    ground_inputs : bool
+        Record in eq. 19 the input the ground-frame double integrator needed for the change of
+        ``g = V + w_hat`` it saw: the model input plus ``(w_hat_k - w_hat_{k-1}) / (B_s dt)``.
+        Under a time-varying wind (``gust``) ``g`` changes by ``dW`` as well as by ``B_s U dt``;
+        without this the unmodelled ``dW`` is noise in the regressors of eq. 19 (about half the
+        input's effect per interval at ``sigma = 0.2``, ``tau = 5``), which biases the weights.
+        For a constant wind the shift is zero to rounding. ``False`` is the ablation.
     time_cost, goal_width
         The declared running cost (:class:`mtepp.cost.RunningCost`); defaults are the paper's.
     episodes, episode_duration, check_duration
@@ -111,6 +118,7 @@ class IRLConfig:
     disturbance_observer: bool = True
     observer_time_constant: float = 0.2
     ground_frame: bool = True
+    ground_inputs: bool = True
     time_cost: TimeCost = "team"
     goal_width: float = 1.0
     episodes: int = 2

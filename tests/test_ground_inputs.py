@@ -18,7 +18,8 @@ ROBOT_1 = TeamProblem(starts=[[185.0, 160.0]], goals=[[0.0, 0.0]])
 
 
 def _mismatch(controller: IRLController) -> tuple[float, float]:
-    """RMS over the stored intervals of ``g_end - g_start - B_s sum(u) h`` and of ``B_s sum(u) h``."""
+    """RMS over the stored intervals of ``g_end - g_start - B_s sum(u) h`` and of
+    ``B_s sum(u) h``."""
     robot = controller.robots[0]
     states, inputs = np.array(robot.states), np.array(robot.inputs)
     gain = np.diag(robot.input_matrix[2:])

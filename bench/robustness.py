@@ -1,7 +1,7 @@
 """Robustness of the team learner: Monte Carlo suites per scenario and pair-term setting.
 
     python bench/robustness.py [--scenarios models/a.xml ...] [--runs 40] [--seed 0]
-        [--disturbance random-constant:max_speed=2] [--coupling current]
+        [--disturbance random-constant:max_speed=2] [--coupling current] [--duration 80]
         [--pair '{"urgency_price": 0}' ...] [--markdown] [--out DIR]
 
 Runs one suite (``harness.montecarlo.run_suite``, IRL online, the wind drawn per run and hidden
@@ -81,6 +81,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--disturbance", default="random-constant:max_speed=2")
     parser.add_argument("--coupling", default="current", choices=["current", "force"])
+    parser.add_argument("--duration", type=float, default=80.0, help="seconds per run")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--out", default=None, help="folder for the suites (default: temporary)")
     parser.add_argument("--markdown", action="store_true")
@@ -104,14 +105,14 @@ def main() -> None:
             out = base / f"{Path(scenario).stem}-{label}-seed{args.seed}"
             config = SuiteConfig(scenario=scenario, runs=args.runs, disturbance=args.disturbance,
                                  coupling=args.coupling, controller="robustness:irl",
-                                 seed=args.seed)
+                                 seed=args.seed, duration=args.duration)
             started = time.perf_counter()
             run_suite(config, out=out, workers=args.workers, relearn=True)
             rows.append(_row(Path(scenario).stem, text, read_results(out / "results.jsonl"),
                              time.perf_counter() - started))
             print(json.dumps(rows[-1]), file=sys.stderr)
     print(f"suites: {base}; {args.runs} runs each, seed {args.seed}, {args.disturbance}, "
-          f"{args.coupling}, IRL online")
+          f"{args.coupling}, {args.duration:g} s, IRL online")
     if args.markdown:
         print("| scenario | pair term | runs violating r_s | runs not all arrived | worst margin "
               "(m) | 1% / 50% margin (m) | mean J_per_robot | wall s |")

@@ -122,12 +122,13 @@ class PairTerm:
     urgency_price : float
         Weight ``K_u`` of the urgency term ``K_u Gamma (a_req / a_max)^2`` (:func:`pair_values`):
         the relative acceleration the pair needs to open its predicted miss distance to
-        ``r_s + urgency_margin`` before the closest approach, over the one it has; 0 disables it.
+        ``r_s + urgency_margin`` before it would enter that disc, over the one it has (module
+        docstring; ``f`` is ``r^2`` up to 1, its tangent beyond); 0 disables it.
     urgency_margin : float
-        Metres added to ``r_s`` (and the radii) for the urgency term's miss distance.
+        Metres added to ``r_s`` (and the radii) for the urgency term's disc.
     reaction_time : float
-        Seconds added to ``t*`` in the urgency term (``a_req = 2 deficit / (t* + reaction)^2``),
-        so that it stays finite at the closest approach.
+        Seconds added to the entry time ``t_in`` (``a_req = 2 deficit / (t_in + reaction)^2``),
+        so that the term stays finite once the pair is inside the disc.
     yield_gate : float
         Metres: a robot this close to its goal leaves the swerving to the other
         (:func:`responsibility`); 0 shares equally.

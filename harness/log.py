@@ -43,13 +43,13 @@ import numpy as np
 from foxglove import Channel, Context, open_mcap
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 
+from harness.jsondata import jsonable
 from harness.log_format import (
     COST_SCHEMA,
     INPUT_SCHEMA,
     LEARNER_SCHEMA,
     SEPARATION_SCHEMA,
     STATE_SCHEMA,
-    jsonable,
     nanoseconds,
     pair_key,
     problem_to_json,

@@ -7,13 +7,13 @@ Shared by the writer (:mod:`harness.log`), the 3D scene (:mod:`harness.log_scene
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Sequence
 
 import numpy as np
 from foxglove import Schema
 from foxglove.messages import Timestamp
 
+from harness.jsondata import jsonable
 from mtepp.problem import TeamProblem
 
 __all__ = [
@@ -22,7 +22,6 @@ __all__ = [
     "LEARNER_SCHEMA",
     "SEPARATION_SCHEMA",
     "STATE_SCHEMA",
-    "jsonable",
     "nanoseconds",
     "pair_key",
     "problem_from_json",
@@ -152,23 +151,6 @@ def timestamp(seconds: float) -> Timestamp:
 def xy(vector: np.ndarray) -> dict[str, float]:
     """A ``(2,)`` vector as the JSON ``{"x": ..., "y": ...}`` of the schemas."""
     return {"x": float(vector[0]), "y": float(vector[1])}
-
-
-def jsonable(value: object) -> object:
-    """numpy to Python, non-finite floats to ``None``, so ``json.dumps`` is standard JSON."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    return str(value)
 
 
 def pair_key(problem: TeamProblem, pair: Sequence[int]) -> str:

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from harness.disturbance import parse_disturbance
+from harness.jsondata import jsonable
 from harness.montecarlo_config import SuiteConfig, make_suite_controller
-from harness.montecarlo_results import _atomic_write, _plain
+from harness.montecarlo_results import _atomic_write
 from harness.runner import HarnessSimulator
 from harness.scenario import Scenario
 from mtepp.interface import Controller
@@ -98,7 +99,7 @@ def _learn_once(
         scenario.problem, rng=np.random.default_rng([int(config.seed), 2]), simulator=simulator
     )
     learning = wallclock.perf_counter() - started
-    state = _plain(controller.export_state())
+    state = jsonable(controller.export_state())
     try:
         cache_dir.mkdir(parents=True, exist_ok=True)
         _atomic_write(

@@ -2,20 +2,18 @@
 
 :func:`read_results` reads (and repairs) the resumable ``results.jsonl``; :func:`strip_timings`
 removes the :data:`TIMING_KEYS`, the only fields that differ between reruns. The helpers
-``_plain`` (JSON-ready data), ``_line`` (one record as a JSON line) and ``_atomic_write`` are
-how the suite writes its files.
+``_line`` (one record as a JSON line, through :func:`harness.jsondata.jsonable`) and
+``_atomic_write`` are how the suite writes its files.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
 
-import numpy as np
-
+from harness.jsondata import jsonable
 from harness.montecarlo_config import SuiteError
 
 __all__ = ["TIMING_KEYS", "read_results", "strip_timings"]
@@ -24,23 +22,8 @@ TIMING_KEYS = frozenset({"wall_time_s", "learning_wall_time_s", "run_wall_time_s
 """Keys whose values are wall-clock timings: the only fields that differ between reruns."""
 
 
-def _plain(value: object) -> object:
-    """JSON-ready plain data: numpy to Python, non-finite floats to null."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _line(record: Mapping[str, object]) -> str:
-    return json.dumps(_plain(record), allow_nan=False, separators=(",", ":")) + "\n"
+    return json.dumps(jsonable(record), allow_nan=False, separators=(",", ":")) + "\n"
 
 
 def _atomic_write(path: Path, text: str) -> None:

@@ -18,10 +18,11 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from harness.gates import summarise
+from harness.jsondata import jsonable
 from harness.montecarlo_config import SuiteConfig, SuiteError, make_suite_controller
 from harness.montecarlo_executors import _executor
 from harness.montecarlo_learning import _default_policy_cache, _learn_once
-from harness.montecarlo_results import _atomic_write, _line, _plain, read_results
+from harness.montecarlo_results import _atomic_write, _line, read_results
 from harness.montecarlo_runs import _RunTask, _sha256, run_seed
 from harness.scenario import load_scenario
 
@@ -147,7 +148,7 @@ def run_suite(
                 suite=suite_info,
                 wall_time_s=previous_wall + wallclock.perf_counter() - started,
             )
-            _atomic_write(summary_path, json.dumps(_plain(summary), indent=2) + "\n")
+            _atomic_write(summary_path, json.dumps(jsonable(summary), indent=2) + "\n")
             return summary
 
         tasks = [

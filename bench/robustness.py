@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from harness.controllers import ControllerOptions  # noqa: E402
 from harness.montecarlo import SuiteConfig, read_results, run_suite  # noqa: E402
 from mtepp.interface import Controller  # noqa: E402
+from mtepp.pair_term import PairTerm, PairTermError  # noqa: E402
 
 PAIR_ENVIRONMENT = "MTEPP_BENCH_PAIR"
 SCENARIOS = ["paper_three_robots", "two_robot_head_on", "four_robot_crossing", "eight_robot_swap"]
@@ -38,7 +39,7 @@ SCENARIOS = ["paper_three_robots", "two_robot_head_on", "four_robot_crossing", "
 def irl(options: ControllerOptions) -> Controller:
     """The shipped IRL controller with the pair-term fields of ``$MTEPP_BENCH_PAIR`` changed
     (the suite's workers import this module by name: ``robustness:irl``)."""
-    from mtepp.team import PairTerm, TeamConfig, TeamIRLController
+    from mtepp.team import TeamConfig, TeamIRLController
 
     pair = PairTerm(**json.loads(os.environ.get(PAIR_ENVIRONMENT, "{}")))
     return TeamIRLController(episodes=options.episodes, team=TeamConfig(pair=pair))
@@ -93,6 +94,10 @@ def main() -> None:
             parser.error(f"--pair {text!r} is not JSON ({error}); e.g. '{{\"urgency_price\": 0}}'")
         if not isinstance(fields, dict):
             parser.error(f"--pair {text!r} must be a JSON object, e.g. '{{\"urgency_price\": 0}}'")
+        try:  # check here, once, not in every run of every suite
+            PairTerm(**fields)
+        except (TypeError, PairTermError) as error:
+            parser.error(f"--pair {text!r}: {error} (fields: see mtepp.pair_term.PairTerm)")
     # spawned workers import `robustness:irl` and read the setting from the environment
     os.environ["PYTHONPATH"] = os.pathsep.join(
         [str(Path(__file__).resolve().parent), str(ROOT), os.environ.get("PYTHONPATH", "")])

@@ -228,7 +228,14 @@ class Frames:
         self._backend = gl_backend()
 
     def _frame_view(self, model: mujoco.MjModel) -> None:
-        """An orthographic camera looking straight down at all starts, goals and paths."""
+        """An orthographic view looking straight down at all starts, goals and paths.
+
+        The view is set on the OpenGL cameras of the scene itself (:meth:`_place_camera`), not
+        through ``mjvCamera`` and ``global/fovy``: MuJoCo 4.1 changed how an orthographic *free*
+        camera derives its view height (from the distance and ``fovy`` as an angle; before, ``fovy``
+        was the height in metres) and where it puts the eye, so a free camera cannot give the same
+        picture on every supported version. An explicit frustum can.
+        """
         problem = self.problem
         points = np.concatenate(
             [problem.starts, problem.goals, np.asarray(self.trajectory.positions).reshape(-1, 2)]
@@ -240,19 +247,41 @@ class Frames:
         extent = 1.04 * max(span[1], span[0] / aspect) / 0.92  # room for the caption bar
         centre = 0.5 * (low + high)
         centre[1] += 0.04 * extent
-        self._extent = float(extent)
+        self._extent = float(extent)  # the vertical view in metres
+        self._centre = centre
+        # The eye sits above everything the model and the overlays draw, looking down -z.
+        top = float(np.max(model.geom_pos[:, 2] + model.geom_rbound, initial=0.0))
+        self._eye_height = max(top, 0.0) + 10.0
+        self._depth = self._eye_height + max(float(model.stat.extent), 10.0) + 10.0
+        # mjv_updateScene still needs a camera; its frustum is replaced before every render.
         camera = mujoco.MjvCamera()
         camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        camera.orthographic = 1
         camera.lookat[:] = [centre[0], centre[1], 0.0]
-        camera.distance = 2.0 * extent
+        camera.distance = self._eye_height
         camera.azimuth = 90.0
         camera.elevation = -90.0
         self.camera = camera
-        model.vis.global_.fovy = self._extent  # orthographic: the vertical extent in metres
-        model.vis.map.znear = 0.001
-        model.vis.map.zfar = 10.0
-        model.stat.extent = max(float(model.stat.extent), 2.0 * extent)
+
+    def _place_camera(self, scene: mujoco.MjvScene) -> None:
+        """Make both OpenGL cameras of ``scene`` the top-down orthographic view.
+
+        World ``+x`` is to the right of the image and ``+y`` up; the image spans ``_extent``
+        metres vertically around ``_centre``.
+        """
+        half = 0.5 * self._extent
+        for gl_camera in scene.camera:
+            gl_camera.pos[:] = [self._centre[0], self._centre[1], self._eye_height]
+            gl_camera.forward[:] = [0.0, 0.0, -1.0]
+            gl_camera.up[:] = [0.0, 1.0, 0.0]
+            gl_camera.orthographic = 1
+            if hasattr(gl_camera, "projection"):  # MuJoCo >= 4.1 reads the projection kind
+                gl_camera.projection = mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC
+            gl_camera.frustum_center = 0.0
+            gl_camera.frustum_width = 0.0  # left and right follow the viewport aspect
+            gl_camera.frustum_bottom = -half
+            gl_camera.frustum_top = half
+            gl_camera.frustum_near = 1.0
+            gl_camera.frustum_far = self._depth
 
     def __enter__(self) -> Frames:
         with _context_class(self._backend):
@@ -273,7 +302,7 @@ class Frames:
 
     def world_to_pixel(self, xy: np.ndarray) -> np.ndarray:
         """Pixel ``(column, row)`` of world points ``(..., 2)`` in metres."""
-        centre = np.asarray(self.camera.lookat[:2])
+        centre = self._centre
         scale = self.height / self._extent
         xy = np.asarray(xy, dtype=float)
         column = 0.5 * self.width + (xy[..., 0] - centre[0]) * scale
@@ -302,6 +331,7 @@ class Frames:
         renderer.update_scene(self.data, camera=self.camera, scene_option=self._option)
         for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
             renderer.scene.flags[flag] = 0  # a flat map; shadows cost more than they show
+        self._place_camera(renderer.scene)
         violating = self._violating(gaps)
         self._add_overlays(renderer.scene, positions, wind, time, violating)
         image = renderer.render()

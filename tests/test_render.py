@@ -1,4 +1,10 @@
-"""Offscreen renders: frames are not blank and robots are drawn where they are."""
+"""Offscreen renders: frames are not blank and robots are drawn where they are.
+
+On CI (``CI`` set) a missing OpenGL backend fails these tests instead of skipping them: a render
+test that skips everywhere guards nothing.
+"""
+
+import os
 
 import numpy as np
 import pytest
@@ -19,6 +25,8 @@ def backend():
     try:
         return gl_backend()
     except RenderError as exc:
+        if os.environ.get("CI"):
+            pytest.fail(f"CI must render offscreen: {exc}")
         print(f"render tests skipped: {exc}")
         pytest.skip(f"no headless OpenGL backend: {exc}")
 
@@ -45,6 +53,41 @@ def test_robots_are_drawn_in_their_colours_where_they_are(backend, run):
         patch = image[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3].reshape(-1, 3)
         closest = np.min(np.abs(patch - expected).sum(axis=1))
         assert closest < 90, f"robot {k}: no pixel near {expected} around ({c}, {r})"
+
+
+def test_the_map_fills_the_frame_upright_at_its_scale(backend, run):
+    """The whole frame is the map, ``+y`` up and ``+x`` right, at ``world_to_pixel``'s scale.
+
+    A free orthographic camera under MuJoCo 4.1 drew the scene as a small rotated patch on black;
+    each assertion here fails for that picture, for a mirrored or rotated one, and for a wrong zoom.
+    """
+    scenario, result = run
+    problem = scenario.problem
+    with Frames(scenario, result.trajectory, width=WIDTH, height=HEIGHT) as frames:
+        image = frames.frame(0.0).astype(int)
+        goals = frames.world_to_pixel(problem.goals)
+        starts = frames.world_to_pixel(result.trajectory.positions[0])
+        scale = frames.world_to_pixel(np.array([1.0, 0.0]))[0] - frames.world_to_pixel(
+            np.zeros(2)
+        )[0]
+    below_caption = image[HEIGHT // 8 :]
+    assert (below_caption.max(axis=2) < 40).mean() < 0.01, "black borders around the map"
+    background = np.median(below_caption.reshape(-1, 3), axis=0)
+    colours = np.array([robot_color(k) for k in range(problem.n_robots)]) * 255
+    for k, (column, row) in enumerate(goals):
+        # goals are translucent discs in their robot's colour: the tint points to that colour
+        tint = image[int(round(row)), int(round(column))] - background
+        toward = (colours - background) / np.linalg.norm(colours - background, axis=1)[:, None]
+        assert np.linalg.norm(tint) > 20, f"goal {k}: nothing drawn at ({column:.0f}, {row:.0f})"
+        assert int(np.argmax(toward @ tint)) == k, f"goal {k} is tinted like another robot"
+    # each robot's r_s / 2 ring passes at its radius in pixels to the robot's right
+    for k, (column, row) in enumerate(starts):
+        radius = 0.5 * problem.safety_distance + float(problem.robot_radius[k])
+        ring = int(round(column + radius * scale))
+        r = int(round(row))
+        patch = image[r - 1 : r + 2, ring - 2 : ring + 3].reshape(-1, 3)
+        closest = np.min(np.abs(patch - colours[k]).sum(axis=1))
+        assert closest < 150, f"robot {k}: its ring is not {radius:.1f} m to its right"
 
 
 def test_frames_and_video(backend, run, tmp_path):

@@ -10,7 +10,23 @@ import argparse
 import math
 from collections.abc import Callable
 
-__all__ = ["finite_number", "fraction", "positive_number", "whole_number"]
+__all__ = [
+    "MAX_DURATION",
+    "MAX_SEED",
+    "duration",
+    "finite_number",
+    "fraction",
+    "positive_number",
+    "seed",
+    "whole_number",
+]
+
+MAX_SEED = 2**63 - 1
+"""Largest ``--seed``: seeds are stored as signed 64-bit integers (suite records, MCAP logs)."""
+
+MAX_DURATION = 3600.0
+"""Longest ``--duration`` in simulated seconds: a run keeps its whole trajectory in memory (one
+sample per control period), and a paper run is 80 s."""
 
 
 def whole_number(minimum: int) -> Callable[[str], int]:
@@ -56,4 +72,30 @@ def fraction(text: str) -> float:
     value = _number(text, "a fraction like 0.01")
     if not 0 <= value <= 1:
         raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text}")
+    return value
+
+
+def seed(text: str) -> int:
+    """A seed: a whole number in ``[0, 2**63 - 1]`` (:data:`MAX_SEED`)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number >= 0 as seed, got {text!r}"
+        ) from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(
+            f"expected a seed in [0, 2**63 - 1], got {text} (e.g. --seed 0)"
+        )
+    return value
+
+
+def duration(text: str) -> float:
+    """Simulated seconds: finite, ``> 0`` and at most :data:`MAX_DURATION`."""
+    value = _number(text, "a number of seconds")
+    if not 0 < value <= MAX_DURATION:
+        raise argparse.ArgumentTypeError(
+            f"expected a duration in (0, {MAX_DURATION:g}] seconds, got {text} (the whole "
+            "trajectory is kept in memory; a paper run is 80 s)"
+        )
     return value

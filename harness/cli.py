@@ -1,51 +1,151 @@
 """``mtepp``: the command line.
 
-``mtepp validate FILE`` checks a scenario; ``mtepp run FILE`` runs one episode and reports it.
-Every failure the user can fix is one line on stderr and exit status 2; nothing prints a
-traceback.
+``mtepp validate FILE`` checks a scenario; ``mtepp run FILE`` runs one episode and reports it;
+:data:`COMMANDS` lists every subcommand. Every failure the user can fix is one line on stderr
+and exit status 2 (:data:`ERRORS`); nothing prints a traceback.
+
+Start-up is lazy: ``mtepp --help`` and ``mtepp --version`` import no subcommand module, and
+``mtepp COMMAND ...`` imports only that command's module (so ``mtepp run --help`` loads neither
+MuJoCo nor matplotlib, and ``mtepp check`` loads no simulator).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
-import math
 import sys
-from pathlib import Path
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
-from harness.arguments import positive_number, whole_number
-from harness.baselines import PeerUnavailable
-from harness.controllers import (
-    CONTROLLERS,
-    ControllerOptions,
-    UnknownControllerError,
-    make_controller,
-)
-from harness.disturbance import DISTURBANCE_HELP, DisturbanceError, parse_disturbance
-from harness.runner import ControllerError, EpisodeResult, RunSettings, run_episode
-from harness.scenario import ScenarioError, check_scenario, load_scenario
-from harness.world import COUPLINGS, CouplingError
-from mtepp.problem import ProblemError
-
-__all__ = ["main"]
+__all__ = ["COMMANDS", "ERRORS", "USAGE_ERROR", "Command", "ErrorKind", "build_parser", "main"]
 
 USAGE_ERROR = 2
+PACKAGE = "mtepp"
 
-COMMAND_MODULES: tuple[str, ...] = (
-    "harness.reference_command",
-    "harness.replay",
-    "harness.montecarlo",
-    "harness.gates",
+
+@dataclass(frozen=True)
+class Command:
+    """A subcommand, imported only when it runs.
+
+    Attributes
+    ----------
+    name : str
+        As typed (``"run"``).
+    summary : str
+        The line ``mtepp --help`` shows.
+    register : str
+        ``"module:function"``; the function takes argparse's subparsers and adds the command.
+    """
+
+    name: str
+    summary: str
+    register: str
+
+    def add_to(self, subparsers: argparse._SubParsersAction) -> None:
+        """Import the command's module and add its full parser."""
+        module, _, function = self.register.partition(":")
+        getattr(importlib.import_module(module), function)(subparsers)
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("validate", "check scenario files", "harness.cli:register_validate"),
+    Command("run", "run one episode", "harness.run_command:register"),
+    Command(
+        "reference",
+        "offline optimum with the wind known (needs the 'reference' extra)",
+        "harness.reference_command:register",
+    ),
+    Command("replay", "regenerate the plots of a run from its MCAP log", "harness.replay:register"),
+    Command(
+        "montecarlo",
+        "run a Monte Carlo suite over disturbance draws",
+        "harness.montecarlo:register",
+    ),
+    Command("check", "gate CI on a Monte Carlo summary", "harness.gates:register"),
 )
-"""Modules that add a subcommand: each has ``register(subparsers) -> None``."""
+"""Every ``mtepp`` subcommand, in the order ``mtepp --help`` lists them."""
 
 
-class UsageError(Exception):
-    """A problem the user can fix; printed as one line, exit status 2."""
+@dataclass(frozen=True)
+class ErrorKind:
+    """An exception class the command line reports as one line instead of a traceback.
+
+    Named by module and class so that nothing is imported to recognise it: an exception of a
+    module never imported cannot have been raised.
+
+    Attributes
+    ----------
+    module, name : str
+        Where the class is defined (``"harness.disturbance"``, ``"DisturbanceError"``).
+    status : int
+        Exit status: 2 for input the user can fix, 1 for a run that failed.
+    label : str
+        Printed after ``mtepp:`` (``"error"``).
+    """
+
+    module: str
+    name: str
+    status: int = USAGE_ERROR
+    label: str = "error"
+
+    def matches(self, exc: BaseException) -> bool:
+        loaded = sys.modules.get(self.module)
+        cls = getattr(loaded, self.name, None) if loaded is not None else None
+        return isinstance(cls, type) and isinstance(exc, cls)
+
+
+ERRORS: tuple[ErrorKind, ...] = (
+    ErrorKind("harness.scenario_findings", "ScenarioError"),
+    ErrorKind("harness.outputs", "OutputError"),
+    ErrorKind("harness.disturbance", "DisturbanceError"),
+    ErrorKind("mtepp.problem", "ProblemError"),
+    ErrorKind("harness.world", "CouplingError"),
+    ErrorKind("harness.controllers", "UnknownControllerError"),
+    ErrorKind("harness.baselines", "PeerUnavailable"),
+    ErrorKind("harness.render", "RenderError"),
+    ErrorKind("harness.runner", "ControllerError", status=1, label="controller failed"),
+    ErrorKind("builtins", "OSError", status=1),
+)
+"""What :func:`main` reports as one line on stderr, first match first; add a class here."""
+
+
+def _lines(exc: BaseException) -> list[str]:
+    """The message of ``exc``: a scenario's error findings one per line, else its text."""
+    findings = getattr(exc, "findings", None)
+    if findings is not None and hasattr(exc, "path"):
+        return [f"{exc.path}: {f}" for f in findings if f.severity == "error"]
+    return [str(exc)]
+
+
+def report_error(exc: BaseException) -> int | None:
+    """Print a known error as one line on stderr and return its exit status; ``None`` if
+    ``exc`` is not in :data:`ERRORS`."""
+    for kind in ERRORS:
+        if kind.matches(exc):
+            if hasattr(exc, "findings"):  # a scenario's errors: one line each, as validate
+                lines = _lines(exc)
+            else:
+                lines = [f"mtepp: {kind.label}: {' '.join(_lines(exc)[0].split())}"]
+            for line in lines:
+                print(line, file=sys.stderr)
+            return kind.status
+    return None
+
+
+def version() -> str:
+    """The installed package's version (``pyproject.toml`` is its single source)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as installed
+
+    try:
+        return installed(PACKAGE)
+    except PackageNotFoundError:
+        return "unknown (the mtepp package is not installed: pip install -e .)"
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from harness.scenario import check_scenario
+
     status = 0
     for path in args.files:
         findings = check_scenario(path)
@@ -61,137 +161,9 @@ def _validate(args: argparse.Namespace) -> int:
     return status
 
 
-def _format_time(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
-
-
-def format_result(result: EpisodeResult) -> str:
-    """The short table ``mtepp run`` prints."""
-    data = result.to_dict()
-    lines = [
-        f"scenario {data['scenario']}  controller {data['controller']}  "
-        f"wind {data['disturbance']['spec']} ({data['disturbance']['coupling']})",
-        f"{'robot':<12}{'arrived':>8}{'T (s)':>10}",
-    ]
-    for name, arrived, t in zip(data["robots"], data["arrived"], data["arrival_times"]):
-        lines.append(f"{name:<12}{'yes' if arrived else 'NO':>8}{_format_time(t):>10}")
-
-    def number(value: object, fmt: str = ".2f") -> str:
-        return "-" if value is None else format(value, fmt)
-
-    lines += [
-        f"J_team {number(data['J_team'])}   J_per_robot {number(data['J_per_robot'])}   "
-        f"V {number(data['V'])}   |J-V|/J team {number(data['gap_team'], '.1%')}, "
-        f"per robot {number(data['gap_per_robot'], '.1%')}",
-        f"min separation {number(data['min_separation'])} m (safety distance "
-        f"{data['safety_distance']:g} m, worst margin {number(data['worst_margin'])} m)   "
-        f"violations {data['violations']}",
-        f"max |u| {data['max_abs_u']:.3f} (bound {data['input_bound']:g})   "
-        f"wall time {data['wall_time_s']:.2f} s",
-    ]
-    learner = data["learner"]
-    if learner and learner.get("mode") not in (None, "none"):
-        shown = ("mode", "time_cost", "converged", "iterations", "weight_change", "basis_size")
-        fields = [f"{key} {_short(learner[key])}" for key in shown if key in learner]
-        lines.append("learner: " + ", ".join(fields))
-        if learner.get("reason"):
-            lines.append(f"  {learner['reason']}")
-    return "\n".join(lines)
-
-
-def _short(value: object) -> str:
-    return format(value, ".4g") if isinstance(value, float) else str(value)
-
-
-def _json_default(value: object) -> object:
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def _clean(value: object) -> object:
-    """Non-finite floats become null so the JSON is standard."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    return value
-
-
-def write_json(path: str | Path, payload: dict) -> None:
-    """Write ``payload`` as standard JSON (``NaN``/``inf`` as null)."""
-    text = json.dumps(_clean(payload), indent=2, default=_json_default, allow_nan=False)
-    Path(path).write_text(text + "\n")
-
-
-def _writable(path: str | None, flag: str) -> None:
-    if path is None:
-        return
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise UsageError(f"{flag} {path}: folder {parent} does not exist (create it first)")
-
-
-def _run(args: argparse.Namespace) -> int:
-    for flag in ("json", "trajectory", "video", "mcap"):
-        _writable(getattr(args, flag), f"--{flag}")
-    scenario = load_scenario(args.file)
-    spec = parse_disturbance(args.wind) if args.wind else None
-    options = ControllerOptions(
-        episodes=args.episodes, safety_filter=args.safety_filter, time_cost=args.time_cost
-    )
-    controller = make_controller(args.controller, options)
-    logger = None
-    if args.mcap:
-        from harness.log import McapLogger
-
-        logger = McapLogger(args.mcap, scenario, command=["mtepp", *sys.argv[1:]])
-    result = None
-    try:
-        result = run_episode(
-            scenario,
-            controller,
-            disturbance=spec,
-            settings=RunSettings(duration=args.duration, coupling=args.coupling),
-            rng=args.seed,
-            episodic=args.episodes is not None,
-            observers=[logger] if logger else (),
-        )
-    finally:
-        if logger is not None:
-            logger.close(result)  # a valid file even when the run was interrupted
-    print(format_result(result))
-    if args.json:
-        write_json(args.json, result.to_dict())
-    if args.trajectory:
-        result.trajectory.save(args.trajectory)
-    if args.plots:
-        from harness.plots import write_run_plots
-
-        for path in write_run_plots(scenario, result, args.plots):
-            print(f"wrote {path}")
-    if args.video or args.frames:
-        from harness.render import render_run
-
-        render_run(
-            scenario, result, video=args.video, frames_dir=args.frames, speed=args.video_speed
-        )
-        print(f"wrote {args.video or args.frames}")
-    return 0
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The ``mtepp`` argument parser."""
-    parser = argparse.ArgumentParser(
-        prog="mtepp",
-        description="Minimum time-energy path planning for robot teams (IRL) and its MuJoCo "
-        "validation harness.",
-    )
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    validate = commands.add_parser(
+def register_validate(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``mtepp validate`` to the command line."""
+    validate = subparsers.add_parser(
         "validate",
         help="check scenario files",
         description="Check MJCF scenarios; exit 2 on errors.",
@@ -199,89 +171,48 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("files", nargs="+", metavar="FILE")
     validate.set_defaults(handler=_validate)
 
-    run = commands.add_parser(
-        "run",
-        help="run one episode",
-        description="Run one episode of a controller on a scenario and report it.",
-        epilog=DISTURBANCE_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    run.add_argument("file", metavar="FILE")
-    run.add_argument(
-        "--controller",
-        default="irl",
-        choices=sorted(CONTROLLERS),
-        help="irl: the learning planner (default); pd, cbf, orca: baselines and peers",
-    )
-    run.add_argument(
-        "--wind", metavar="SPEC", help="disturbance (default: the scenario's mtepp_wind)"
-    )
-    run.add_argument("--coupling", default="current", choices=COUPLINGS)
-    run.add_argument("--duration", type=positive_number, default=80.0, metavar="SECONDS")
-    run.add_argument("--seed", type=int, default=0)
-    run.add_argument(
-        "--episodes",
-        type=whole_number(1),
-        metavar="K",
-        help="learn over K simulated episodes first (episodic mode)",
-    )
-    run.add_argument(
-        "--safety-filter",
-        action="store_true",
-        help="filter inputs through the explicit safety layer (reported)",
-    )
-    run.add_argument(
-        "--time-cost",
-        choices=("per-robot", "team"),
-        help="time term the learner optimises: per-robot sum_i tanh(|e_i|^2) (default) or the "
-        "paper's team-stacked tanh(|e|^2) (irl only)",
-    )
-    run.add_argument("--json", metavar="OUT", help="write the result as JSON")
-    run.add_argument("--trajectory", metavar="OUT.npz", help="write the sampled trajectory")
-    run.add_argument("--video", metavar="OUT.mp4", help="render the run offscreen (.mp4 or .gif)")
-    run.add_argument("--frames", metavar="DIR", help="render the run as PNG frames")
-    run.add_argument(
-        "--video-speed",
-        type=positive_number,
-        default=4.0,
-        metavar="X",
-        help="simulated seconds per video second (default 4: an 80 s run is a 20 s video)",
-    )
-    run.add_argument("--plots", metavar="DIR", help="write plots like the paper's Fig. 3")
-    run.add_argument("--mcap", metavar="OUT.mcap", help="log the run for Foxglove")
-    run.set_defaults(handler=_run)
 
-    for module in COMMAND_MODULES:
-        importlib.import_module(module).register(commands)
+def _parser(
+    commands: Sequence[Command], add: Callable[[Command, argparse._SubParsersAction], None]
+) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mtepp",
+        description="Minimum time-energy path planning for robot teams (IRL) and its MuJoCo "
+        "validation harness.",
+    )
+    parser.add_argument("--version", action="version", version=f"mtepp {version()}")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in commands:
+        add(command, subparsers)
     return parser
+
+
+def _stub(command: Command, subparsers: argparse._SubParsersAction) -> None:
+    """The command's name and summary only; its arguments are parsed once it is imported."""
+    subparsers.add_parser(command.name, help=command.summary, add_help=False)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The complete ``mtepp`` argument parser (imports every subcommand's module)."""
+    return _parser(COMMANDS, Command.add_to)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtepp`` console script; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen, _ = _parser(COMMANDS, _stub).parse_known_args(argv)  # --help, --version exit here
+    command = next(c for c in COMMANDS if c.name == chosen.command)
+    args = _parser([command], Command.add_to).parse_args(argv)
     try:
         return args.handler(args)
-    except ScenarioError as exc:
-        for finding in exc.findings:
-            if finding.severity == "error":
-                print(f"{exc.path}: {finding}", file=sys.stderr)
-        return USAGE_ERROR
-    except (
-        UsageError,
-        DisturbanceError,
-        ProblemError,
-        CouplingError,
-        UnknownControllerError,
-        PeerUnavailable,
-    ) as exc:
-        print(f"mtepp: error: {exc}", file=sys.stderr)
-        return USAGE_ERROR
-    except ControllerError as exc:
-        print(f"mtepp: controller failed: {exc}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("mtepp: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        status = report_error(exc)
+        if status is None:
+            raise  # a bug: its traceback is the report
+        return status
 
 
 if __name__ == "__main__":

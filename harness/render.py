@@ -19,7 +19,7 @@ import importlib
 import os
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -462,6 +462,7 @@ def render_run(
     height: int = 720,
     fps: int = 30,
     speed: float = 1.0,
+    progress: Callable[[int, int], None] | None = None,
 ) -> None:
     """Render a finished run offscreen, as a video and/or PNG frames.
 
@@ -483,6 +484,10 @@ def render_run(
         Simulated seconds per second of video (1: real time; a frame costs about 0.2 s at
         960 x 720 in software GL, so an 80 s run at 30 fps takes minutes; raise ``speed`` or
         lower ``fps`` for a quick look).
+    progress : callable or None
+        Called as ``progress(done, total)`` with the number of frames rendered: once with
+        ``done = 0`` before the first, then after about every tenth of them and after the last
+        (``mtepp run`` prints these on stderr).
 
     Raises
     ------
@@ -508,16 +513,23 @@ def render_run(
         folder.mkdir(parents=True, exist_ok=True)
     times = _frame_times(np.asarray(result.trajectory.times), float(fps) / float(speed))
     writer = _video_writer(video, suffix, fps) if video is not None else None
+    total = len(times)
+    every = max(1, -(-total // 10))  # about a tenth of the frames, rounded up
     try:
         with Frames(
             scenario, result.trajectory, width=width, height=height, title=result.controller
         ) as frames:
+            if progress is not None:
+                progress(0, total)
             for index, time in enumerate(times):
                 image = frames.frame(float(time))
                 if writer is not None:
                     writer.append_data(image)
                 if folder is not None:
                     Image.fromarray(image).save(folder / f"frame_{index:05d}.png")
+                done = index + 1
+                if progress is not None and (done % every == 0 or done == total):
+                    progress(done, total)
     finally:
         if writer is not None:
             writer.close()

@@ -93,8 +93,9 @@ CONTROLLERS: dict[str, Callable[[ControllerOptions], Controller]] = {
     "cbf": _cbf,
 }
 
-CONTROLLER_ATTRIBUTES = ("name", "control_period", "running_cost", "reset", "act", "summary")
-"""What the runner uses of a controller; a factory's result must have them all."""
+CONTROLLER_ATTRIBUTES = ("name", "control_period", "reset", "act", "summary")
+"""What the runner uses of a controller before ``reset`` (``running_cost`` is set by ``reset``);
+a factory's result must have them all."""
 
 
 def _known() -> str:

@@ -9,20 +9,25 @@ The wind defaults to the scenario's ``mtepp_wind``. Only constant winds (``none`
 ``constant:wx,wy``) define the problem this solver answers; any other kind is refused with a
 one-line error. Without CasADi installed the command says how to install the extra.
 
-Register it with ``harness.cli`` by listing ``"harness.reference_command"`` in
-``COMMAND_MODULES``.
+``--json`` and ``--trajectory`` are checked before the solve
+(:func:`harness.outputs.check_outputs`); ``--json -`` writes the JSON to standard output and
+the summary to standard error.
+
+:data:`harness.cli.COMMANDS` lists the command; this module is imported when it runs.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
+from harness.arguments import seed, whole_number
 from harness.disturbance import DISTURBANCE_HELP, DisturbanceError, parse_disturbance
+from harness.outputs import STDOUT, Output, check_outputs
+from harness.run_command import write_json
 from harness.scenario import load_scenario
 from mtepp.reference import ReferenceError, ReferenceUnavailable, solve_reference
 
@@ -59,6 +64,14 @@ def wind_from_spec(text: str | None) -> tuple[np.ndarray, str]:
 
 def run_reference(args: argparse.Namespace) -> int:
     """Handler of ``mtepp reference``; returns the exit status."""
+    report = sys.stderr if args.json == STDOUT else sys.stdout
+    outputs = [
+        None if args.json is None else Output("--json", args.json, stdout=True, example="ref.json"),
+        None
+        if args.trajectory is None
+        else Output("--trajectory", args.trajectory, appended_suffix=".npz", example="ref.npz"),
+    ]
+    check_outputs(outputs, inputs={"the scenario FILE": args.file})  # OutputError: exit 2
     try:
         scenario = load_scenario(args.file)
         wind, wind_text = wind_from_spec(args.wind if args.wind is not None else scenario.wind)
@@ -74,33 +87,36 @@ def run_reference(args: argparse.Namespace) -> int:
         print(f"mtepp reference: error: {exc}", file=sys.stderr)
         return USAGE_ERROR
     summary = {"scenario": str(args.file), "wind_spec": wind_text, **result.to_dict()}
-    _print_summary(scenario.problem.robot_names, summary)
+    _print_summary(scenario.problem.robot_names, summary, stream=report)
     if args.json:
-        Path(args.json).write_text(json.dumps(summary, indent=2) + "\n")
+        write_json(args.json, summary)
     if args.trajectory:
         result.save_trajectory(args.trajectory)
     return 0 if result.converged else 1
 
 
-def _print_summary(names: tuple[str, ...], summary: dict) -> None:
-    print(
+def _print_summary(names: tuple[str, ...], summary: dict, *, stream: TextIO) -> None:
+    def say(text: str) -> None:
+        print(text, file=stream)
+
+    say(
         f"{summary['scenario']}: offline optimum, {summary['accounting']} accounting, "
         f"wind {summary['wind_spec']}"
     )
-    print(f"  J = {summary['J']:.3f}   energy = {summary['energy']:.3f}")
+    say(f"  J = {summary['J']:.3f}   energy = {summary['energy']:.3f}")
     if "T" in summary:
-        print(f"  T = {summary['T']:.2f} s")
+        say(f"  T = {summary['T']:.2f} s")
     else:
         times = ", ".join(f"{n} {t:.2f} s" for n, t in zip(names, summary["arrival_times"]))
-        print(f"  arrival: {times}")
+        say(f"  arrival: {times}")
     grid = summary["grid"]
     if summary["min_separation"] is not None:
-        print(
+        say(
             f"  min separation {summary['min_separation']:.3f} m (exact, between nodes "
             f"included; worst dip {grid['worst_between_node_dip_m']:.3f} m)"
         )
-    print(f"  max |u| {summary['max_abs_u']:.3f}")
-    print(
+    say(f"  max |u| {summary['max_abs_u']:.3f}")
+    say(
         f"  {'converged' if summary['converged'] else 'NOT converged: ' + summary['message']}, "
         f"best of {summary['starts']} starts reached by {summary['best_hits']}, "
         f"{grid['intervals']} intervals, {summary['solve_time_s']:.1f} s"
@@ -122,9 +138,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--wind", metavar="SPEC", help="constant wind (default: the scenario's mtepp_wind)"
     )
     parser.add_argument("--accounting", default="team", choices=("team", "per-robot"))
-    parser.add_argument("--nodes", type=int, default=120, help="shooting intervals (120)")
-    parser.add_argument("--starts", type=int, default=64, help="most multi-start guesses (64)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of sampled starts")
-    parser.add_argument("--json", metavar="OUT", help="write the summary as JSON")
+    parser.add_argument(
+        "--nodes", type=whole_number(1), default=120, help="shooting intervals (120)"
+    )
+    parser.add_argument(
+        "--starts", type=whole_number(1), default=64, help="most multi-start guesses (64)"
+    )
+    parser.add_argument("--seed", type=seed, default=0, help="seed of sampled starts")
+    parser.add_argument(
+        "--json", metavar="OUT", help="write the summary as JSON ('-': standard output)"
+    )
     parser.add_argument("--trajectory", metavar="OUT.npz", help="write the optimal trajectory")
     parser.set_defaults(handler=run_reference)

@@ -1,6 +1,7 @@
 """``mtepp replay LOG.mcap --plots DIR``: the plots of a run from its MCAP log alone.
 
-Add ``"harness.replay"`` to :data:`harness.cli.COMMAND_MODULES` to get the subcommand.
+:data:`harness.cli.COMMANDS` lists the subcommand; ``--plots`` is checked before the log is read
+(:func:`harness.outputs.check_outputs`).
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ def replay(log: str | Path, plots: str | Path) -> list[Path]:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from harness.outputs import Output, check_outputs
+
+    check_outputs([Output("--plots", args.plots, folder=True)], inputs={"the log": args.log})
     try:
         paths = replay(args.log, args.plots)
     except LogError as exc:

@@ -6,8 +6,9 @@ Every ``mtepp`` command that writes files (``run --json/--trajectory/--video/--f
 :class:`Output` and calls :func:`check_outputs` first. It refuses, with one line naming the flag,
 the path and the fix:
 
-* a file output that is an existing folder, or whose folder is missing, not a folder, or not
-  writable (probed by creating and deleting a temporary file there);
+* a file output that is an existing folder or an existing file it may not write, or whose
+  folder is missing, not a folder, or not writable (probed by creating and deleting a
+  temporary file there);
 * a folder output that is an existing file, or that cannot be created in its nearest existing
   folder;
 * a file name whose extension the writer does not know (``--video run.avi``);
@@ -119,8 +120,9 @@ def _check_file(output: Output) -> None:
                 f"{output.flag} {output.path}: folder {parent} does not exist (create it first)"
             )
         raise OutputError(f"{output.flag} {output.path}: {existing} is a file, not a folder")
-    _writable_folder(parent, output)
-    if target.exists() and not os.access(target, os.W_OK):
+    if not target.exists():
+        _writable_folder(parent, output)
+    elif not os.access(target, os.W_OK):
         raise OutputError(
             f"{output.flag} {output.path}: the file exists and is not writable (remove it or "
             "choose another name)"

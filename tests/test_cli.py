@@ -21,7 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_run_prints_a_table_and_writes_json(tmp_path, capsys):
     out = tmp_path / "out.json"
     assert main(["run", "models/single_robot.xml", "--duration", "80", "--json", str(out)]) == 0
-    printed = capsys.readouterr().out
+    printed, err = capsys.readouterr()
+    assert err == ""  # a short run reports no progress
     assert "robot_1" in printed and "J_team" in printed and "min separation" in printed
     data = json.loads(out.read_text())
     assert data["arrived"] == [True] and data["min_separation"] is None  # one robot: no pairs
@@ -305,6 +306,33 @@ def test_an_unwritable_folder_is_refused_before_the_run(
         err = capsys.readouterr().err
         assert f"cannot write in folder {locked} (Permission denied)" in err, err
         assert "Traceback" not in err
+
+
+def test_no_render_backend_is_one_line_before_the_run(tmp_path, monkeypatch, capsys, no_simulation):
+    import harness.render
+
+    def no_backend():
+        raise harness.render.RenderError("no headless OpenGL backend works here; install one")
+
+    monkeypatch.setattr(harness.render, "gl_backend", no_backend)
+    assert main(["run", "models/single_robot.xml", "--video", str(tmp_path / "v.gif")]) == 2
+    err = capsys.readouterr().err
+    assert "mtepp: error: no headless OpenGL backend works here" in err and "Traceback" not in err
+
+
+def test_plots_without_matplotlib_is_one_line_before_the_run(
+    tmp_path, monkeypatch, capsys, no_simulation
+):
+    monkeypatch.setitem(sys.modules, "harness.plots", None)  # import fails as if not installed
+    assert main(["run", "models/single_robot.xml", "--plots", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    assert "--plots needs matplotlib (pip install matplotlib)" in err and "Traceback" not in err
+
+
+def test_an_existing_writable_file_outside_a_writable_folder_is_fine():
+    from harness.outputs import Output, check_outputs
+
+    check_outputs([Output("--json", os.devnull)])  # /dev/null: its folder may be read-only
 
 
 def test_json_to_standard_output_keeps_stdout_pure_json(capsys):

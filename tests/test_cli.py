@@ -577,3 +577,32 @@ def test_errors_are_mapped_by_the_table_and_unknown_ones_propagate(capsys):
     assert "mtepp: controller failed: act returned NaN" in capsys.readouterr().err
     assert report_error(KeyError("a bug")) is None
     assert all(kind.status in (1, 2) for kind in ERRORS)
+
+
+def test_episodic_learning_says_so_when_it_starts_and_ends(capsys):
+    argv = ["run", "models/single_robot.xml", "--episodes", "1", "--duration", "5"]
+    assert main(argv) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == (
+        "mtepp: learning over 1 episode(s), then simulating 5 s of single_robot.xml with irl"
+    )
+    assert err[-1].startswith("mtepp: simulated 5 s in ")
+
+
+def test_a_video_reports_render_progress_on_stderr(tmp_path, capsys):
+    from harness.render import RenderError, gl_backend
+
+    try:
+        gl_backend()
+    except RenderError as exc:
+        pytest.skip(f"no headless OpenGL backend: {exc}")
+    video = tmp_path / "run.gif"
+    argv = ["run", "models/single_robot.xml", "--controller", "pd", "--duration", "2"]
+    assert main([*argv, "--video", str(video)]) == 0  # 2 s at 4 s per second, 30 fps: 16 frames
+    out, err = capsys.readouterr()
+    lines = err.splitlines()
+    assert lines[0] == f"mtepp: rendering 16 frames to {video}"
+    assert [line.split(" frames")[0] for line in lines[1:]] == [
+        f"mtepp: rendered {done}/16" for done in (2, 4, 6, 8, 10, 12, 14, 16)
+    ]
+    assert f"wrote {video}" in out and video.stat().st_size > 0

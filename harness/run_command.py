@@ -356,9 +356,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run = subparsers.add_parser(
         "run",
         help="run one episode",
-        description="Run one episode of a controller on a scenario and report it. Every output "
-        "path is checked before the run; --json - writes the JSON to standard output (the "
-        "table then goes to standard error).",
+        description="Run one episode of a controller on a scenario and report it.\n"
+        "Every output path is checked before the run. --json - writes the JSON to standard\n"
+        "output (the table then goes to standard error); progress goes to standard error.",
         epilog=DISTURBANCE_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

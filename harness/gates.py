@@ -6,18 +6,29 @@ statistics of ``summary.json``; ``mtepp check DIR/summary.json`` gates a CI job 
 =========================  ====================================================================
 gate                       holds when
 =========================  ====================================================================
+``completed runs``         at least one run completed (always checked)
 ``errors``                 at most ``--max-errors`` runs raised (default 0)
 ``complete``               every requested run finished (skip with ``--allow-incomplete``)
 ``--min-margin M``         ``worst_margin = min over runs of (min_separation - r_s) >= M`` (m)
 ``--max-collision-rate P`` the exact one-sided 95 % Clopper-Pearson *upper bound* on the
                            collision rate is ``<= P`` (not the observed rate: zero collisions
                            in 50 runs only shows a rate below 5.8 %)
-``--min-success-rate P``   observed success rate ``>= P`` (errors count as failures)
+``--min-success-rate P``   the exact one-sided 95 % Clopper-Pearson *lower bound* on the
+                           success rate is ``>= P`` (errors count as failures; 20 successes in
+                           20 runs only show a rate above 86.1 %)
 ``--baseline OLD``         worst margin ``>= OLD - T |OLD|`` (or ``OLD - --margin-tolerance``)
-                           and success rate ``>= OLD - T``, ``T = --tolerance`` (default 0.05)
+                           and observed success rate ``>= OLD - T``, ``T = --tolerance``
+                           (default 0.05); ``OLD`` must be a summary of the same suite
+                           (:data:`COMPARED_SETTINGS`) unless ``--allow-different-baseline``
 =========================  ====================================================================
 
-Exit status: 0 every gate holds, 1 one fails, 2 a summary is missing or malformed.
+The gates never trust a stored rate or bound: :func:`validate_summary` checks every field's
+type and range and that the stored bounds are the ones the counts give, and the gates
+recompute the bounds from the counts.
+
+Exit status: 0 every gate holds, 1 one fails (a suite without a completed run always fails),
+2 a summary is missing, malformed or inconsistent, or the baseline is another suite (or has no
+completed run).
 
 The bound: after ``k`` collisions in ``n`` runs, :func:`collision_upper_bound` is the largest
 rate ``p`` with ``P(Binomial(n, p) <= k) >= 0.05``; a rate above it would make so few
@@ -41,9 +52,11 @@ from scipy.stats import binomtest
 from harness.arguments import finite_number, fraction, whole_number
 
 __all__ = [
+    "COMPARED_SETTINGS",
     "CONFIDENCE",
     "Gate",
     "SummaryError",
+    "baseline_differences",
     "bound_statement",
     "collision_upper_bound",
     "evaluate_gates",
@@ -52,15 +65,19 @@ __all__ = [
     "load_summary",
     "register",
     "runs_needed",
+    "success_lower_bound",
+    "success_statement",
     "summarise",
+    "validate_summary",
 ]
 
 CONFIDENCE = 0.95
-"""Confidence level of the collision-rate bound (one-sided)."""
+"""Confidence level of the collision-rate and success-rate bounds (one-sided)."""
 
 
 class SummaryError(ValueError):
-    """A summary file is missing or is not a ``mtepp montecarlo`` summary."""
+    """A summary file is missing, is not a ``mtepp montecarlo`` summary, is inconsistent, or
+    is a baseline of another suite."""
 
 
 # --- statistics ---------------------------------------------------------------------------
@@ -72,6 +89,16 @@ def collision_upper_bound(collisions: int, runs: int, confidence: float = CONFID
         return 1.0
     test = binomtest(int(collisions), int(runs), alternative="less")
     return float(test.proportion_ci(confidence_level=confidence, method="exact").high)
+
+
+def success_lower_bound(successes: int, runs: int, confidence: float = CONFIDENCE) -> float:
+    """Exact one-sided Clopper-Pearson lower bound on a rate after ``successes`` in ``runs``
+    (``scipy.stats.binomtest(k, n, alternative="greater").proportion_ci(method="exact")``);
+    0.0 when ``runs == 0``. With ``k = n`` it is ``0.05^(1/n)``."""
+    if runs == 0:
+        return 0.0
+    test = binomtest(int(successes), int(runs), alternative="greater")
+    return float(test.proportion_ci(confidence_level=confidence, method="exact").low)
 
 
 def _percent(value: float) -> str:
@@ -88,6 +115,18 @@ def bound_statement(collisions: int, runs: int, confidence: float = CONFIDENCE) 
     return (
         f"{collisions} {noun} in {runs} runs: rate below {_percent(upper)} with "
         f"{confidence:.0%} confidence{observed}"
+    )
+
+
+def success_statement(successes: int, runs: int, confidence: float = CONFIDENCE) -> str:
+    """``"20 successes in 20 runs: rate above 86.1% with 95% confidence"``."""
+    if runs == 0:
+        return "no finished runs: nothing is known about the success rate"
+    noun = "success" if successes == 1 else "successes"
+    lower = success_lower_bound(successes, runs, confidence)
+    return (
+        f"{successes} {noun} in {runs} runs: rate above {_percent(lower)} with "
+        f"{confidence:.0%} confidence (observed {_percent(successes / runs)})"
     )
 
 
@@ -118,6 +157,8 @@ def summarise(
     ``success_rate`` counts error runs as failures (successes / finished runs). A *collision*
     is a run with a safety violation (``min_separation < safety_distance``); its rate and the
     exact one-sided Clopper-Pearson 95 % upper bound are over completed (non-error) runs.
+    ``success_rate_lower95`` is the exact one-sided Clopper-Pearson 95 % lower bound on the
+    success rate (successes / finished runs).
     ``margin`` is ``min_separation - safety_distance`` per run; ``worst_margin`` is the
     smallest. The learner's convergence rate counts runs whose ``learner`` block reports
     ``converged``.
@@ -150,6 +191,7 @@ def summarise(
     finished = len(done)
     upper = collision_upper_bound(len(collided), len(ok))
     run_times = [float(r["wall_time_s"]) for r in ok if r.get("wall_time_s") is not None]
+    cpu_times = [float(r["cpu_time_s"]) for r in ok if r.get("cpu_time_s") is not None]
     return {
         "suite": dict(suite) if suite is not None else None,
         "runs": runs,
@@ -160,6 +202,12 @@ def summarise(
         "complete": finished == runs,
         "successes": successes,
         "success_rate": successes / finished if finished else None,
+        "success_rate_lower95": success_lower_bound(successes, finished),
+        "success_bound": {
+            "confidence": CONFIDENCE,
+            "method": "exact Clopper-Pearson, one-sided lower bound",
+            "statement": success_statement(successes, finished),
+        },
         "all_arrived_rate": (sum(bool(r.get("all_arrived")) for r in ok) / len(ok)) if ok else None,
         "collisions": len(collided),
         "collision_rate": len(collided) / len(ok) if ok else None,
@@ -200,6 +248,11 @@ def summarise(
             "total": float(sum(run_times)),
             "mean": float(np.mean(run_times)) if run_times else None,
         },
+        "run_cpu_time_s": {
+            "total": float(sum(cpu_times)),
+            "mean": float(np.mean(cpu_times)) if cpu_times else None,
+            "runs": len(cpu_times),
+        },
     }
 
 
@@ -216,6 +269,8 @@ def format_summary(summary: Mapping[str, object]) -> str:
         + ("" if summary["complete"] else f", {summary['pending']} pending"),
         f"success rate {_number(summary['success_rate'], '.1%')} ({summary['successes']} runs: "
         "every robot arrived, r_s never crossed; errors count as failures)",
+        success_statement(int(summary["successes"]), int(summary["finished"]))
+        + " (exact one-sided Clopper-Pearson)",
         summary["collision_bound"]["statement"] + " (exact one-sided Clopper-Pearson)",
         f"worst margin {_number(summary['worst_margin'])} m (min separation - r_s); "
         f"quantiles 1% {_number(quantiles['q01'])}, 5% {_number(quantiles['q05'])}, "
@@ -239,9 +294,14 @@ def format_summary(summary: Mapping[str, object]) -> str:
         )
     for error in summary["error_runs"][:5]:
         lines.append(f"run {error['run']} failed: {error['error']}")
+    cpu = summary.get("run_cpu_time_s") or {}
+    cpu_text = (
+        f", {_number(cpu.get('total'), '.1f')} s of CPU time" if cpu.get("runs") else ""
+    )
     lines.append(
-        f"wall time {_number(summary['wall_time_s'], '.1f')} s "
-        f"(runs {_number(summary['run_wall_time_s']['total'], '.1f')} s of CPU time)"
+        f"wall time {_number(summary['wall_time_s'], '.1f')} s (runs: "
+        f"{_number(summary['run_wall_time_s']['total'], '.1f')} s of wall time{cpu_text}, "
+        "summed over runs)"
     )
     return "\n".join(lines)
 
@@ -252,16 +312,22 @@ def runs_needed(rate: float, confidence: float = CONFIDENCE) -> int:
 
 
 # --- gates --------------------------------------------------------------------------------
-_REQUIRED = (
-    "runs",
-    "finished",
-    "completed",
-    "errors",
-    "success_rate",
-    "worst_margin",
-    "collisions",
-    "collision_rate_upper95",
+_COUNTS = ("runs", "finished", "completed", "errors", "successes", "collisions")
+_REQUIRED = (*_COUNTS, "success_rate", "worst_margin", "collision_rate_upper95")
+
+COMPARED_SETTINGS = (
+    "scenario_sha256",
+    "scenario_files",
+    "disturbance",
+    "coupling",
+    "controller",
+    "duration",
+    "episodes",
+    "safety_filter",
+    "learn_disturbance",
 )
+"""The suite settings a ``--baseline`` must share with the summary it is compared with (the
+seed and the number of runs may differ)."""
 
 
 @dataclass(frozen=True)
@@ -274,8 +340,104 @@ class Gate:
     passed: bool
 
 
+def _is_count(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _is_number(value: object) -> bool:
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+    )
+
+
+def _close(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+
+
+def validate_summary(data: object, *, source: str = "summary") -> dict[str, object]:
+    """Check that ``data`` is a consistent ``mtepp montecarlo`` summary; return it.
+
+    Checked: the fields the gates read are present and of the right type (counts are whole
+    numbers >= 0, rates and margins finite numbers or null), the counts agree with one
+    another (``completed + errors == finished <= runs``, ``successes`` and ``collisions`` at
+    most the runs they count), and the stored rate and bounds are the ones the counts give
+    (an edited bound is refused). Raises :class:`SummaryError` naming the field, prefixed by
+    ``source``.
+    """
+    hint = "the file was edited or damaged; rerun mtepp montecarlo to rewrite it"
+    if not isinstance(data, dict):
+        raise SummaryError(
+            f"{source}: not a mtepp montecarlo summary (a JSON object expected, got "
+            f"{type(data).__name__})"
+        )
+    missing = [key for key in _REQUIRED if key not in data]
+    if missing:
+        raise SummaryError(
+            f"{source}: not a mtepp montecarlo summary (missing {', '.join(missing)})"
+        )
+    for key in _COUNTS:
+        if not _is_count(data[key]):
+            raise SummaryError(
+                f"{source}: {key} must be a whole number >= 0, got {data[key]!r} ({hint})"
+            )
+    for key in ("success_rate", "worst_margin", "collision_rate_upper95"):
+        if data[key] is not None and not _is_number(data[key]):
+            raise SummaryError(
+                f"{source}: {key} must be a finite number or null, got {data[key]!r} ({hint})"
+            )
+    runs, finished, completed = data["runs"], data["finished"], data["completed"]
+    problems = []
+    if runs < 1:
+        problems.append(f"runs is {runs}, a suite has at least 1")
+    if finished > runs:
+        problems.append(f"finished {finished} > runs {runs}")
+    if completed + data["errors"] != finished:
+        problems.append(f"completed {completed} + errors {data['errors']} != finished {finished}")
+    if data["successes"] > completed:
+        problems.append(f"successes {data['successes']} > completed {completed}")
+    if data["collisions"] > completed:
+        problems.append(f"collisions {data['collisions']} > completed {completed}")
+    if problems:
+        raise SummaryError(f"{source}: inconsistent counts ({'; '.join(problems)}; {hint})")
+    rate = data["success_rate"]
+    expected_rate = data["successes"] / finished if finished else None
+    if (rate is None) != (expected_rate is None) or (
+        rate is not None and not _close(rate, expected_rate)
+    ):
+        raise SummaryError(
+            f"{source}: success_rate {rate!r} is not successes / finished = "
+            f"{data['successes']}/{finished} ({hint})"
+        )
+    checks = [
+        (
+            "collision_rate_upper95",
+            collision_upper_bound(data["collisions"], completed),
+            f"{data['collisions']} collisions in {completed} completed runs",
+        ),
+    ]
+    if "success_rate_lower95" in data:
+        checks.append((
+            "success_rate_lower95",
+            success_lower_bound(data["successes"], finished),
+            f"{data['successes']} successes in {finished} finished runs",
+        ))
+    for key, expected, counts in checks:
+        stored = data[key]
+        if not _is_number(stored) or not _close(float(stored), expected):
+            raise SummaryError(
+                f"{source}: {key} {stored!r} is not the bound its counts give ({counts} give "
+                f"{expected:.6g}; {hint})"
+            )
+    if data.get("suite") is not None and not isinstance(data["suite"], dict):
+        raise SummaryError(f"{source}: suite must be an object or null, got {data['suite']!r}")
+    return data
+
+
 def load_summary(path: str | Path, *, flag: str = "summary") -> dict[str, object]:
-    """Read a ``summary.json``; raise :class:`SummaryError` naming what is wrong."""
+    """Read and :func:`validate_summary` a ``summary.json`` (or ``DIR``); raise
+    :class:`SummaryError` naming what is wrong."""
     path = Path(path)
     if path.is_dir():
         path = path / "summary.json"
@@ -291,12 +453,40 @@ def load_summary(path: str | Path, *, flag: str = "summary") -> dict[str, object
         raise SummaryError(
             f"{flag} {path}: not JSON ({exc}); rerun the suite to rewrite it"
         ) from None
-    missing = [key for key in _REQUIRED if not isinstance(data, dict) or key not in data]
-    if missing:
-        raise SummaryError(
-            f"{flag} {path}: not a mtepp montecarlo summary (missing {', '.join(missing)})"
-        )
-    return data
+    return validate_summary(data, source=f"{flag} {path}")
+
+
+def baseline_differences(
+    summary: Mapping[str, object], baseline: Mapping[str, object]
+) -> list[str]:
+    """The :data:`COMPARED_SETTINGS` in which two summaries' suites differ, in words; a
+    summary without its ``suite`` block cannot be compared and says so."""
+    suites = summary.get("suite"), baseline.get("suite")
+    if not all(isinstance(suite, dict) for suite in suites):
+        which = "the summary" if not isinstance(suites[0], dict) else "the baseline"
+        return [f"{which} does not say which suite it is (no 'suite' block)"]
+    new, old = suites
+    differences = []
+    for key in COMPARED_SETTINGS:
+        default = {} if key == "scenario_files" else None
+        before, after = old.get(key, default), new.get(key, default)
+        if before == after:
+            continue
+        if key == "scenario_sha256":
+            differences.append(
+                f"scenario {old.get('scenario')!r} (sha256 {str(before)[:12]}) vs "
+                f"{new.get('scenario')!r} (sha256 {str(after)[:12]})"
+            )
+        elif key == "scenario_files":
+            changed = sorted(
+                name
+                for name in set(before) | set(after)
+                if before.get(name) != after.get(name)
+            )
+            differences.append(f"included files differ ({', '.join(changed)})")
+        else:
+            differences.append(f"{key} {before!r} vs {after!r}")
+    return differences
 
 
 def _fmt(value: object, fmt: str) -> str:
@@ -315,26 +505,39 @@ def evaluate_gates(
     tolerance: float = 0.05,
     margin_tolerance: float | None = None,
 ) -> list[Gate]:
-    """The verdict of every requested gate (module table); a measurement that is missing
-    (no completed run) fails its gate."""
+    """The verdict of every requested gate (module table), from the summary's counts (the
+    bounds are recomputed, never read); a measurement that is missing fails its gate. A suite
+    without a completed run always fails (gate ``completed runs``).
+
+    Raises
+    ------
+    SummaryError
+        ``summary`` or ``baseline`` fails :func:`validate_summary`.
+    """
+    validate_summary(summary)
+    if baseline is not None:
+        validate_summary(baseline, source="--baseline")
+    completed, finished = int(summary["completed"]), int(summary["finished"])
+    collisions, successes = int(summary["collisions"]), int(summary["successes"])
     gates = [
+        Gate("completed runs", ">= 1", str(completed), completed >= 1),
         Gate(
             "errors",
             f"<= {max_errors}",
             str(summary["errors"]),
             int(summary["errors"]) <= max_errors,
-        )
+        ),
     ]
     if not allow_incomplete:
         gates.append(
             Gate(
                 "complete",
                 f"{summary['runs']} runs",
-                f"{summary['finished']} finished",
-                int(summary["finished"]) >= int(summary["runs"]),
+                f"{finished} finished",
+                finished >= int(summary["runs"]),
             )
         )
-    margin, success = summary["worst_margin"], summary["success_rate"]
+    margin = summary["worst_margin"]
     if min_margin is not None:
         gates.append(
             Gate(
@@ -345,50 +548,75 @@ def evaluate_gates(
             )
         )
     if max_collision_rate is not None:
-        upper = summary["collision_rate_upper95"]
-        measured = f"{upper:.2%} ({summary['collisions']}/{summary['completed']} runs)"
+        upper = collision_upper_bound(collisions, completed)
         gates.append(
             Gate(
                 "collision rate, 95% upper bound",
                 f"<= {max_collision_rate:.2%}",
-                measured,
-                int(summary["completed"]) > 0 and upper <= max_collision_rate,
+                f"{upper:.2%} ({collisions}/{completed} runs)",
+                completed > 0 and upper <= max_collision_rate,
             )
         )
     if min_success_rate is not None:
+        lower = success_lower_bound(successes, finished)
         gates.append(
             Gate(
-                "success rate",
-                f">= {min_success_rate:.1%}",
-                _fmt(success, ".1%"),
-                success is not None and success >= min_success_rate,
+                "success rate, 95% lower bound",
+                f">= {min_success_rate:.2%}",
+                f"{lower:.2%} ({successes}/{finished} runs)",
+                finished > 0 and lower >= min_success_rate,
             )
         )
     if baseline is not None:
-        old_margin, old_success = baseline["worst_margin"], baseline["success_rate"]
-        if old_margin is not None:
-            allowed = (
-                margin_tolerance if margin_tolerance is not None else tolerance * abs(old_margin)
+        gates += _baseline_gates(summary, baseline, tolerance, margin_tolerance)
+    return gates
+
+
+def _baseline_gates(
+    summary: Mapping[str, object],
+    baseline: Mapping[str, object],
+    tolerance: float,
+    margin_tolerance: float | None,
+) -> list[Gate]:
+    margin, old_margin = summary["worst_margin"], baseline["worst_margin"]
+    finished, old_finished = int(summary["finished"]), int(baseline["finished"])
+    success = int(summary["successes"]) / finished if finished else None
+    old_success = int(baseline["successes"]) / old_finished if old_finished else None
+    gates = []
+    if old_margin is None:  # no robot pair in the baseline's scenario (or no completed run)
+        gates.append(
+            Gate(
+                "worst margin vs baseline (m)",
+                "baseline has none (no robot pair)",
+                _fmt(margin, ".3f"),
+                margin is None,
             )
-            floor = old_margin - allowed
-            gates.append(
-                Gate(
-                    "worst margin vs baseline (m)",
-                    f">= {floor:.3f} (baseline {old_margin:.3f})",
-                    _fmt(margin, ".3f"),
-                    margin is not None and margin >= floor,
-                )
+        )
+    else:
+        allowed = margin_tolerance if margin_tolerance is not None else tolerance * abs(old_margin)
+        floor = old_margin - allowed
+        gates.append(
+            Gate(
+                "worst margin vs baseline (m)",
+                f">= {floor:.3f} (baseline {old_margin:.3f})",
+                _fmt(margin, ".3f"),
+                margin is not None and margin >= floor,
             )
-        if old_success is not None:
-            floor = old_success - tolerance
-            gates.append(
-                Gate(
-                    "success rate vs baseline",
-                    f">= {floor:.1%} (baseline {old_success:.1%})",
-                    _fmt(success, ".1%"),
-                    success is not None and success >= floor - 1e-12,
-                )
+        )
+    if old_success is None:
+        gates.append(
+            Gate("success rate vs baseline", "baseline has no finished run", "n/a", False)
+        )
+    else:
+        floor = old_success - tolerance
+        gates.append(
+            Gate(
+                "success rate vs baseline",
+                f">= {floor:.1%} (baseline {old_success:.1%})",
+                _fmt(success, ".1%"),
+                success is not None and success >= floor - 1e-12,
             )
+        )
     return gates
 
 
@@ -402,32 +630,52 @@ def format_gates(gates: Sequence[Gate]) -> str:
     )
 
 
+def _load_baseline(args: argparse.Namespace, summary: Mapping[str, object]) -> dict | None:
+    if not args.baseline:
+        return None
+    baseline = load_summary(args.baseline, flag="--baseline")
+    if int(baseline["completed"]) == 0:
+        raise SummaryError(
+            f"--baseline {args.baseline}: 0 completed runs, so nothing to compare against "
+            "(give the summary of a suite whose runs completed)"
+        )
+    differences = baseline_differences(summary, baseline)
+    if differences and not args.allow_different_baseline:
+        raise SummaryError(
+            f"--baseline {args.baseline} is another suite than {args.summary} "
+            f"({'; '.join(differences)}); compare suites of the same scenario, controller and "
+            "disturbance, or pass --allow-different-baseline"
+        )
+    return baseline
+
+
 def _check_command(args: argparse.Namespace) -> int:
     try:
         summary = load_summary(args.summary)
-        baseline = load_summary(args.baseline, flag="--baseline") if args.baseline else None
+        baseline = _load_baseline(args, summary)
+        gates = evaluate_gates(
+            summary,
+            min_margin=args.min_margin,
+            max_collision_rate=args.max_collision_rate,
+            min_success_rate=args.min_success_rate,
+            max_errors=args.max_errors,
+            allow_incomplete=args.allow_incomplete,
+            baseline=baseline,
+            tolerance=args.tolerance,
+            margin_tolerance=args.margin_tolerance,
+        )
     except SummaryError as exc:
         print(f"mtepp: error: {exc}", file=sys.stderr)
         return 2
-    gates = evaluate_gates(
-        summary,
-        min_margin=args.min_margin,
-        max_collision_rate=args.max_collision_rate,
-        min_success_rate=args.min_success_rate,
-        max_errors=args.max_errors,
-        allow_incomplete=args.allow_incomplete,
-        baseline=baseline,
-        tolerance=args.tolerance,
-        margin_tolerance=args.margin_tolerance,
-    )
     print(format_gates(gates))
-    bound = summary.get("collision_bound")
-    if isinstance(bound, dict) and bound.get("statement"):
-        print(bound["statement"])
+    collisions, completed = int(summary["collisions"]), int(summary["completed"])
+    print(bound_statement(collisions, completed))
+    if args.min_success_rate is not None:
+        print(success_statement(int(summary["successes"]), int(summary["finished"])))
     failed = [g for g in gates if not g.passed]
     if (
         args.max_collision_rate is not None
-        and summary["collisions"] == 0
+        and collisions == 0
         and any(g.name.startswith("collision") for g in failed)
     ):
         print(
@@ -444,7 +692,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "check",
         help="gate CI on a Monte Carlo summary",
         description="Check a mtepp montecarlo summary.json against thresholds: exit 0 when "
-        "every gate holds, 1 when one fails, 2 when a file is missing or malformed.",
+        "every gate holds, 1 when one fails (a suite without a completed run always fails), "
+        "2 when a file is missing, malformed or inconsistent, or the baseline is another suite.",
     )
     parser.add_argument("summary", metavar="SUMMARY", help="DIR/summary.json (or DIR)")
     parser.add_argument(
@@ -459,7 +708,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="P",
         help="95%% Clopper-Pearson upper bound on the collision rate at most P",
     )
-    parser.add_argument("--min-success-rate", type=fraction, metavar="P")
+    parser.add_argument(
+        "--min-success-rate",
+        type=fraction,
+        metavar="P",
+        help="95%% Clopper-Pearson lower bound on the success rate at least P (errors count "
+        "as failures; 20 successes in 20 runs show 86.1%%)",
+    )
     parser.add_argument(
         "--max-errors",
         type=whole_number(0),
@@ -473,7 +728,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--baseline",
         metavar="OLD_SUMMARY",
-        help="flag regressions of the worst margin and success rate",
+        help="flag regressions of the worst margin and success rate against a summary of the "
+        "same suite (same scenario files, controller, disturbance, coupling, duration, "
+        "learning; the seed and runs may differ)",
+    )
+    parser.add_argument(
+        "--allow-different-baseline",
+        action="store_true",
+        help="compare with a --baseline of another suite anyway",
     )
     parser.add_argument(
         "--tolerance",

@@ -36,8 +36,30 @@ def record(run: int, margin: float, *, violations: int = 0, success: bool = True
     }
 
 
-def write(path: Path, records: list[dict], runs: int | None = None) -> Path:
-    summary = gates.summarise(records, runs=len(records) if runs is None else runs)
+SUITE = {
+    "format": 1,
+    "scenario": "models/paper_three_robots.xml",
+    "scenario_sha256": "ab" * 32,
+    "scenario_files": {},
+    "disturbance": "random-constant:max_speed=2.0,min_speed=0.0",
+    "coupling": "current",
+    "controller": "pd",
+    "seed": 0,
+    "duration": 80.0,
+    "episodes": None,
+    "safety_filter": False,
+    "learn_disturbance": None,
+    "runs": 300,
+    "learning": None,
+}
+
+
+def write(
+    path: Path, records: list[dict], runs: int | None = None, suite: dict | None = None
+) -> Path:
+    summary = gates.summarise(
+        records, runs=len(records) if runs is None else runs, suite=suite or SUITE
+    )
     path.write_text(json.dumps(summary))
     return path
 
@@ -57,7 +79,7 @@ def test_every_gate_holds(clean: Path, capsys) -> None:
             "--max-collision-rate",
             "0.01",
             "--min-success-rate",
-            "0.99",
+            "0.97",
         )
         == 0
     )
@@ -74,7 +96,7 @@ def test_every_gate_holds(clean: Path, capsys) -> None:
     [
         (["--min-margin", "2.5"], "worst margin (m)"),
         (["--max-collision-rate", "0.005"], "collision rate"),
-        (["--min-success-rate", "0.995"], "success rate"),
+        (["--min-success-rate", "0.98"], "success rate, 95% lower bound"),
     ],
 )
 def test_a_failing_gate_exits_1_and_says_which(clean: Path, capsys, arguments, gate) -> None:
@@ -158,3 +180,167 @@ def test_bad_thresholds_are_usage_errors(clean: Path, capsys) -> None:
         check(str(clean), "--max-collision-rate", "5")
     assert exit_info.value.code == 2
     assert "expected a fraction in [0, 1]" in capsys.readouterr().err
+
+
+# --- the success-rate bound -----------------------------------------------------------------
+def test_the_success_gate_uses_the_lower_bound_not_the_observed_rate(
+    tmp_path: Path, capsys
+) -> None:
+    perfect = write(tmp_path / "perfect.json", [record(k, 3.0) for k in range(20)])
+    stored = json.loads(perfect.read_text())
+    assert stored["success_rate"] == 1.0
+    assert stored["success_rate_lower95"] == pytest.approx(0.05 ** (1 / 20))  # 86.09 %
+    assert stored["success_bound"]["statement"].startswith(
+        "20 successes in 20 runs: rate above 86.1% with 95% confidence"
+    )
+    assert check(str(perfect), "--min-success-rate", "0.9") == 1
+    out = capsys.readouterr().out
+    failing = [line for line in out.splitlines() if line.endswith("FAIL")]
+    assert len(failing) == 1 and failing[0].startswith("success rate, 95% lower bound")
+    assert "86.09% (20/20 runs)" in failing[0]
+    assert "20 successes in 20 runs: rate above 86.1%" in out
+    assert check(str(perfect), "--min-success-rate", "0.86") == 0
+    assert gates.success_lower_bound(0, 0) == 0.0
+    assert gates.success_lower_bound(5, 10) == pytest.approx(
+        1 - gates.collision_upper_bound(5, 10), rel=1e-9
+    )
+
+
+# --- summaries that cannot be trusted ---------------------------------------------------------
+def _edited(tmp_path: Path, name: str = "edited.json", **changes: object) -> Path:
+    path = write(tmp_path / name, [record(k, 3.0) for k in range(10)])
+    summary = json.loads(path.read_text())
+    summary.update(changes)
+    path.write_text(json.dumps(summary))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"errors": "lots"}, "errors must be a whole number >= 0, got 'lots'"),
+        ({"completed": 10.0}, "completed must be a whole number >= 0, got 10.0"),
+        ({"collisions": True}, "collisions must be a whole number >= 0, got True"),
+        ({"errors": -1, "completed": 11}, "errors must be a whole number >= 0, got -1"),
+        ({"worst_margin": "far"}, "worst_margin must be a finite number or null, got 'far'"),
+        ({"collisions": 11}, "inconsistent counts (collisions 11 > completed 10"),
+        ({"finished": 12}, "finished 12 > runs 10"),
+        ({"runs": 0, "finished": 0}, "runs is 0"),
+        ({"success_rate": 0.5}, "success_rate 0.5 is not successes / finished = 10/10"),
+        (
+            {"collision_rate_upper95": 0.001},
+            "collision_rate_upper95 0.001 is not the bound its counts give (0 collisions in 10",
+        ),
+        ({"success_rate_lower95": 0.99}, "success_rate_lower95 0.99 is not the bound"),
+        ({"suite": "mine"}, "suite must be an object or null"),
+    ],
+)
+def test_a_damaged_or_edited_summary_exits_2_and_names_the_field(
+    tmp_path: Path, clean: Path, capsys, changes: dict, message: str
+) -> None:
+    path = _edited(tmp_path, **changes)
+    assert check(str(path), "--max-collision-rate", "0.5") == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1, error
+    assert error.startswith(f"mtepp: error: summary {path}: ") and message in error
+    assert check(str(clean), "--baseline", str(path)) == 2
+    assert f"--baseline {path}: " in capsys.readouterr().err
+
+
+def test_the_gates_recompute_the_bound_from_the_counts(tmp_path: Path) -> None:
+    summary = json.loads(_edited(tmp_path).read_text())
+    summary["collision_rate_upper95"] = 0.0  # evaluate_gates never reads it: refused
+    with pytest.raises(gates.SummaryError, match="not the bound its counts give"):
+        gates.evaluate_gates(summary, max_collision_rate=0.5)
+
+
+def test_a_suite_without_a_completed_run_fails_whatever_the_thresholds(
+    tmp_path: Path, capsys
+) -> None:
+    errors = [{"run": k, "status": "error", "error": "x", "seed": k} for k in range(3)]
+    path = write(tmp_path / "errors.json", errors)
+    assert check(str(path), "--max-errors", "3") == 1
+    out = capsys.readouterr().out
+    failing = [line.split()[:2] for line in out.splitlines() if line.endswith("FAIL")]
+    assert failing == [["completed", "runs"]]
+    assert "no completed runs: nothing is known about the collision rate" in out
+    nothing = write(tmp_path / "nothing.json", [], runs=5)
+    assert check(str(nothing), "--allow-incomplete") == 1
+
+
+# --- baselines of another suite -----------------------------------------------------------
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"controller": "irl"}, "controller 'pd' vs 'irl'"),
+        ({"disturbance": "constant:2.0,2.0"}, "disturbance 'random-constant:max_speed=2.0"),
+        ({"duration": 40.0}, "duration 80.0 vs 40.0"),
+        (
+            {"scenario": "models/other.xml", "scenario_sha256": "cd" * 32},
+            "scenario 'models/paper_three_robots.xml' (sha256 abababababab) vs "
+            "'models/other.xml' (sha256 cdcdcdcdcdcd)",
+        ),
+        ({"scenario_files": {"parts/goals.xml": "ef" * 32}}, "included files differ"),
+    ],
+)
+def test_a_baseline_of_another_suite_is_refused_unless_allowed(
+    tmp_path: Path, clean: Path, capsys, change: dict, message: str
+) -> None:
+    other = write(
+        tmp_path / "other.json",
+        [record(k, 2.0 + k, success=k >= 3) for k in range(300)],
+        suite={**SUITE, **change},
+    )
+    assert check(str(other), "--baseline", str(clean)) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1, error
+    assert f"--baseline {clean} is another suite than {other}" in error
+    assert message in error and "--allow-different-baseline" in error
+    assert check(str(other), "--baseline", str(clean), "--allow-different-baseline") == 0
+    assert "worst margin vs baseline" in capsys.readouterr().out
+
+
+def test_a_baseline_may_differ_in_seed_and_runs(tmp_path: Path, clean: Path) -> None:
+    other = write(
+        tmp_path / "other.json",
+        [record(k, 2.0 + k) for k in range(100)],
+        suite={**SUITE, "seed": 7, "runs": 100},
+    )
+    assert check(str(other), "--baseline", str(clean)) == 0
+
+
+def test_a_baseline_without_completed_runs_or_suite_block_is_refused(
+    tmp_path: Path, clean: Path, capsys
+) -> None:
+    errors = [{"run": k, "status": "error", "error": "x", "seed": k} for k in range(3)]
+    empty = write(tmp_path / "empty.json", errors)
+    assert check(str(clean), "--baseline", str(empty)) == 2
+    error = capsys.readouterr().err
+    assert "0 completed runs, so nothing to compare against" in error
+    anonymous = tmp_path / "anonymous.json"
+    anonymous.write_text(json.dumps(gates.summarise([record(0, 3.0)], runs=1)))
+    assert check(str(clean), "--baseline", str(anonymous)) == 2
+    assert "does not say which suite it is" in capsys.readouterr().err
+
+
+def test_the_command_line_never_prints_a_traceback(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    bad = _edited(tmp_path, errors="lots")
+    other = write(tmp_path / "other.json", [record(0, 3.0)], suite={**SUITE, "controller": "x"})
+    for argv, message in (
+        ([str(bad)], "errors must be a whole number >= 0, got 'lots'"),
+        ([str(other), "--baseline", str(_edited(tmp_path, "ok.json"))], "controller 'pd' vs 'x'"),
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "harness.cli", "check", *argv],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            env={**__import__("os").environ, "PYTHONPATH": str(root)},
+        )
+        assert done.returncode == 2, done.stderr
+        assert message in done.stderr
+        assert "Traceback" not in done.stdout + done.stderr

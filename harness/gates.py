@@ -268,9 +268,9 @@ def format_summary(summary: Mapping[str, object]) -> str:
         f"completed, {summary['errors']} error(s)"
         + ("" if summary["complete"] else f", {summary['pending']} pending"),
         f"success rate {_number(summary['success_rate'], '.1%')} ({summary['successes']} runs: "
-        "every robot arrived, r_s never crossed; errors count as failures)",
-        success_statement(int(summary["successes"]), int(summary["finished"]))
-        + " (exact one-sided Clopper-Pearson)",
+        "every robot arrived, r_s never crossed; errors count as failures); 95% lower bound "
+        f"{_number(summary.get('success_rate_lower95'), '.1%')} (exact one-sided "
+        "Clopper-Pearson)",
         summary["collision_bound"]["statement"] + " (exact one-sided Clopper-Pearson)",
         f"worst margin {_number(summary['worst_margin'])} m (min separation - r_s); "
         f"quantiles 1% {_number(quantiles['q01'])}, 5% {_number(quantiles['q05'])}, "

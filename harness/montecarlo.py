@@ -4,12 +4,19 @@
 each under its own draw of ``SPEC``, in local processes or on a Dask cluster, and keeps
 
 ``DIR/suite.json``
-    What the suite is (scenario hash, disturbance, coupling, controller, seed, duration); a
-    rerun into the same ``DIR`` resumes only if it describes the same suite.
+    What the suite is (the hash of the scenario's files, included and asset files too, and
+    each included file's hash; disturbance, coupling, controller, seed, duration, learning);
+    a rerun into the same ``DIR`` resumes only if it describes the same suite, and a refusal
+    says what differs (e.g. ``included file parts/goals.xml changed since the suite started``).
+``DIR/.lock``
+    Held (``flock``) by the one ``mtepp montecarlo`` writing ``DIR``: a second one on the same
+    folder is refused, naming the holder's pid. The lock goes with the process, so a lock file
+    left behind by a killed suite does not block a resume.
 ``DIR/results.jsonl``
     One JSON line per finished run, appended, flushed and fsync'd by the driver as each run
     finishes: the ``mtepp run --json`` fields plus ``run``, ``status`` (``"ok"``/``"error"``),
-    ``seed`` (the run's own seed) and ``disturbance`` (the drawn parameters). A run that raised
+    ``seed`` (the run's own seed), ``disturbance`` (the drawn parameters) and ``cpu_time_s``
+    (the CPU time of the process that ran it). A run that raised
     is an ``"error"`` line with its message. When the suite completes the file is rewritten
     in run order, so a finished suite is the same file whatever the number of workers.
 ``DIR/summary.json``
@@ -26,10 +33,15 @@ collisions in ``n`` runs, the true collision rate ``p`` satisfies
 ``P(Binomial(n, p) <= k) >= 0.05`` only for ``p`` below it. With 0 collisions it is
 ``1 - 0.05^(1/n)``: about ``3 / n`` (299 runs bound the rate below 1 %).
 
+Exit status of ``mtepp montecarlo``: 0 the suite ran (gate it with ``mtepp check``), 1 every
+run raised an error, 2 bad input, a folder that holds another suite, or a folder in use.
+
 The code, one module per concept: :mod:`harness.montecarlo_config` (:class:`SuiteConfig`),
+:mod:`harness.montecarlo_source` (the scenario's files and their hash),
 :mod:`harness.montecarlo_runs` (one run: its seed, its drawn disturbance, its execution),
 :mod:`harness.montecarlo_executors` (in-process, spawn pool, Dask),
-:mod:`harness.montecarlo_results` (``results.jsonl`` and safe JSON writes),
+:mod:`harness.montecarlo_results` (``results.jsonl``, safe JSON writes, the folder lock),
+:mod:`harness.montecarlo_progress` (a bar on a terminal, lines in a CI log),
 :mod:`harness.montecarlo_learning` (learn once, cache the policy),
 :mod:`harness.montecarlo_suite` (:func:`run_suite`); this module is the ``mtepp montecarlo``
 command and exports their public names. The statistics and the report are in
@@ -46,13 +58,19 @@ from pathlib import Path
 from harness.arguments import positive_number, whole_number
 from harness.disturbance import DISTURBANCE_HELP
 from harness.gates import format_summary
-from harness.montecarlo_config import SuiteConfig, SuiteError, make_suite_controller
+from harness.montecarlo_config import (
+    DEFAULT_CONTROLLER,
+    SuiteConfig,
+    SuiteError,
+    make_suite_controller,
+)
 from harness.montecarlo_results import TIMING_KEYS, read_results, strip_timings
 from harness.montecarlo_runs import run_seed
 from harness.montecarlo_suite import run_suite
 from harness.world import COUPLINGS
 
 __all__ = [
+    "DEFAULT_CONTROLLER",
     "TIMING_KEYS",
     "SuiteConfig",
     "SuiteError",
@@ -121,6 +139,14 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
             print(f"wrote {path}")
         if not paths:
             print(f"no plots written: no finished run in {out / 'results.jsonl'} has data to plot")
+    if summary["completed"] == 0:
+        print(
+            f"mtepp: error: every run of the suite raised an error ({summary['errors']} of "
+            f"{summary['runs']}; see error_runs in {out / 'summary.json'}); fix the cause, then "
+            "rerun with --retry-errors",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -131,7 +157,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="run a Monte Carlo suite over disturbance draws",
         description="Run N episodes of a controller under N draws of a disturbance, resumable, "
         "in parallel; write DIR/results.jsonl (a line per run) and DIR/summary.json "
-        "(success and collision rates with an exact 95%% bound, safety margins, costs).",
+        "(success and collision rates with exact 95% bounds, safety margins, costs). "
+        "Exit status: 0 the suite ran (check its gates with mtepp check), 1 every run "
+        "raised an error, 2 bad input or a folder that holds another suite or is in use.",
         epilog=DISTURBANCE_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -141,10 +169,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--coupling", default="current", choices=COUPLINGS)
     parser.add_argument(
         "--controller",
-        default="irl",
+        default=DEFAULT_CONTROLLER,
         metavar="NAME",
-        help="registered name (irl: the learning planner, default; pd, cbf, orca) or "
-        "package.module:factory",
+        help=f"registered name ({DEFAULT_CONTROLLER}: the learning planner, default; pd, cbf, "
+        "orca) or package.module:factory",
     )
     parser.add_argument("--seed", type=whole_number(0), default=0, metavar="S")
     parser.add_argument("--duration", type=positive_number, default=80.0, metavar="SECONDS")
@@ -155,7 +183,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--workers",
         type=whole_number(1),
         metavar="K",
-        help="local processes (default: all cores; 1 runs in this process)",
+        help="local processes (default: all cores; never more than the cores or the runs; "
+        "1 runs in this process)",
     )
     parser.add_argument("--executor", default="local", metavar="local|dask://HOST:PORT")
     parser.add_argument(
@@ -179,7 +208,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--retry-errors", action="store_true", help="rerun the runs recorded as errors"
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress (a bar on a terminal; otherwise a line every 5%% of the runs or 30 s)",
+    )
     parser.add_argument(
         "--plots",
         action="store_true",

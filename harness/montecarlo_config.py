@@ -9,6 +9,7 @@ controller, a registered name or a user's ``"package.module:factory"``.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,9 +19,18 @@ from harness.disturbance import parse_disturbance
 from harness.world import COUPLINGS
 from mtepp.interface import Controller
 
-__all__ = ["SUITE_FORMAT", "SuiteConfig", "SuiteError", "make_suite_controller"]
+__all__ = [
+    "DEFAULT_CONTROLLER",
+    "SUITE_FORMAT",
+    "SuiteConfig",
+    "SuiteError",
+    "make_suite_controller",
+]
 
 SUITE_FORMAT = 1
+
+DEFAULT_CONTROLLER = "irl"
+"""The controller of a suite when none is named (``mtepp montecarlo``, the pytest fixture)."""
 
 
 class SuiteError(ValueError):
@@ -42,7 +52,8 @@ class SuiteConfig:
     coupling : {"current", "force"}
     controller : str
         A registered controller name (``"pd"``, ``"irl"``) or ``"package.module:factory"``, a
-        callable taking :class:`~harness.controllers.ControllerOptions`.
+        callable taking :class:`~harness.controllers.ControllerOptions`; default
+        :data:`DEFAULT_CONTROLLER` (``"irl"``).
     seed : int
         Suite seed, >= 0; run ``k`` uses :func:`~harness.montecarlo_runs.run_seed` ``(seed, k)``.
     duration : float
@@ -60,7 +71,7 @@ class SuiteConfig:
     runs: int
     disturbance: str
     coupling: str = "current"
-    controller: str = "pd"
+    controller: str = DEFAULT_CONTROLLER
     seed: int = 0
     duration: float = 80.0
     episodes: int | None = None
@@ -92,12 +103,20 @@ class SuiteConfig:
     def options(self) -> ControllerOptions:
         return ControllerOptions(episodes=self.episodes, safety_filter=self.safety_filter)
 
-    def identity(self, scenario_sha256: str) -> dict[str, object]:
-        """The suite's identity as stored in ``suite.json`` (``runs`` excluded)."""
+    def identity(
+        self, scenario_sha256: str, scenario_files: Mapping[str, str] | None = None
+    ) -> dict[str, object]:
+        """The suite's identity as stored in ``suite.json`` (``runs`` excluded).
+
+        ``scenario_sha256`` identifies the whole model
+        (:attr:`~harness.montecarlo_source.ScenarioSource.sha256`), ``scenario_files`` is the
+        SHA-256 of each included or asset file, to say which one changed.
+        """
         return {
             "format": SUITE_FORMAT,
             "scenario": self.scenario,
             "scenario_sha256": scenario_sha256,
+            "scenario_files": dict(scenario_files or {}),
             "disturbance": parse_disturbance(self.disturbance).canonical,
             "coupling": self.coupling,
             "controller": self.controller,

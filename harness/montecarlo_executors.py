@@ -21,11 +21,35 @@ __all__: list[str] = []
 
 
 def _default_workers() -> int:
+    """The cores this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
 
+
+def _worker_count(requested: int | None, runs: int) -> tuple[int, str | None]:
+    """Local processes for ``runs`` runs: ``requested`` (default: every core), at most the
+    cores and the runs; and a note when ``requested`` was lowered (more processes than cores
+    only cost memory and start-up)."""
+    cores = _default_workers()
+    if requested is not None and requested < 1:
+        raise SuiteError(f"--workers must be at least 1; got {requested}")
+    count = max(1, min(cores if requested is None else requested, cores, runs))
+    if requested is None or count == requested:
+        return count, None
+    reason = f"{cores} core{'s' if cores != 1 else ''} available"
+    if runs < min(requested, cores):
+        reason = f"{runs} run{'s' if runs != 1 else ''} to do"
+    return count, f"--workers {requested} lowered to {count} ({reason})"
+
+
+def _check_executor(executor: str) -> None:
+    """Refuse an ``--executor`` that is neither ``local`` nor a Dask address."""
+    if executor != "local" and not executor.startswith(
+        ("dask://", "tcp://", "tls://", "inproc://")
+    ):
+        raise SuiteError(f"--executor must be 'local' or 'dask://HOST:PORT'; got {executor!r}")
 
 
 def _ignore_interrupts() -> None:
@@ -153,15 +177,14 @@ class _DaskPool:
         self.client.close()
 
 
-def _executor(executor: str, workers: int | None) -> _InProcess | _LocalPool | _DaskPool:
+def _executor(executor: str, workers: int) -> _InProcess | _LocalPool | _DaskPool:
+    """The executor: ``workers`` local processes (1: in this process) or a Dask cluster."""
+    _check_executor(executor)
     if executor == "local":
-        count = _default_workers() if workers is None else workers
-        if count < 1:
-            raise SuiteError(f"--workers must be at least 1; got {count}")
-        return _InProcess() if count == 1 else _LocalPool(count)
+        if workers < 1:
+            raise SuiteError(f"--workers must be at least 1; got {workers}")
+        return _InProcess() if workers == 1 else _LocalPool(workers)
     if executor.startswith("dask://"):
         return _DaskPool("tcp://" + executor.removeprefix("dask://"))
-    if executor.startswith(("tcp://", "tls://", "inproc://")):
-        return _DaskPool(executor)
-    raise SuiteError(f"--executor must be 'local' or 'dask://HOST:PORT'; got {executor!r}")
+    return _DaskPool(executor)
 

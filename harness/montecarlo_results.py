@@ -3,13 +3,16 @@
 :func:`read_results` reads (and repairs) the resumable ``results.jsonl``; :func:`strip_timings`
 removes the :data:`TIMING_KEYS`, the only fields that differ between reruns. The helpers
 ``_line`` (one record as a JSON line, through :func:`harness.jsondata.jsonable`) and
-``_atomic_write`` are how the suite writes its files.
+``_atomic_write`` are how the suite writes its files; ``_FolderLock`` keeps a second process
+out of a suite's folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -18,8 +21,15 @@ from harness.montecarlo_config import SuiteError
 
 __all__ = ["TIMING_KEYS", "read_results", "strip_timings"]
 
-TIMING_KEYS = frozenset({"wall_time_s", "learning_wall_time_s", "run_wall_time_s"})
-"""Keys whose values are wall-clock timings: the only fields that differ between reruns."""
+TIMING_KEYS = frozenset({
+    "wall_time_s",
+    "learning_wall_time_s",
+    "run_wall_time_s",
+    "cpu_time_s",
+    "run_cpu_time_s",
+})
+"""Keys whose values are timings (wall clock, CPU): the only fields that differ between
+reruns."""
 
 
 def _line(record: Mapping[str, object]) -> str:
@@ -27,13 +37,70 @@ def _line(record: Mapping[str, object]) -> str:
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
-    temporary = path.with_name(f".{path.name}.tmp")
-    with open(temporary, "w") as handle:
-        handle.write(text)
+    """Write ``text`` to ``path`` through a temporary file of a unique name and
+    ``os.replace`` (two writers never share a temporary file)."""
+    descriptor, temporary = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
+    )
+    try:
+        with os.fdopen(descriptor, "w") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+        raise
+
+
+LOCK_NAME = ".lock"
+"""The lock file of a suite folder, held (``flock``) by the one process writing it."""
+
+
+class _FolderLock:
+    """An exclusive ``fcntl.flock`` on ``DIR/.lock`` for a suite's life: a second
+    ``mtepp montecarlo`` on the same folder is refused. The kernel drops the lock when the
+    process ends, however it ends, so a lock file left behind is never stale. The holder's pid
+    is written into the file to name it in the refusal. Where ``fcntl`` is missing (Windows)
+    the folder is not locked."""
+
+    def __init__(self, folder: Path) -> None:
+        self.path = folder / LOCK_NAME
+        self.handle = None
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not on POSIX
+            return
+        try:
+            handle = open(self.path, "a+")
+        except OSError as exc:
+            raise SuiteError(
+                f"--out {folder}: cannot create its lock file {self.path.name} "
+                f"({exc.strerror or exc}); choose a writable folder"
+            ) from None
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.seek(0)
+            holder = handle.read().strip()
+            handle.close()
+            who = f" (pid {holder})" if holder.isdigit() else ""
+            raise SuiteError(
+                f"--out {folder} is in use by another mtepp montecarlo{who}; wait for it to "
+                "finish, stop it, or choose another --out folder"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
         handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
+        self.handle = handle
+
+    def release(self) -> None:
+        """Drop the lock (the file stays: removing it would race with a new holder)."""
+        if self.handle is not None:
+            self.handle.close()
+            self.handle = None
 
 
 def strip_timings(value: object) -> object:

@@ -8,12 +8,10 @@ run would have drawn (``_drawn_disturbance``) and the ``mtepp run`` command that
 
 from __future__ import annotations
 
-import hashlib
 import shlex
-import tempfile
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +19,8 @@ import numpy as np
 from harness.controllers import ControllerOptions
 from harness.disturbance import parse_disturbance
 from harness.montecarlo_config import make_suite_controller
+from harness.montecarlo_source import ScenarioSource
 from harness.runner import RunSettings, run_episode
-from harness.scenario import Scenario, load_scenario
 
 __all__ = ["run_seed"]
 
@@ -37,14 +35,12 @@ def run_seed(seed: int, run: int) -> int:
 
 @dataclass(frozen=True)
 class _RunTask:
-    """Everything a worker needs for one run (picklable; carries the scenario text so a
-    remote worker without the file can still load it)."""
+    """Everything a worker needs for one run (picklable; carries the scenario's files, the
+    included ones too, so a remote worker without them rebuilds the exact model)."""
 
     run: int
     seed: int
-    scenario_path: str
-    scenario_sha256: str
-    scenario_text: str = field(repr=False)
+    source: ScenarioSource = field(repr=False)
     controller: str
     options: ControllerOptions
     disturbance: str
@@ -52,21 +48,6 @@ class _RunTask:
     duration: float
     episodic: bool
     learned_state: Mapping[str, object] | None = field(default=None, repr=False)
-
-
-def _sha256(text: str) -> str:
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-@lru_cache(maxsize=4)
-def _scenario(path: str, sha256: str, text: str) -> Scenario:
-    local = Path(path)
-    if local.is_file() and _sha256(local.read_text()) == sha256:
-        return load_scenario(local)
-    with tempfile.TemporaryDirectory(prefix="mtepp-") as folder:
-        copy = Path(folder) / local.name
-        copy.write_text(text)
-        return load_scenario(copy)
 
 
 def _drawn_disturbance(spec_text: str, seed: int, coupling: str) -> dict[str, object]:
@@ -80,7 +61,7 @@ def _reproduce(task: _RunTask) -> str:
     words = [
         "mtepp",
         "run",
-        task.scenario_path,
+        task.source.path,
         "--controller",
         task.controller,
         "--wind",
@@ -100,10 +81,14 @@ def _reproduce(task: _RunTask) -> str:
 
 
 def _execute(task: _RunTask) -> dict[str, object]:
-    """Run one episode; any exception becomes an ``"error"`` record (never raises one)."""
+    """Run one episode; any exception becomes an ``"error"`` record (never raises one).
+
+    ``cpu_time_s`` is the CPU time of the process running it (``time.process_time``), scenario
+    loading included."""
     head: dict[str, object] = {"run": task.run, "status": "ok"}
+    cpu_started = time.process_time()
     try:
-        scenario = _scenario(task.scenario_path, task.scenario_sha256, task.scenario_text)
+        scenario = task.source.load()
         controller = make_suite_controller(task.controller, task.options)
         if task.learned_state is not None:
             controller.load_state(task.learned_state)
@@ -115,7 +100,12 @@ def _execute(task: _RunTask) -> dict[str, object]:
             rng=task.seed,
             episodic=task.episodic,
         )
-        return {**head, **result.to_dict(), "reproduce": _reproduce(task)}
+        return {
+            **head,
+            **result.to_dict(),
+            "cpu_time_s": time.process_time() - cpu_started,
+            "reproduce": _reproduce(task),
+        }
     except Exception as exc:  # noqa: BLE001 - a failing run is a result, not a crash
         try:
             drawn: object = _drawn_disturbance(task.disturbance, task.seed, task.coupling)
@@ -129,7 +119,7 @@ def _error_record(task: _RunTask, message: str, kind: str, drawn: object) -> dic
         "run": task.run,
         "status": "error",
         "seed": task.seed,
-        "scenario": Path(task.scenario_path).stem,
+        "scenario": Path(task.source.path).stem,
         "controller": task.controller,
         "disturbance": drawn,
         "error": message,

@@ -1,8 +1,9 @@
 """The Monte Carlo suite runner: :func:`run_suite` runs (or resumes) a suite into a folder.
 
-It checks the folder's ``suite.json`` against the suite, reads back the runs already finished
-in ``results.jsonl``, learns once for an episodic suite, sends the missing runs to an executor,
-appends each record as it arrives and keeps ``summary.json`` up to date
+It locks the folder (one writer at a time), checks its ``suite.json`` against the suite,
+reads back the runs already finished in ``results.jsonl``, learns once for an episodic suite,
+sends the missing runs to an executor, appends each record as it arrives and keeps
+``summary.json`` up to date
 (:mod:`harness.montecarlo` describes the files).
 """
 
@@ -20,10 +21,12 @@ from pathlib import Path
 from harness.gates import summarise
 from harness.jsondata import jsonable
 from harness.montecarlo_config import SuiteConfig, SuiteError, make_suite_controller
-from harness.montecarlo_executors import _executor
+from harness.montecarlo_executors import _check_executor, _executor, _worker_count
 from harness.montecarlo_learning import _default_policy_cache, _learn_once
-from harness.montecarlo_results import _atomic_write, _line, read_results
-from harness.montecarlo_runs import _RunTask, _sha256, run_seed
+from harness.montecarlo_progress import _progress
+from harness.montecarlo_results import _atomic_write, _FolderLock, _line, read_results
+from harness.montecarlo_runs import _RunTask, run_seed
+from harness.montecarlo_source import read_scenario_source
 from harness.scenario import load_scenario
 
 __all__ = ["run_suite"]
@@ -42,7 +45,36 @@ def _prepare_folder(out: Path) -> None:
         ) from None
 
 
-def _check_identity(out: Path, identity: Mapping[str, object]) -> None:
+def _differences(stored: Mapping[str, object], identity: Mapping[str, object]) -> list[str]:
+    """What differs between a folder's ``suite.json`` and this suite, in words."""
+    differences = []
+    for key, value in identity.items():
+        old = stored.get(key, {} if key == "scenario_files" else None)
+        if key == "scenario" or old == value:
+            continue
+        if key == "scenario_files" and isinstance(old, dict):
+            new_files = value if isinstance(value, dict) else {}
+            for name in sorted(set(old) | set(new_files)):
+                if name not in new_files:
+                    differences.append(f"the scenario no longer reads {name}")
+                elif name not in old:
+                    differences.append(f"the scenario now also reads {name}")
+                elif old[name] != new_files[name]:
+                    differences.append(f"included file {name} changed since the suite started")
+        elif key == "scenario_sha256":
+            if stored.get("scenario_files", {}) == identity.get("scenario_files"):
+                differences.append(
+                    f"scenario file {identity['scenario']} changed since the suite started "
+                    f"(sha256 {str(old)[:12]}... -> {str(value)[:12]}...)"
+                )
+        else:
+            differences.append(f"{key} {old!r} -> {value!r}")
+    return differences
+
+
+def _check_identity(out: Path, identity: Mapping[str, object]) -> bool:
+    """Refuse a folder that holds another suite; ``True`` when it holds none yet (its
+    ``suite.json`` is to be written)."""
     suite_file = out / "suite.json"
     if not suite_file.exists():
         if (out / "results.jsonl").exists():
@@ -50,22 +82,20 @@ def _check_identity(out: Path, identity: Mapping[str, object]) -> None:
                 f"--out {out}: has results.jsonl but no suite.json, so it was not made by "
                 "mtepp montecarlo (use another folder)"
             )
-        _atomic_write(suite_file, json.dumps(identity, indent=2) + "\n")
-        return
+        return True
     try:
         stored = json.loads(suite_file.read_text())
     except ValueError:
         raise SuiteError(f"{suite_file} is not JSON (delete the folder or use another)") from None
-    differences = [
-        f"{key} {stored.get(key)!r} -> {value!r}"
-        for key, value in identity.items()
-        if key != "scenario" and stored.get(key) != value
-    ]
+    if not isinstance(stored, dict):
+        raise SuiteError(f"{suite_file} is not a suite description (use another folder)")
+    differences = _differences(stored, identity)
     if differences:
         raise SuiteError(
             f"--out {out} holds a different suite ({'; '.join(differences)}); "
-            "rerun with its settings to resume, or choose another --out folder"
+            "rerun with its settings and files to resume, or choose another --out folder"
         )
+    return False
 
 
 def run_suite(
@@ -88,10 +118,12 @@ def run_suite(
     out : path
         The suite's folder (created). A folder holding a different suite is refused.
     workers : int or None
-        Local processes; ``None`` uses every core, 1 runs in this process.
+        Local processes; ``None`` uses every core, 1 runs in this process. Never more than
+        the cores nor the runs left to do (a note on stderr says so when lowered).
     executor : {"local", "dask://HOST:PORT"}
     progress : bool
-        Show a tqdm bar on stderr (only if stderr is a terminal).
+        Show progress on stderr: a tqdm bar on a terminal, else a line every 5 % of the
+        runs or 30 s (:mod:`harness.montecarlo_progress`).
     retry_errors : bool
         Run again the runs recorded as errors (their lines are replaced).
     relearn : bool
@@ -109,36 +141,50 @@ def run_suite(
     Raises
     ------
     SuiteError, DisturbanceError, ScenarioError, UnknownControllerError
-        Before anything is written.
+        Before anything is written; :class:`SuiteError` also when another process holds
+        the folder (its lock file ``out/.lock``) or the folder holds a different suite.
     KeyboardInterrupt
         After the records finished so far and the summary are on disk.
     """
     started = wallclock.perf_counter()
     out = Path(out)
-    scenario_text = Path(config.scenario).read_text() if Path(config.scenario).is_file() else ""
     scenario = load_scenario(config.scenario)  # ScenarioError lists the problems
+    source = read_scenario_source(config.scenario)
     make_suite_controller(config.controller, config.options)  # unknown names fail here
-    sha = _sha256(scenario_text)
-    identity = config.identity(sha)
-    pool = _executor(executor, workers)
+    identity = config.identity(source.sha256, source.file_hashes())
+    _check_executor(executor)
+    if workers is not None and workers < 1:
+        raise SuiteError(f"--workers must be at least 1; got {workers}")
+    pool = None if executor == "local" else _executor(executor, 0)  # a cluster: reach it now
+    lock = None
     try:
         _prepare_folder(out)
-        _check_identity(out, identity)
+        lock = _FolderLock(out)
+        new_suite = _check_identity(out, identity)
         results_path, summary_path = out / "results.jsonl", out / "summary.json"
-        records = read_results(results_path, repair=True)
-        if retry_errors and any(r.get("status") != "ok" for r in records):
-            records = [r for r in records if r.get("status") == "ok"]
+        stored = read_results(results_path, repair=True)
+        records = [r for r in stored if r.get("status") == "ok"] if retry_errors else stored
+        finished = {int(r["run"]) for r in records}
+        missing = [k for k in range(config.runs) if k not in finished]
+        if pool is None:
+            count, note = _worker_count(workers, len(missing))
+            if note is not None:
+                print(f"mtepp: note: {note}", file=sys.stderr)
+            pool = _executor(executor, count)
+        if new_suite:
+            _atomic_write(out / "suite.json", json.dumps(identity, indent=2) + "\n")
+        if len(records) < len(stored):  # --retry-errors: the error lines go
             _atomic_write(results_path, "".join(_line(r) for r in records))
         previous_wall = 0.0
         with contextlib.suppress(OSError, ValueError, TypeError):
             previous_wall = float(json.loads(summary_path.read_text())["wall_time_s"] or 0.0)
-        finished = {int(r["run"]) for r in records}
-        missing = [k for k in range(config.runs) if k not in finished]
 
         state, learning = None, None
         if config.episodes is not None and missing:
             cache = Path(policy_cache) if policy_cache is not None else _default_policy_cache()
-            state, learning = _learn_once(config, scenario, sha, cache_dir=cache, relearn=relearn)
+            state, learning = _learn_once(
+                config, scenario, source.sha256, cache_dir=cache, relearn=relearn
+            )
         suite_info = {**identity, "runs": config.runs, "learning": learning}
 
         def write_summary() -> dict[str, object]:
@@ -155,9 +201,7 @@ def run_suite(
             _RunTask(
                 run=k,
                 seed=run_seed(config.seed, k),
-                scenario_path=config.scenario,
-                scenario_sha256=sha,
-                scenario_text=scenario_text,
+                source=source,
                 controller=config.controller,
                 options=config.options,
                 disturbance=config.disturbance,
@@ -168,12 +212,7 @@ def run_suite(
             )
             for k in missing
         ]
-        bar = _progress_bar(
-            config.runs,
-            len(finished & set(range(config.runs))),
-            progress,
-            failures=sum(not r.get("success") for r in records),
-        )
+        display = _progress(records, config.runs, progress and bool(missing))
         last_summary = wallclock.monotonic()
         try:
             write_summary()
@@ -183,40 +222,23 @@ def run_suite(
                     results.flush()
                     os.fsync(results.fileno())
                     records.append(record)
-                    if bar is not None:
-                        bar.failures += not record.get("success")
-                        bar.set_postfix_str(f"failed {bar.failures}", refresh=False)
-                        bar.update(1)
+                    if display is not None:
+                        display.update(record)
                     if on_record is not None:
                         on_record(record)
                     if wallclock.monotonic() - last_summary > _SUMMARY_INTERVAL:
                         write_summary()
                         last_summary = wallclock.monotonic()
         finally:
-            if bar is not None:
-                bar.close()
+            if display is not None:
+                display.close()
             summary = write_summary()
         if summary["complete"]:  # canonical order: the same file whatever the scheduling
             records.sort(key=lambda r: int(r["run"]))
             _atomic_write(results_path, "".join(_line(r) for r in records))
         return summary
     finally:
-        pool.close()
-
-
-def _progress_bar(total: int, initial: int, enabled: bool, *, failures: int) -> object | None:
-    if not enabled or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    bar = tqdm(
-        total=total,
-        initial=initial,
-        unit="run",
-        desc="montecarlo",
-        file=sys.stderr,
-        dynamic_ncols=True,
-    )
-    bar.failures = failures
-    bar.set_postfix_str(f"failed {failures}")
-    return bar
+        if pool is not None:
+            pool.close()
+        if lock is not None:
+            lock.release()

@@ -15,7 +15,8 @@ Enabled by the ``pytest11`` entry point ``mtepp`` (or ``pytest -p harness.pytest
         assert suite.collision_rate_upper95 < 0.2  # 0 collisions in 20 runs: below 13.9 %
 
 Each call runs :func:`harness.montecarlo.run_suite` into a fresh temporary folder (or ``out``);
-keyword arguments are those of :class:`~harness.montecarlo.SuiteConfig` plus ``workers``.
+keyword arguments are those of :class:`~harness.montecarlo.SuiteConfig` plus ``workers``;
+the controller defaults to ``mtepp montecarlo``'s (``irl``, the learning planner).
 A collision-rate bound below ``P`` needs about ``3 / P`` collision-free runs
 (:func:`harness.gates.runs_needed`).
 """
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.montecarlo import SuiteConfig, read_results, run_suite
+from harness.montecarlo import DEFAULT_CONTROLLER, SuiteConfig, read_results, run_suite
 
 __all__ = ["SuiteOutcome", "mtepp_suite"]
 
@@ -61,6 +62,11 @@ class SuiteOutcome:
         return self.summary["success_rate"]
 
     @property
+    def success_rate_lower95(self) -> float:
+        """Exact one-sided Clopper-Pearson 95 % lower bound on the success rate."""
+        return float(self.summary["success_rate_lower95"])
+
+    @property
     def worst_margin(self) -> float | None:
         """``min over runs of (min_separation - safety_distance)``, m."""
         return self.summary["worst_margin"]
@@ -82,16 +88,17 @@ class SuiteOutcome:
 
 @pytest.fixture
 def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., SuiteOutcome]:
-    """A factory ``mtepp_suite(scenario, *, runs, disturbance, controller="pd", seed=0,
+    """A factory ``mtepp_suite(scenario, *, runs, disturbance, controller="irl", seed=0,
     duration=80.0, coupling="current", episodes=None, workers=None, out=None)``
-    returning a :class:`SuiteOutcome`."""
+    returning a :class:`SuiteOutcome`; the default controller is the CLI's,
+    :data:`harness.montecarlo.DEFAULT_CONTROLLER`."""
 
     def run(
         scenario: str,
         *,
         runs: int,
         disturbance: str,
-        controller: str = "pd",
+        controller: str = DEFAULT_CONTROLLER,
         seed: int = 0,
         duration: float = 80.0,
         coupling: str = "current",

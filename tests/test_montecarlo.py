@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -12,7 +14,14 @@ import numpy as np
 import pytest
 from scipy.stats import beta
 
-from harness import gates, montecarlo, montecarlo_runs
+from harness import (
+    gates,
+    montecarlo,
+    montecarlo_executors,
+    montecarlo_results,
+    montecarlo_runs,
+    montecarlo_source,
+)
 from harness.controllers import CONTROLLERS
 from harness.montecarlo import SuiteConfig, SuiteError, read_results, run_suite, strip_timings
 from mtepp.pd import PDController
@@ -22,7 +31,13 @@ WIND = "random-constant:max_speed=2"
 
 
 def config(**overrides: object) -> SuiteConfig:
-    settings = {"scenario": PAPER, "runs": 3, "disturbance": WIND, "duration": 10.0}
+    settings = {
+        "scenario": PAPER,
+        "runs": 3,
+        "disturbance": WIND,
+        "duration": 10.0,
+        "controller": "pd",
+    }
     return SuiteConfig(**{**settings, **overrides})
 
 
@@ -412,7 +427,7 @@ def test_the_command_says_so_when_only_errors_are_left_to_plot(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     monkeypatch.setitem(CONTROLLERS, "exploding", lambda options: _Exploding())
-    assert _plotted_suite(tmp_path, 1, "exploding") == 0
+    assert _plotted_suite(tmp_path, 1, "exploding") == 1  # every run raised
     assert "no plots written: no finished run" in capsys.readouterr().out
     assert not list((tmp_path / "plots").glob("*.png"))
 
@@ -563,9 +578,25 @@ def test_the_pytest_fixture_runs_a_suite_in_a_users_test(pytester_free_run) -> N
             assert abs(suite.collision_rate_upper95 - (1 - 0.05 ** 0.5)) < 1e-9
             assert suite.statement.startswith("0 collisions in 2 runs")
             assert len(suite.records) == 2 and suite.success_rate == 0.0
+            assert suite.success_rate_lower95 == 0.0
+
+        def test_the_default_controller_is_the_commands(mtepp_suite):
+            import inspect
+            from harness.montecarlo import DEFAULT_CONTROLLER
+            default = inspect.signature(mtepp_suite).parameters["controller"].default
+            assert default == DEFAULT_CONTROLLER == "irl"
         """
     )
     assert result.returncode == 0, result.stdout + result.stderr
+    assert "2 passed" in result.stdout
+
+
+def test_one_default_controller_for_the_command_and_the_config() -> None:
+    parser = argparse.ArgumentParser(prog="mtepp")
+    montecarlo.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["montecarlo", PAPER, "--runs", "1", "--disturbance", WIND])
+    default = SuiteConfig(scenario=PAPER, runs=1, disturbance=WIND).controller
+    assert args.controller == default == montecarlo.DEFAULT_CONTROLLER == "irl"
 
 
 @pytest.fixture
@@ -612,3 +643,287 @@ def test_summary_json_is_standard_json(tmp_path: Path) -> None:
     summary = json.loads(text)
     assert summary["worst_margin"] is None and summary["collisions"] == 0
     assert math.isclose(summary["collision_rate_upper95"], 0.95)
+
+
+# --- the scenario's identity covers its included files --------------------------------------
+def _included_scenario(folder: Path, goal: str = "185 0 0") -> Path:
+    """The paper scenario with goal_2 moved into an included file, parts/goals.xml."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "parts").mkdir(exist_ok=True)
+    (folder / "parts" / "goals.xml").write_text(
+        f'<mujoco><worldbody><site name="goal_2" pos="{goal}"/></worldbody></mujoco>\n'
+    )
+    text = Path(PAPER).read_text()
+    line = next(row for row in text.splitlines() if 'name="goal_2"' in row)
+    text = text.replace(line + "\n", "").replace(
+        "  <worldbody>", '  <include file="parts/goals.xml"/>\n  <worldbody>', 1
+    )
+    path = folder / "included.xml"
+    path.write_text(text)
+    return path
+
+
+def _suite_argv(scenario: Path, out: Path, *extra: str) -> list[str]:
+    return [
+        "montecarlo",
+        str(scenario),
+        "--runs",
+        "1",
+        "--disturbance",
+        WIND,
+        "--duration",
+        "2",
+        "--controller",
+        "pd",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--quiet",
+        *extra,
+    ]
+
+
+def test_the_source_holds_every_included_file_in_the_loaders_order(tmp_path: Path) -> None:
+    scenario = _included_scenario(tmp_path / "s")
+    source = montecarlo_source.read_scenario_source(scenario)
+    assert [name for name, _ in source.files] == ["included.xml", "parts/goals.xml"]
+    assert source.file_hashes().keys() == {"parts/goals.xml"}
+    before = source.sha256
+    _included_scenario(tmp_path / "s", goal="180 0 0")
+    assert montecarlo_source.read_scenario_source(scenario).sha256 != before
+    # without includes, the hash is the main file's (what earlier suite.json files hold)
+    plain = montecarlo_source.read_scenario_source(PAPER)
+    assert plain.sha256 == hashlib.sha256(Path(PAPER).read_bytes()).hexdigest()
+    assert plain.file_hashes() == {}
+
+
+def test_resuming_after_an_included_file_changed_is_refused(tmp_path: Path, capsys) -> None:
+    scenario = _included_scenario(tmp_path / "s")
+    out = tmp_path / "suite"
+    assert cli(*_suite_argv(scenario, out)) == 0
+    identity = json.loads((out / "suite.json").read_text())
+    assert list(identity["scenario_files"]) == ["parts/goals.xml"]
+    before = (out / "results.jsonl").read_bytes()
+    capsys.readouterr()
+    _included_scenario(tmp_path / "s", goal="180 0 0")
+    assert cli(*_suite_argv(scenario, out, "--runs", "2")) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1, error
+    assert f"--out {out} holds a different suite" in error
+    assert "included file parts/goals.xml changed since the suite started" in error
+    assert "Traceback" not in error
+    assert (out / "results.jsonl").read_bytes() == before
+    # the main file changing is named too
+    _included_scenario(tmp_path / "s")
+    scenario.write_text(scenario.read_text().replace("<worldbody>", "<!-- x -->\n  <worldbody>"))
+    assert cli(*_suite_argv(scenario, out, "--runs", "2")) == 2
+    assert f"scenario file {scenario} changed since the suite started" in capsys.readouterr().err
+
+
+def test_a_suite_folder_from_before_the_file_hashes_still_resumes(tmp_path: Path) -> None:
+    run_suite(config(runs=1), out=tmp_path, workers=1)
+    identity = json.loads((tmp_path / "suite.json").read_text())
+    del identity["scenario_files"]  # as written before included files were hashed
+    (tmp_path / "suite.json").write_text(json.dumps(identity))
+    assert run_suite(config(runs=2), out=tmp_path, workers=1)["finished"] == 2
+
+
+def test_a_worker_without_the_files_rebuilds_the_exact_model(tmp_path: Path) -> None:
+    import pickle
+
+    scenario = _included_scenario(tmp_path / "s", goal="170 5 0")
+    source = montecarlo_source.read_scenario_source(scenario)
+    task = montecarlo_runs._RunTask(
+        run=0,
+        seed=1,
+        source=source,
+        controller="pd",
+        options=config().options,
+        disturbance=WIND,
+        coupling="current",
+        duration=2.0,
+        episodic=False,
+    )
+    here = montecarlo_runs._execute(task)
+    (tmp_path / "s").rename(tmp_path / "elsewhere")  # a remote worker has no such folder
+    remote = pickle.loads(pickle.dumps(task))
+    montecarlo_source._load.cache_clear()  # a fresh worker process
+    loaded = remote.source.load()
+    assert loaded.path != scenario
+    assert loaded.problem.goals[1].tolist() == [170.0, 5.0]
+    there = montecarlo_runs._execute(remote)
+    assert there["status"] == "ok", there.get("error")
+    assert strip_timings(there) == strip_timings(here)
+
+
+def test_the_policy_cache_key_covers_the_included_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(CONTROLLERS, "learner", lambda options: _Learner())
+    monkeypatch.setattr(_Learner, "sessions", 0)
+    cache = tmp_path / "cache"
+    scenario = _included_scenario(tmp_path / "s")
+    suite = config(scenario=str(scenario), controller="learner", episodes=1, runs=1)
+    run_suite(suite, out=tmp_path / "a", workers=1, policy_cache=cache)
+    run_suite(suite, out=tmp_path / "b", workers=1, policy_cache=cache)
+    assert _Learner.sessions == 1  # reused
+    _included_scenario(tmp_path / "s", goal="180 0 0")
+    run_suite(suite, out=tmp_path / "c", workers=1, policy_cache=cache)
+    assert _Learner.sessions == 2 and len(list(cache.iterdir())) == 2
+
+
+# --- one writer per folder ----------------------------------------------------------------
+def test_a_second_writer_on_the_same_folder_is_refused(tmp_path: Path, capsys) -> None:
+    import subprocess
+
+    out = tmp_path / "suite"
+    out.mkdir()
+    root = Path(__file__).resolve().parents[1]
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from pathlib import Path; "
+            "from harness.montecarlo_results import _FolderLock; "
+            "lock = _FolderLock(Path(sys.argv[1])); print('locked', flush=True); time.sleep(120)",
+            str(out),
+        ],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        assert cli(*_suite_argv(Path(PAPER), out)) == 2
+        error = capsys.readouterr().err.strip()
+        assert len(error.splitlines()) == 1, error
+        assert error == (
+            f"mtepp: error: --out {out} is in use by another mtepp montecarlo "
+            f"(pid {holder.pid}); wait for it to finish, stop it, or choose another --out folder"
+        )
+        assert not (out / "results.jsonl").exists() and not (out / "suite.json").exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    # the holder is gone: its lock file is left behind, and does not block
+    assert (out / ".lock").read_text().strip() == str(holder.pid)
+    assert cli(*_suite_argv(Path(PAPER), out)) == 0
+    assert len(read_results(out / "results.jsonl")) == 1
+
+
+def test_the_lock_is_released_when_the_suite_ends(tmp_path: Path) -> None:
+    run_suite(config(runs=1), out=tmp_path, workers=1)
+    lock = montecarlo_results._FolderLock(tmp_path)  # would raise if still held
+    lock.release()
+
+
+def test_atomic_writes_use_unique_temporary_files(tmp_path: Path) -> None:
+    (tmp_path / ".summary.json.tmp").mkdir()  # the old fixed name, taken
+    montecarlo_results._atomic_write(tmp_path / "summary.json", "{}\n")
+    assert (tmp_path / "summary.json").read_text() == "{}\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".summary.json.tmp", "summary.json"]
+
+
+# --- exit status, CPU time, help, workers -------------------------------------------------
+def test_a_suite_whose_every_run_raised_exits_1(tmp_path: Path) -> None:
+    import subprocess
+
+    (tmp_path / "boom.py").write_text(
+        "from mtepp.pd import PDController\n\n\n"
+        "class Boom(PDController):\n"
+        "    def act(self, observation):\n"
+        "        raise RuntimeError('boom')\n\n\n"
+        "def make(options):\n"
+        "    return Boom()\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "suite"
+    argv = _suite_argv(Path(PAPER), out, "--runs", "2", "--controller", "boom:make")
+    done = subprocess.run(
+        [sys.executable, "-m", "harness.cli", *argv],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{tmp_path}"},
+    )
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stdout + done.stderr
+    assert done.stderr.strip() == (
+        f"mtepp: error: every run of the suite raised an error (2 of 2; see error_runs in "
+        f"{out / 'summary.json'}); fix the cause, then rerun with --retry-errors"
+    )
+    assert "run 0 failed: RuntimeError: boom" in done.stdout
+
+
+def test_cpu_time_is_measured_per_run_and_summed(tmp_path: Path, capsys) -> None:
+    assert cli(*_suite_argv(Path(PAPER), tmp_path, "--runs", "2")) == 0
+    report = capsys.readouterr().out
+    records = read_results(tmp_path / "results.jsonl")
+    cpu = [r["cpu_time_s"] for r in records]
+    assert all(isinstance(c, float) and c > 0 for c in cpu)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["run_cpu_time_s"]["total"] == pytest.approx(sum(cpu))
+    assert summary["run_cpu_time_s"]["runs"] == 2
+    wall = summary["run_wall_time_s"]["total"]
+    assert (
+        f"s (runs: {wall:.1f} s of wall time, {sum(cpu):.1f} s of CPU time, summed over runs)"
+        in report
+    )
+    assert {"cpu_time_s", "run_cpu_time_s"} <= montecarlo.TIMING_KEYS
+
+
+def test_the_help_shows_percent_signs_once(capsys) -> None:
+    with pytest.raises(SystemExit):
+        cli("montecarlo", "--help")
+    text = capsys.readouterr().out
+    assert "exact 95% bounds" in text and "%%" not in text
+    assert "1 every run raised an error" in " ".join(text.split())
+
+
+def test_workers_are_capped_at_the_cores_and_the_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    monkeypatch.setattr(montecarlo_executors, "_default_workers", lambda: 2)
+    assert montecarlo_executors._worker_count(64, 20) == (
+        2,
+        "--workers 64 lowered to 2 (2 cores available)",
+    )
+    assert montecarlo_executors._worker_count(None, 20) == (2, None)
+    assert montecarlo_executors._worker_count(2, 20) == (2, None)
+    assert montecarlo_executors._worker_count(None, 1) == (1, None)
+    assert montecarlo_executors._worker_count(2, 1) == (1, "--workers 2 lowered to 1 (1 run to do)")
+    argv = _suite_argv(Path(PAPER), tmp_path)
+    argv[argv.index("--workers") + 1] = "64"
+    assert cli(*argv) == 0
+    assert "mtepp: note: --workers 64 lowered to 1 (1 run to do)" in capsys.readouterr().err
+
+
+# --- progress in a log ----------------------------------------------------------------------
+def test_progress_without_a_terminal_is_lines(tmp_path: Path, capsys) -> None:
+    argv = [a for a in _suite_argv(Path(PAPER), tmp_path, "--runs", "4") if a != "--quiet"]
+    assert cli(*argv) == 0
+    lines = [
+        line for line in capsys.readouterr().err.splitlines() if line.startswith("montecarlo:")
+    ]
+    assert lines[0] == (
+        "montecarlo: 0/4 runs (0%), 0 failed, 0 errors, 0 collisions: no completed run yet"
+    )
+    assert [line.split()[1] for line in lines] == ["0/4", "1/4", "2/4", "3/4", "4/4"]
+    assert lines[-1].endswith("0 errors, 0 collisions: rate below 52.7% (95%)")
+    assert "\r" not in "".join(lines)
+
+
+def test_progress_lines_come_every_five_percent(capsys) -> None:
+    from harness import montecarlo_progress
+
+    counts = montecarlo_progress._Counts([], 100)
+    lines = montecarlo_progress._Lines(counts, sys.stderr)
+    for k in range(100):
+        lines.update({"run": k, "status": "ok", "success": True, "violations": int(k == 10)})
+    lines.close()
+    printed = capsys.readouterr().err.splitlines()
+    assert [line.split()[1] for line in printed] == [f"{k}/100" for k in range(0, 101, 5)]
+    assert printed[-1] == (
+        "montecarlo: 100/100 runs (100%), 0 failed, 0 errors, 1 collision: rate below 4.7% (95%)"
+    )

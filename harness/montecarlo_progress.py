@@ -65,7 +65,7 @@ class _Lines:
     def __init__(self, counts: _Counts, stream: TextIO) -> None:
         self.counts, self.stream = counts, stream
         self.step = max(1, round(LINE_FRACTION * counts.total))
-        self.last_done, self.last_time = counts.done, wallclock.monotonic()
+        self.last_done, self.last_time = counts.done, 0.0
         self._print()
 
     def _print(self) -> None:

@@ -927,3 +927,41 @@ def test_progress_lines_come_every_five_percent(capsys) -> None:
     assert printed[-1] == (
         "montecarlo: 100/100 runs (100%), 0 failed, 0 errors, 1 collision: rate below 4.7% (95%)"
     )
+
+
+def test_the_source_holds_asset_files_relative_to_the_compiler_folders(tmp_path: Path) -> None:
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "rock.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n")
+    scenario = tmp_path / "rocks.xml"
+    scenario.write_text(
+        '<mujoco><compiler meshdir="meshes"/><asset><mesh name="rock" file="rock.obj"/>'
+        "</asset><worldbody/></mujoco>\n"
+    )
+    source = montecarlo_source.read_scenario_source(scenario)
+    assert [name for name, _ in source.files] == ["rocks.xml", "meshes/rock.obj"]
+    before = source.sha256
+    (tmp_path / "meshes" / "rock.obj").write_text("v 0 0 0\nv 2 0 0\nv 0 1 0\nv 0 0 1\n")
+    assert montecarlo_source.read_scenario_source(scenario).sha256 != before
+
+
+def test_progress_lines_come_every_30_seconds_too(
+    monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    from harness import montecarlo_progress
+
+    clock = iter([0.0, 10.0, 31.0, 31.0, 62.0, 62.0])  # one per update, one per printed line
+
+    class Clock:
+        @staticmethod
+        def monotonic() -> float:
+            return next(clock)
+
+    monkeypatch.setattr(montecarlo_progress, "wallclock", Clock)
+    lines = montecarlo_progress._Lines(montecarlo_progress._Counts([], 1000), sys.stderr)
+    for k in range(3):  # far below 5 % of 1000 runs: only the clock prints
+        lines.update({"run": k, "status": "error", "error": "x"})
+    printed = capsys.readouterr().err.splitlines()
+    assert [line.split()[1] for line in printed] == ["0/1000", "2/1000", "3/1000"]
+    assert printed[-1] == (
+        "montecarlo: 3/1000 runs (0%), 3 failed, 3 errors, 0 collisions: no completed run yet"
+    )

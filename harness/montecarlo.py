@@ -45,7 +45,8 @@ The code, one module per concept: :mod:`harness.montecarlo_config` (:class:`Suit
 :mod:`harness.montecarlo_learning` (learn once, cache the policy),
 :mod:`harness.montecarlo_suite` (:func:`run_suite`); this module is the ``mtepp montecarlo``
 command and exports their public names. The statistics and the report are in
-:mod:`harness.gates` (:func:`summarise`, :func:`~harness.gates.format_summary`).
+:mod:`harness.montecarlo_statistics` (:func:`~harness.montecarlo_statistics.summarise`,
+:func:`~harness.montecarlo_statistics.format_summary`), the CI gates in :mod:`harness.gates`.
 """
 
 from __future__ import annotations
@@ -57,7 +58,6 @@ from pathlib import Path
 
 from harness.arguments import positive_number, whole_number
 from harness.disturbance import DISTURBANCE_HELP
-from harness.gates import format_summary
 from harness.montecarlo_config import (
     DEFAULT_CONTROLLER,
     SuiteConfig,
@@ -66,6 +66,7 @@ from harness.montecarlo_config import (
 )
 from harness.montecarlo_results import TIMING_KEYS, read_results, strip_timings
 from harness.montecarlo_runs import run_seed
+from harness.montecarlo_statistics import format_summary
 from harness.montecarlo_suite import run_suite
 from harness.world import COUPLINGS
 

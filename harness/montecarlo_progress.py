@@ -15,7 +15,7 @@ import time as wallclock
 from collections.abc import Mapping, Sequence
 from typing import TextIO
 
-from harness.gates import collision_upper_bound
+from harness.montecarlo_statistics import collision_upper_bound
 
 __all__ = ["LINE_FRACTION", "LINE_INTERVAL"]
 

@@ -18,7 +18,6 @@ import time as wallclock
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
-from harness.gates import summarise
 from harness.jsondata import jsonable
 from harness.montecarlo_config import SuiteConfig, SuiteError, make_suite_controller
 from harness.montecarlo_executors import _check_executor, _executor, _worker_count
@@ -27,6 +26,7 @@ from harness.montecarlo_progress import _progress
 from harness.montecarlo_results import _atomic_write, _FolderLock, _line, read_results
 from harness.montecarlo_runs import _RunTask, run_seed
 from harness.montecarlo_source import read_scenario_source
+from harness.montecarlo_statistics import summarise
 from harness.scenario import load_scenario
 
 __all__ = ["run_suite"]

@@ -10,8 +10,10 @@ out of a suite's folder.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
+import sys
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -63,7 +65,8 @@ class _FolderLock:
     ``mtepp montecarlo`` on the same folder is refused. The kernel drops the lock when the
     process ends, however it ends, so a lock file left behind is never stale. The holder's pid
     is written into the file to name it in the refusal. Where ``fcntl`` is missing (Windows)
-    the folder is not locked."""
+    the folder is not locked; where the file system refuses locks, a note on stderr says so
+    and the folder is not locked."""
 
     def __init__(self, folder: Path) -> None:
         self.path = folder / LOCK_NAME
@@ -81,7 +84,15 @@ class _FolderLock:
             ) from None
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        except OSError as exc:
+            if exc.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
+                handle.close()  # a file system without locks: go on, and say so
+                print(
+                    f"mtepp: note: --out {folder} cannot be locked ({exc.strerror or exc}); "
+                    "make sure no other mtepp montecarlo writes there",
+                    file=sys.stderr,
+                )
+                return
             handle.seek(0)
             holder = handle.read().strip()
             handle.close()

@@ -965,3 +965,22 @@ def test_progress_lines_come_every_30_seconds_too(
     assert printed[-1] == (
         "montecarlo: 3/1000 runs (0%), 3 failed, 3 errors, 0 collisions: no completed run yet"
     )
+
+
+def test_a_file_system_without_locks_runs_unlocked_and_says_so(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    import errno
+    import fcntl
+
+    def refuse(descriptor: int, operation: int) -> None:
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", refuse)
+    assert cli(*_suite_argv(Path(PAPER), tmp_path)) == 0
+    error = capsys.readouterr().err
+    assert (
+        f"mtepp: note: --out {tmp_path} cannot be locked (No locks available); make sure no "
+        "other mtepp montecarlo writes there"
+    ) in error
+    assert len(read_results(tmp_path / "results.jsonl")) == 1

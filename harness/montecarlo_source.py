@@ -81,13 +81,15 @@ def _asset_files(main: Path, elements: list) -> list[Path]:
     found: list[Path] = []
     for element in elements:
         setting = _ASSET_FOLDERS.get(element.tag)
-        name = element.attributes.get("file")
-        if setting is None or not name:
+        if setting is None:
             continue
         subfolder = compiler.get(setting, compiler.get("assetdir", ""))
-        candidate = Path(name) if Path(name).is_absolute() else folder / subfolder / name
-        if candidate.is_file():  # a missing asset is the loader's to report
-            found.append(candidate.resolve())
+        # file=, and a cube texture's fileright= ... fileback=
+        names = [v for k, v in element.attributes.items() if k.startswith("file") and v]
+        for name in names:
+            candidate = Path(name) if Path(name).is_absolute() else folder / subfolder / name
+            if candidate.is_file():  # a missing asset is the loader's to report
+                found.append(candidate.resolve())
     return found
 
 

@@ -23,7 +23,8 @@ import mujoco
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from harness.montecarlo import SuiteConfig, make_suite_controller, run_suite  # noqa: E402
+from harness.controllers import make_controller  # noqa: E402
+from harness.montecarlo import SuiteConfig, run_suite  # noqa: E402
 from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 
@@ -66,7 +67,7 @@ def main() -> None:
     # an episodic suite learns once and every run reuses the policy: time the reuses
     times, cpus, state = [], [], None
     while len(times) < 3:
-        controller = make_suite_controller(args.controller, options)
+        controller = make_controller(args.controller, options)
         if state is not None:
             controller.load_state(state)
         started, cpu = time.perf_counter(), time.process_time()

@@ -56,13 +56,12 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from harness.arguments import positive_number, whole_number
+from harness.arguments import duration, seed, whole_number
 from harness.disturbance import DISTURBANCE_HELP
 from harness.montecarlo_config import (
     DEFAULT_CONTROLLER,
     SuiteConfig,
     SuiteError,
-    make_suite_controller,
 )
 from harness.montecarlo_results import TIMING_KEYS, read_results, strip_timings
 from harness.montecarlo_runs import run_seed
@@ -75,7 +74,6 @@ __all__ = [
     "TIMING_KEYS",
     "SuiteConfig",
     "SuiteError",
-    "make_suite_controller",
     "read_results",
     "register",
     "run_seed",
@@ -175,8 +173,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help=f"registered name ({DEFAULT_CONTROLLER}: the learning planner, default; pd, cbf, "
         "orca) or package.module:factory",
     )
-    parser.add_argument("--seed", type=whole_number(0), default=0, metavar="S")
-    parser.add_argument("--duration", type=positive_number, default=80.0, metavar="SECONDS")
+    parser.add_argument("--seed", type=seed, default=0, metavar="S")
+    parser.add_argument("--duration", type=duration, default=80.0, metavar="SECONDS")
     parser.add_argument(
         "--out", metavar="DIR", help="suite folder (default montecarlo-<scenario>-seed<S>)"
     )

@@ -2,8 +2,9 @@
 
 :class:`SuiteConfig` describes a suite and validates it; its :meth:`~SuiteConfig.identity` is
 what ``suite.json`` stores, so that a rerun resumes only the same suite. :class:`SuiteError` is
-raised when a suite cannot start or resume; :func:`make_suite_controller` builds the suite's
-controller, a registered name or a user's ``"package.module:factory"``.
+raised when a suite cannot start or resume. The suite's controller is built by
+:func:`harness.controllers.make_controller` (a registered name or ``"package.module:factory"``),
+the same resolver as ``mtepp run``'s.
 """
 
 from __future__ import annotations
@@ -14,17 +15,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.controllers import ControllerOptions, make_controller
+from harness.controllers import ControllerOptions
 from harness.disturbance import parse_disturbance
 from harness.world import COUPLINGS
-from mtepp.interface import Controller
 
 __all__ = [
     "DEFAULT_CONTROLLER",
     "SUITE_FORMAT",
     "SuiteConfig",
     "SuiteError",
-    "make_suite_controller",
 ]
 
 SUITE_FORMAT = 1
@@ -130,21 +129,3 @@ class SuiteConfig:
                 else parse_disturbance(self.learn_disturbance).canonical
             ),
         }
-
-
-def make_suite_controller(name: str, options: ControllerOptions) -> Controller:
-    """A registered controller, or ``"package.module:factory"`` called with ``options``
-    (importable in every worker process, so users can plug in their own)."""
-    if ":" not in name:
-        return make_controller(name, options)
-    module_name, _, attribute = name.partition(":")
-    import importlib
-
-    try:
-        factory = getattr(importlib.import_module(module_name), attribute)
-    except (ImportError, AttributeError) as exc:
-        raise SuiteError(
-            f"--controller {name!r}: cannot import {attribute!r} from {module_name!r} ({exc}); "
-            "give a registered name or 'package.module:factory'"
-        ) from None
-    return factory(options)

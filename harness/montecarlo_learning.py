@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.controllers import make_controller
 from harness.disturbance import parse_disturbance
 from harness.jsondata import jsonable
-from harness.montecarlo_config import SuiteConfig, make_suite_controller
+from harness.montecarlo_config import SuiteConfig
 from harness.montecarlo_results import _atomic_write
 from harness.runner import HarnessSimulator
 from harness.scenario import Scenario
@@ -53,7 +54,7 @@ def _learn_once(
     (``export_state() -> dict`` and ``load_state(dict)``), learn once and cache the state in
     ``cache_dir`` under a key of the scenario's hash, the controller, its options and learner
     settings, the learning wind and the seed. Returns ``(state or None, info)``."""
-    controller = make_suite_controller(config.controller, config.options)
+    controller = make_controller(config.controller, config.options)
     if not (
         callable(getattr(controller, "export_state", None))
         and callable(getattr(controller, "load_state", None))

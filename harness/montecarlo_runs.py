@@ -16,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.controllers import ControllerOptions
+from harness.controllers import ControllerOptions, make_controller
 from harness.disturbance import parse_disturbance
-from harness.montecarlo_config import make_suite_controller
 from harness.montecarlo_source import ScenarioSource
 from harness.runner import RunSettings, run_episode
 
@@ -89,7 +88,7 @@ def _execute(task: _RunTask) -> dict[str, object]:
     cpu_started = time.process_time()
     try:
         scenario = task.source.load()
-        controller = make_suite_controller(task.controller, task.options)
+        controller = make_controller(task.controller, task.options)
         if task.learned_state is not None:
             controller.load_state(task.learned_state)
         result = run_episode(

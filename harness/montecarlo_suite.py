@@ -18,8 +18,9 @@ import time as wallclock
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
+from harness.controllers import make_controller
 from harness.jsondata import jsonable
-from harness.montecarlo_config import SuiteConfig, SuiteError, make_suite_controller
+from harness.montecarlo_config import SuiteConfig, SuiteError
 from harness.montecarlo_executors import _check_executor, _executor, _worker_count
 from harness.montecarlo_learning import _default_policy_cache, _learn_once
 from harness.montecarlo_progress import _progress
@@ -150,7 +151,7 @@ def run_suite(
     out = Path(out)
     scenario = load_scenario(config.scenario)  # ScenarioError lists the problems
     source = read_scenario_source(config.scenario)
-    make_suite_controller(config.controller, config.options)  # unknown names fail here
+    make_controller(config.controller, config.options)  # unknown names fail here
     identity = config.identity(source.sha256, source.file_hashes())
     _check_executor(executor)
     if workers is not None and workers < 1:

@@ -122,8 +122,34 @@ def repulsor_parameters(
 
 
 def repulsor(distance: np.ndarray, c: float, sigma: float) -> np.ndarray:
-    """Gaussian repulsor ``f_R(d) = exp(-0.5 (d^2 / sigma^2)^c)`` (section III-A.3)."""
-    return np.exp(-0.5 * (np.asarray(distance, dtype=float) / sigma) ** (2 * c))
+    """Gaussian repulsor of eq. 9 (section III-A.3).
+
+    .. math::
+
+        f_R(d) = \\exp\\big(-\\tfrac12 (d^2 / \\sigma^2)^c\\big) \\text{ for } d > 0,
+        \\qquad f_R(d) = 1 \\text{ for } d \\le 0.
+
+    ``d`` is the surface distance of a pair; ``d <= 0`` means the robots' surfaces touch or
+    overlap, where the repulsor takes its maximum 1 (the formula gives ``1`` at ``d = 0``; for
+    ``d < 0`` a non-integer power of the negative ratio would be NaN). The value is continuous
+    at 0 and its derivative, ``-c (d/sigma)^(2c) f_R(d) / d`` for ``d > 0``, tends to 0 there
+    for ``c > 1/2`` (the paper's ``c = 52.5``): finite everywhere.
+
+    Parameters
+    ----------
+    distance : array
+        Surface distances ``d`` (m), any shape.
+    c, sigma : float
+        Steepness and range (:func:`repulsor_parameters`).
+
+    Returns
+    -------
+    array
+        ``f_R(d)`` in ``[0, 1]``, the shape of ``distance``.
+    """
+    ratio = np.maximum(np.asarray(distance, dtype=float), 0.0) / sigma
+    with np.errstate(over="ignore"):  # far pairs: ratio**(2c) = inf, f_R = 0 exactly
+        return np.exp(-0.5 * ratio ** (2 * c))
 
 
 @dataclass(frozen=True)

@@ -121,3 +121,68 @@ def test_arrival_cost_two_accountings():
         times, inputs, np.array([4.0, np.nan]), rho=1.0, energy_weight=np.ones((2, 2))
     )
     assert j_per_robot is None and j_team == pytest.approx(10 + 2.5)
+
+
+def test_repulsor_is_one_and_finite_where_surfaces_touch_or_overlap():
+    c, sigma = PAPER.repulsor_shape
+    overlap = np.array([-40.0, -5.0, -1e-9, 0.0])
+    assert np.array_equal(repulsor(overlap, c, sigma), np.ones(4))
+    # a non-integer power 2c of a negative ratio was NaN; an odd one blew up
+    for steepness in (52.5, 52.3, 0.75):
+        assert np.array_equal(repulsor(overlap, steepness, sigma), np.ones(4))
+    # the closed form for d > 0, and 0 (not NaN, no overflow error) far away
+    d = np.array([1.0, 10.0, 29.0, 30.0, 31.0, 45.0, 1e6])
+    with np.errstate(over="ignore"):
+        expected = [np.exp(-0.5 * (x * x / sigma**2) ** c) for x in d]
+    assert np.allclose(repulsor(d, c, sigma), expected, rtol=1e-12, atol=0)
+    assert repulsor(1e6, c, sigma) == 0.0
+
+
+def test_repulsor_gradient_is_finite_and_continuous_through_contact():
+    c, sigma = PAPER.repulsor_shape
+    d = np.linspace(-3.0, 3.0, 601)
+    h = 1e-6
+    slope = (repulsor(d + h, c, sigma) - repulsor(d - h, c, sigma)) / (2 * h)
+    assert np.all(np.isfinite(slope))
+    assert np.all(slope[d <= 0] == 0.0)
+    # closed form of the derivative for d > 0: -c (d/sigma)^(2c) f_R(d) / d, tending to 0
+    positive = d[d > 0.1]
+    closed = -c * (positive / sigma) ** (2 * c) * repulsor(positive, c, sigma) / positive
+    assert np.allclose(slope[d > 0.1], closed, atol=1e-12)
+    assert np.max(np.abs(slope)) < 1e-12  # f_R is flat (to 1e-12) within 3 m of contact
+
+
+def test_collision_cost_of_overlapping_robots_with_radius_is_beta_times_weight():
+    problem = TeamProblem(
+        starts=[[0, 0], [100, 0]], goals=[[100, 50], [0, 50]], robot_radius=5.0, beta=2.0
+    )
+    cost = RunningCost.from_problem(problem)
+    positions = np.array([[10.0, 0.0], [14.0, 0.0]])  # centres 4 m apart, surfaces overlap 6 m
+    terms = cost.terms(positions, np.zeros((2, 2)))
+    error_sq = np.sum((positions - problem.goals) ** 2, axis=1)
+    expected = 2.0 * np.tanh(error_sq.sum()) * 1.0
+    assert np.isfinite(terms.total)
+    assert terms.collision == pytest.approx(expected, rel=1e-12)
+
+
+def test_learners_cost_integral_stays_finite_when_robots_overlap():
+    from mtepp.exact_world import ExactSimulator
+    from mtepp.irl import IRLController
+
+    # two robots of radius 5 whose surfaces overlap from the start (centres 4 m apart)
+    problem = TeamProblem(
+        starts=[[0, 0], [4, 0]], goals=[[60, 0], [-56, 0]], robot_radius=5.0, safety_distance=10
+    )
+    controller = IRLController()
+    controller.reset(problem, rng=0)
+    simulator = ExactSimulator(problem, [0.0, 0.0], substeps=2)
+    rollout = simulator.rollout(
+        controller.act,
+        duration=2.0,
+        control_period=controller.control_period,
+        running_cost=controller.running_cost,
+    )
+    distances = np.linalg.norm(rollout.positions[:, 0] - rollout.positions[:, 1], axis=1) - 10
+    assert distances[0] < 0
+    assert np.all(np.isfinite(rollout.cost_integrals))
+    assert rollout.cost_integrals[-1] > 0

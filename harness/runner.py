@@ -150,9 +150,18 @@ class EpisodeResult:
         return tuple(t is not None for t in self.arrival_times)
 
     @property
+    def finite_costs(self) -> bool:
+        """``J_team``, ``J_per_robot`` (when defined), ``V`` and its terms are all finite."""
+        values = [self.j_team, self.v, *self.cost_terms.values()]
+        if self.j_per_robot is not None:
+            values.append(self.j_per_robot)
+        return bool(np.all(np.isfinite(np.asarray(values, dtype=float))))
+
+    @property
     def success(self) -> bool:
-        """Every robot arrived and the safety distance was never crossed."""
-        return all(self.arrived) and not self.safety.violations
+        """Every robot arrived, the safety distance was never crossed and every cost is finite
+        (a NaN or infinite ``J`` or ``V`` is never a success)."""
+        return all(self.arrived) and not self.safety.violations and self.finite_costs
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready summary (no trajectory)."""
@@ -170,6 +179,7 @@ class EpisodeResult:
             "arrival_times": list(self.arrival_times),
             "all_arrived": all(self.arrived),
             "success": self.success,
+            "finite_costs": self.finite_costs,
             "J_team": self.j_team,
             "J_per_robot": self.j_per_robot,
             "V": self.v,

@@ -10,6 +10,12 @@ Two couplings of the wind ``W(L, t)`` (never shown to the controller):
   holds. For a constant wind no force is needed and the motion is exactly eq. 1.
 * ``force``: the wind is a drag force ``M drag_rate (W - dL/dt)`` on the body and the velocity
   sensor reads the velocity over ground: a stress test beyond the paper's assumptions.
+
+The physics is checked as it runs: :class:`SimulationError` is raised when MuJoCo reports a bad
+number in ``qpos``, ``qvel`` or ``qacc`` (its warnings ``mjWARN_BADQPOS``, ``mjWARN_BADQVEL``,
+``mjWARN_BADQACC``, after which MuJoCo resets the state and time jumps back), when simulated time
+stops advancing, or when a position, velocity or the wind is not finite. A run that diverged is
+never reported as if it had finished.
 """
 
 from __future__ import annotations
@@ -19,16 +25,46 @@ import copy
 import mujoco
 import numpy as np
 
-from harness.disturbance import ConstantWind, Wind
+from harness.disturbance import ConstantWind, DisturbanceError, Wind
 from harness.scenario import Scenario
+from harness.scenario_findings import Finding, ScenarioError
 
-__all__ = ["COUPLINGS", "CouplingError", "World"]
+__all__ = ["COUPLINGS", "CouplingError", "SimulationError", "World"]
 
 COUPLINGS = ("current", "force")
 
 
 class CouplingError(ValueError):
     """An unknown wind coupling."""
+
+
+class SimulationError(ScenarioError):
+    """The physics of a run diverged: a MuJoCo bad-number warning, a non-finite state, or
+    simulated time that stopped advancing.
+
+    A :class:`~harness.scenario_findings.ScenarioError` with one finding (element
+    ``simulation``), so that ``mtepp run`` reports it as one line with exit status 2, like the
+    other problems of a scenario; ``str()`` is that one line.
+    """
+
+    def __init__(self, path: object, message: str, *, time: float) -> None:
+        super().__init__(path, [Finding("error", "simulation", message)])
+        self.message = message
+        self.time = time
+
+    def __str__(self) -> str:
+        return f"scenario '{self.path}': {self.message}"
+
+
+_BAD_NUMBER_WARNINGS = (
+    ("qpos", mujoco.mjtWarning.mjWARN_BADQPOS),
+    ("qvel", mujoco.mjtWarning.mjWARN_BADQVEL),
+    ("qacc", mujoco.mjtWarning.mjWARN_BADQACC),
+)
+_FIX = (
+    "check the robots' masses (a tiny mass with fluid forces, density/viscosity, diverges), "
+    "the timestep and the wind"
+)
 
 
 class World:
@@ -87,10 +123,17 @@ class World:
         velocities = np.zeros_like(positions) if velocities is None else np.asarray(velocities)
         self.data.qpos[self._qpos] = positions - self._origins
         if self.coupling == "current":
-            self.data.qvel[self._dof] = velocities + self.wind.velocity(0.0, positions)
+            wind = self.wind.velocity(0.0, positions)
+            if not np.all(np.isfinite(wind)):
+                raise DisturbanceError(
+                    f"the wind at the robots' starts is not finite ({wind.tolist()} m/s at "
+                    "t = 0 s); use a wind with finite parameters"
+                )
+            self.data.qvel[self._dof] = velocities + wind
         else:
             self.data.qvel[self._dof] = velocities
         mujoco.mj_forward(self.model, self.data)
+        self._warnings = self._bad_number_counts()
 
     @property
     def time(self) -> float:
@@ -119,11 +162,21 @@ class World:
 
     # --- dynamics ----------------------------------------------------------------------
     def step(self, inputs: np.ndarray) -> None:
-        """One physics step with ``inputs`` (``(n_robots, 2)``, actuator units) held."""
+        """One physics step with ``inputs`` (``(n_robots, 2)``, actuator units) held.
+
+        Raises
+        ------
+        SimulationError
+            If MuJoCo reset the state after a bad number (time did not advance).
+        DisturbanceError
+            If the wind is not finite at the robots.
+        """
         data, dt, t = self.data, self.timestep, self.time
         data.ctrl[self._actuators] = inputs
         if self._steady:  # xfrc_applied stays zero from reset
             mujoco.mj_step(self.model, data)
+            if not data.time > t:
+                self.check(t)
             return
         positions, ground = self.positions, self.ground_velocities
         wind_now = self.wind.velocity(t, positions)
@@ -134,8 +187,59 @@ class World:
         else:
             self.wind.advance(t, dt)
             force = self._inertia * self.drag_rate * (wind_now - ground)
+        if not np.all(np.isfinite(force)):
+            self._non_finite_wind(t, wind_now)
         data.xfrc_applied[self._bodies, :2] = force
         mujoco.mj_step(self.model, data)
+        if not data.time > t:
+            self.check(t)
+
+    # --- health -------------------------------------------------------------------------
+    def _bad_number_counts(self) -> tuple[int, ...]:
+        warning = self.data.warning
+        return tuple(int(warning[index].number) for _, index in _BAD_NUMBER_WARNINGS)
+
+    def _non_finite_wind(self, time: float, wind_now: np.ndarray) -> None:
+        raise DisturbanceError(
+            f"the wind is not finite at t = {time:.2f} s (W = {wind_now.tolist()} m/s at the "
+            f"robots, or its change over one step); use a wind with finite parameters"
+        )
+
+    def check(self, time_before: float, steps: int = 1) -> None:
+        """Raise :class:`SimulationError` if the physics diverged since ``time_before``.
+
+        Checks MuJoCo's bad-number warnings (``mjWARN_BADQPOS``, ``mjWARN_BADQVEL``,
+        ``mjWARN_BADQACC``), that time advanced by ``steps`` timesteps, and that positions and
+        velocities are finite.
+        """
+        data = self.data
+        counts = self._bad_number_counts()
+        expected = time_before + steps * self.timestep
+        for (field, index), now, before in zip(_BAD_NUMBER_WARNINGS, counts, self._warnings):
+            if now > before:
+                dof = int(data.warning[index].lastinfo)
+                raise SimulationError(
+                    self.scenario.path,
+                    f"the simulation diverged after t = {time_before:.2f} s: MuJoCo found a "
+                    f"bad number (NaN, inf or above 1e10) in {field} at DOF {dof} "
+                    f"({mujoco.mjtWarning(index).name}) and reset the state; {_FIX}",
+                    time=time_before,
+                )
+        if not abs(data.time - expected) <= 1e-6 * max(1.0, abs(expected)):
+            raise SimulationError(
+                self.scenario.path,
+                f"simulated time did not advance: {data.time:.4g} s after {steps} step(s) of "
+                f"{self.timestep:g} s from t = {time_before:.4g} s (expected {expected:.4g} s); "
+                f"{_FIX}",
+                time=time_before,
+            )
+        state = np.concatenate([data.qpos[self._qpos].ravel(), data.qvel[self._dof].ravel()])
+        if not np.all(np.isfinite(state)):
+            raise SimulationError(
+                self.scenario.path,
+                f"a robot's position or velocity is not finite at t = {data.time:.2f} s; {_FIX}",
+                time=time_before,
+            )
 
     def advance(
         self,
@@ -146,11 +250,14 @@ class World:
     ) -> None:
         """``len(times)`` physics steps with ``inputs`` held, writing in place the state after
         each: ``positions`` and ``ground_velocities`` ``(len(times), n_robots, 2)``, ``times``
-        ``(len(times),)``; the same numbers as :meth:`step` and the properties, faster."""
+        ``(len(times),)``; the same numbers as :meth:`step` and the properties, faster.
+        Then :meth:`check` the physics over those steps (raises :class:`SimulationError`)."""
         data, qpos, qvel, origins = self.data, self.data.qpos, self.data.qvel, self._origins
         qpos_index, dof_index, step = self._qpos, self._dof, self.step
+        start = data.time
         for k in range(len(times)):
             step(inputs)
             np.add(origins, qpos[qpos_index], out=positions[k])
             ground_velocities[k] = qvel[dof_index]
             times[k] = data.time
+        self.check(start, len(times))

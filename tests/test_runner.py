@@ -163,3 +163,72 @@ def test_wind_is_hidden_from_the_controller(single):
     assert fields == {"time", "positions", "velocities", "cost_integral"}
     # own velocity stays zero with no input although the robot drifts with the wind
     assert np.allclose(seen[-1].velocities, 0) and seen[-1].positions[0, 0] > 185.0
+
+
+# --- a run whose physics diverged is an error, never a success ------------------------------
+def _tiny_mass_with_fluid(tmp_path):
+    text = open("models/paper_three_robots.xml").read()
+    text = text.replace('gravity="0 0 0"', 'gravity="0 0 0" density="1.2" viscosity="0.00002"')
+    path = tmp_path / "blowup.xml"
+    path.write_text(text.replace('mass="1"', 'mass="1e-6"'))
+    return path
+
+
+def test_mtepp_run_of_a_diverging_scenario_exits_2_with_the_reason(tmp_path):
+    import subprocess
+    import sys
+
+    path = _tiny_mass_with_fluid(tmp_path)
+    assert main(["validate", str(path)]) == 0  # it validates; only running shows it
+    out = tmp_path / "out.json"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "run",
+            str(path),
+            "--duration",
+            "5",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert "Traceback" not in done.stdout + done.stderr
+    assert "error: simulation: the simulation diverged after t = 0.01 s" in done.stderr
+    assert "mjWARN_BADQ" in done.stderr and "masses" in done.stderr
+    assert not out.exists()  # no result is reported for a run that diverged
+    assert "J_team" not in done.stdout
+
+
+def test_monte_carlo_turns_a_diverging_run_into_an_error_record(tmp_path):
+    from harness.montecarlo import SuiteConfig, read_results, run_suite
+
+    path = _tiny_mass_with_fluid(tmp_path)
+    config = SuiteConfig(
+        scenario=str(path), runs=2, disturbance="constant:2,2", duration=2.0, controller="pd"
+    )
+    run_suite(config, out=tmp_path / "suite", workers=1)
+    records = read_results(tmp_path / "suite" / "results.jsonl")
+    assert [r["status"] for r in records] == ["error", "error"]
+    assert {r["error_type"] for r in records} == {"SimulationError"}
+    assert all("diverged" in r["error"] and "\n" not in r["error"] for r in records)
+    assert not any(r.get("success") for r in records)
+
+
+def test_non_finite_costs_are_never_a_success(single):
+    import dataclasses
+
+    result = run_episode(single, PDController(), rng=0)
+    assert result.success and result.finite_costs
+    for change in ({"v": float("nan")}, {"j_team": float("inf")}, {"j_per_robot": float("nan")}):
+        broken = dataclasses.replace(result, **change)
+        assert not broken.success and not broken.finite_costs
+        data = broken.to_dict()
+        assert data["success"] is False and data["finite_costs"] is False
+    terms = dict(result.cost_terms, collision=float("nan"))
+    assert not dataclasses.replace(result, cost_terms=terms).success

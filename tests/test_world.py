@@ -82,3 +82,80 @@ def test_reset_restores_start_and_wind(single):
 def test_unknown_coupling_is_a_clear_error(single):
     with pytest.raises(CouplingError, match="unknown coupling 'drag'"):
         World(single, parse_disturbance("none").draw(np.random.default_rng(0)), coupling="drag")
+
+
+# --- the physics is checked as it runs -------------------------------------------------------
+def _tiny_mass_with_fluid(tmp_path, source="models/paper_three_robots.xml"):
+    """A scenario that validates but whose physics diverges at once: fluid forces (density,
+    viscosity) on robots of mass 1e-6 kg."""
+    text = open(source).read()
+    text = text.replace('gravity="0 0 0"', 'gravity="0 0 0" density="1.2" viscosity="0.00002"')
+    text = text.replace('mass="1"', 'mass="1e-6"')
+    path = tmp_path / "blowup.xml"
+    path.write_text(text)
+    return path
+
+
+def test_a_diverging_simulation_is_a_simulation_error_not_a_run(tmp_path):
+    from harness.scenario_findings import ScenarioError
+    from harness.world import SimulationError
+
+    scenario = load_scenario(_tiny_mass_with_fluid(tmp_path))
+    world = World(scenario, parse_disturbance("constant:2,2").draw(np.random.default_rng(0)))
+    n = scenario.problem.n_robots
+    steps = 5
+    out = np.empty((steps, n, 2)), np.empty((steps, n, 2)), np.empty(steps)
+    with pytest.raises(SimulationError) as info:
+        world.advance(np.full((n, 2), 0.5), *out)
+    message = str(info.value)
+    assert "mjWARN_BADQ" in message and "reset the state" in message
+    assert "masses" in message and "\n" not in message
+    assert isinstance(info.value, ScenarioError)  # the CLI's exit 2 for scenario problems
+
+
+def test_time_that_stops_advancing_is_caught(single):
+    from harness.world import SimulationError
+
+    world = World(single, parse_disturbance("none").draw(np.random.default_rng(0)))
+    world.step(np.zeros((1, 2)))
+    world.data.time = 0.0  # what MuJoCo's auto-reset does to the clock
+    with pytest.raises(SimulationError, match="simulated time did not advance"):
+        world.check(0.01)
+
+
+def test_a_non_finite_state_is_caught(single):
+    from harness.world import SimulationError
+
+    world = World(single, parse_disturbance("none").draw(np.random.default_rng(0)))
+    world.step(np.zeros((1, 2)))
+    world.data.qvel[:] = np.nan
+    with pytest.raises(SimulationError, match="position or velocity is not finite"):
+        world.check(0.0)
+
+
+def test_a_non_finite_wind_is_refused_not_run(single):
+    from harness.disturbance import ConstantWind, DisturbanceError, ShearWind
+
+    with pytest.raises(DisturbanceError, match="wind at the robots' starts is not finite"):
+        World(single, ConstantWind(np.inf, 0.0))
+    with pytest.raises(DisturbanceError, match="wind at the robots' starts is not finite"):
+        with np.errstate(over="ignore"):
+            World(single, ShearWind(rate=1e308))
+
+    class Runaway:
+        """Finite at t = 0, infinite from t = 0.05 s."""
+
+        def velocity(self, time, positions):
+            return np.full((len(positions), 2), np.inf if time >= 0.05 else 1.0)
+
+        def advance(self, time, dt):
+            pass
+
+        def describe(self):
+            return {"kind": "runaway"}
+
+    world = World(single, Runaway())
+    for _ in range(4):
+        world.step(np.zeros((1, 2)))
+    with pytest.raises(DisturbanceError, match="wind is not finite at t = 0.04 s"):
+        world.step(np.zeros((1, 2)))

@@ -24,6 +24,22 @@ kind                arguments (defaults)             wind ``W`` at robot positio
 Examples: ``constant:2,2``, ``constant:wx=2,wy=2``, ``random-constant:max_speed=3``,
 ``gust:sigma=0.5,tau=5,wx=2,wy=2``, ``shear:rate=0.02,wx=1``, ``vortex:90,80,strength=600,core=20``.
 
+Ranges, checked when a spec is parsed, so that every wind is finite wherever a robot can be and a
+run never starts with a wind that would overflow the physics:
+
+* wind speeds (``wx``, ``wy``, ``max_speed``, ``min_speed``, ``sigma``) within
+  :data:`MAX_WIND_SPEED` = 200 m/s in magnitude, faster than any wind measured at the Earth's
+  surface (about 113 m/s);
+* the vortex's peak speed ``0.638 |strength| / (2 pi core)`` within 200 m/s too, and
+  ``core >= 1e-3`` m (a smaller core is a point vortex whose centre no physics step resolves);
+* the shear ``|rate| <= 10`` 1/s (:data:`MAX_SHEAR_RATE`): the wind changes by ``rate`` m/s per
+  metre, so 10 1/s already gives 200 m/s 20 m from ``y0``;
+* positions (``cx``, ``cy``, ``y0``) within :data:`MAX_POSITION` = 1e6 m (1000 km).
+
+The gust's ``tau`` must be positive here, and at least the scenario's physics timestep when a
+run starts (:class:`~harness.world.World` checks it): a shorter correlation time would be
+uncorrelated noise redrawn every step, whose effect depends on the timestep.
+
 :func:`parse_disturbance` turns text into a :class:`DisturbanceSpec`; ``spec.draw(rng)`` draws the
 random parts and returns a :class:`Wind`, which the world queries every physics step.
 
@@ -61,6 +77,9 @@ import numpy as np
 
 __all__ = [
     "DISTURBANCE_HELP",
+    "MAX_POSITION",
+    "MAX_SHEAR_RATE",
+    "MAX_WIND_SPEED",
     "ConstantWind",
     "DisturbanceError",
     "DisturbanceSpec",
@@ -74,6 +93,18 @@ __all__ = [
 
 class DisturbanceError(ValueError):
     """A disturbance spec is malformed, or a wind was used out of order."""
+
+
+MAX_WIND_SPEED = 200.0
+"""m/s: the largest wind speed a spec may give (faster than any surface wind measured)."""
+MAX_SHEAR_RATE = 10.0
+"""1/s: the largest ``|rate|`` of ``shear``."""
+MAX_POSITION = 1e6
+"""m: the largest ``|cx|``, ``|cy|``, ``|y0|``."""
+MIN_VORTEX_CORE = 1e-3
+"""m: the smallest vortex ``core``."""
+_VORTEX_PEAK = 0.6381726863389515
+"""``max_q (1 - exp(-q^2)) / q``: the Lamb-Oseen peak speed is this times ``Gamma / (2 pi r_c)``."""
 
 
 @dataclass(frozen=True)
@@ -460,6 +491,56 @@ def _error(text: str, problem: str, kind: _Kind | None = None) -> DisturbanceErr
     return DisturbanceError(f"disturbance '{text}': {problem} ({hint})")
 
 
+_SPEEDS = ("wx", "wy", "max_speed", "min_speed", "sigma")
+_POSITIONS = ("cx", "cy", "y0")
+
+
+def _check_ranges(text: str, kind: _Kind, params: Mapping[str, float]) -> None:
+    """The ranges of the module notes: a parsed wind is finite everywhere a robot can be."""
+    for key in kind.keys:
+        value = params[key]
+        if key in _SPEEDS and abs(value) > MAX_WIND_SPEED:
+            raise _error(
+                text,
+                f"{key} = {value:g} m/s is out of range: |{key}| <= {MAX_WIND_SPEED:g} m/s, "
+                "faster than any surface wind measured (the physics would overflow)",
+                kind,
+            )
+        if key in _POSITIONS and abs(value) > MAX_POSITION:
+            raise _error(
+                text,
+                f"{key} = {value:g} m is out of range: |{key}| <= {MAX_POSITION:g} m",
+                kind,
+            )
+    if kind.name == "shear" and abs(params["rate"]) > MAX_SHEAR_RATE:
+        raise _error(
+            text,
+            f"rate = {params['rate']:g} 1/s is out of range: |rate| <= {MAX_SHEAR_RATE:g} 1/s "
+            f"(the wind changes by rate m/s per metre; {MAX_SHEAR_RATE:g} 1/s is already "
+            f"{MAX_SHEAR_RATE * 20:g} m/s 20 m from y0)",
+            kind,
+        )
+    if kind.name == "vortex":
+        core, strength = params["core"], params["strength"]
+        if core < MIN_VORTEX_CORE:
+            raise _error(
+                text,
+                f"core = {core:g} m is out of range: core >= {MIN_VORTEX_CORE:g} m (a smaller "
+                "core is a point vortex whose centre no physics step resolves)",
+                kind,
+            )
+        peak = _VORTEX_PEAK * abs(strength) / (2 * math.pi * core)
+        if peak > MAX_WIND_SPEED:
+            raise _error(
+                text,
+                f"strength = {strength:g} m^2/s with core = {core:g} m gives a peak speed "
+                f"0.638 |strength| / (2 pi core) = {peak:.3g} m/s, above {MAX_WIND_SPEED:g} m/s "
+                f"(use |strength| <= {MAX_WIND_SPEED * 2 * math.pi * core / _VORTEX_PEAK:.3g} "
+                "or a larger core)",
+                kind,
+            )
+
+
 def parse_disturbance(text: str) -> DisturbanceSpec:
     """Parse a disturbance spec ``kind[:args]`` (grammar in the module docstring).
 
@@ -477,7 +558,8 @@ def parse_disturbance(text: str) -> DisturbanceSpec:
     DisturbanceError
         On an unknown kind; a missing, extra, duplicate, empty, non-numeric or non-finite argument;
         a positional argument after a keyword one; a negative ``sigma``, ``max_speed`` or
-        ``min_speed``; ``min_speed > max_speed``; a ``tau`` or ``core`` that is not positive.
+        ``min_speed``; ``min_speed > max_speed``; a ``tau`` or ``core`` that is not positive;
+        a value outside the ranges of the module notes.
     """
     if not isinstance(text, str):
         raise DisturbanceError(
@@ -533,6 +615,7 @@ def parse_disturbance(text: str) -> DisturbanceSpec:
     for key in kind.positive:
         if params[key] <= 0:
             raise _error(text, f"{key} must be > 0; got {params[key]:g}", kind)
+    _check_ranges(text, kind, params)
     if name == "random-constant" and params["min_speed"] > params["max_speed"]:
         raise _error(
             text,

@@ -25,7 +25,7 @@ import copy
 import mujoco
 import numpy as np
 
-from harness.disturbance import ConstantWind, DisturbanceError, Wind
+from harness.disturbance import ConstantWind, DisturbanceError, GustWind, Wind
 from harness.scenario import Scenario
 from harness.scenario_findings import Finding, ScenarioError
 
@@ -106,6 +106,12 @@ class World:
         # robots are direct children of the worldbody (checked), so body_pos is the start
         self._origins = np.array([self.model.body_pos[r.body][:2] for r in robots])
         self.timestep = float(self.model.opt.timestep)
+        if isinstance(wind, GustWind) and wind.tau < self.timestep:
+            raise DisturbanceError(
+                f"gust tau = {wind.tau:g} s is out of range for scenario '{scenario.name}': "
+                f"tau >= its physics timestep {self.timestep:g} s (a shorter correlation time "
+                "is noise redrawn every step, whose effect depends on the timestep)"
+            )
         # a constant uniform current has dW/dt = 0: the force of step() is exactly zero
         self._steady = coupling == "current" and isinstance(wind, ConstantWind)
         self.reset()

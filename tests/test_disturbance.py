@@ -375,3 +375,68 @@ def test_spec_fields() -> None:
         {"wx": 2.0, "wy": 2.0},
     )
     assert pickle.loads(pickle.dumps(spec)) == spec
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("vortex:90,80,600,1e-200", "core = 1e-200 m is out of range: core >= 0.001 m"),
+        ("vortex:90,80,0,1e-200", "core = 1e-200 m is out of range"),
+        ("vortex:90,80,1e6,20", "peak speed 0.638 |strength| / (2 pi core) = 5.08e+03 m/s"),
+        ("vortex:1e300,80,600,20", "cx = 1e+300 m is out of range: |cx| <= 1e+06 m"),
+        ("shear:rate=1e300", "rate = 1e+300 1/s is out of range: |rate| <= 10 1/s"),
+        ("shear:rate=-11", "rate = -11 1/s is out of range"),
+        ("shear:0.1,y0=-2e6", "y0 = -2e+06 m is out of range"),
+        ("constant:1e300,0", "wx = 1e+300 m/s is out of range: |wx| <= 200 m/s"),
+        ("constant:0,-201", "wy = -201 m/s is out of range"),
+        ("random-constant:max_speed=1e9", "max_speed = 1e+09 m/s is out of range"),
+        ("gust:1e300,5", "sigma = 1e+300 m/s is out of range"),
+        ("gust:0.5,5,wx=1e3", "wx = 1000 m/s is out of range"),
+    ],
+)
+def test_values_that_would_overflow_the_physics_are_refused_with_their_range(
+    text: str, message: str
+) -> None:
+    with pytest.raises(DisturbanceError) as error:
+        parse_disturbance(text)
+    assert message in str(error.value)
+    assert "\n" not in str(error.value) and "e.g. '" in str(error.value)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "constant:200,-200",
+        "shear:rate=10,wx=1,y0=1e6",
+        "shear:-10",
+        "vortex:90,80,strength=1e4,core=20",  # peak 50.8 m/s
+        "vortex:0,0,0,0.001",
+        "gust:200,1e-300",  # tau is checked against the scenario's timestep when a run starts
+    ],
+)
+def test_the_edges_of_the_ranges_parse_and_give_finite_wind(text: str) -> None:
+    wind = parse_disturbance(text).draw(rng())
+    far = np.array([[0.0, 0.0], [185.0, 160.0], [-1e7, 1e7], [1e9, -1e9]])
+    for step in range(3):
+        assert np.all(np.isfinite(wind.velocity(0.01 * step, far)))
+        wind.advance(0.01 * step, 0.01)
+
+
+@pytest.mark.parametrize(
+    ("wind", "message"),
+    [
+        ("vortex:90,80,600,1e-200", "core = 1e-200 m is out of range: core >= 0.001 m"),
+        ("shear:rate=1e300", "rate = 1e+300 1/s is out of range: |rate| <= 10 1/s"),
+        ("gust:0.5,1e-9", "gust tau = 1e-09 s is out of range for scenario 'paper_three_robots'"),
+        ("gust:0.5,0.005,wx=2", "tau >= its physics timestep 0.01 s"),
+    ],
+)
+def test_mtepp_run_refuses_such_winds_before_running(wind: str, message: str, capsys) -> None:
+    from harness.cli import main
+
+    status = main(["run", "models/paper_three_robots.xml", "--wind", wind, "--duration", "1"])
+    captured = capsys.readouterr()
+    assert status == 2
+    assert message in captured.err and captured.err.startswith("mtepp: error: ")
+    assert captured.err.count("\n") == 1
+    assert "Traceback" not in captured.out + captured.err and "J_team" not in captured.out

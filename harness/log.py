@@ -4,6 +4,14 @@
 :class:`~harness.runner.PeriodSample` as it arrives, so a log is complete up to the moment a run
 stops, and :meth:`McapLogger.close` finishes the file (call it in a ``finally``).
 
+A log survives a run that is killed: the logger finishes a chunk and flushes it to the file every
+:data:`FLUSH_INTERVAL` simulated seconds (and once after the problem and scenario are written), so
+a file cut at any moment by ``kill -9`` holds every sample up to its last flush;
+:func:`~harness.log_reader.read_log` (and ``mtepp replay``) read such a file up to the cut.
+While the logger is open, ``SIGTERM`` (what CI timeouts send) raises :class:`Terminated`, a
+``KeyboardInterrupt``, in the main thread, so the run stops like on Ctrl-C and the ``finally``
+closes the file cleanly (``status: interrupted``, a complete MCAP file).
+
 Topics (``log_time`` is simulated time, nanoseconds from 0; every JSON message also has a
 ``time`` field in seconds):
 
@@ -37,7 +45,11 @@ from __future__ import annotations
 import datetime
 import importlib.metadata
 import json
+import math
+import signal
+import threading
 from pathlib import Path
+from types import FrameType
 
 import numpy as np
 from foxglove import Channel, Context, open_mcap
@@ -59,7 +71,14 @@ from harness.log_scene import FoxgloveScene
 from harness.runner import EpisodeResult, PeriodSample
 from harness.scenario import Scenario
 
-__all__ = ["McapLogger"]
+__all__ = ["FLUSH_INTERVAL", "McapLogger", "Terminated"]
+
+FLUSH_INTERVAL = 1.0
+"""Simulated seconds between two flushes of the log to its file."""
+
+
+class Terminated(KeyboardInterrupt):
+    """``SIGTERM`` arrived while a log was open: the run stops as if interrupted."""
 
 
 class McapLogger:
@@ -77,7 +96,9 @@ class McapLogger:
     -----
     Call the logger with each :class:`~harness.runner.PeriodSample` (``run_episode`` does when
     it is in ``observers``) and :meth:`close` once, in a ``finally``: the file is valid whether
-    the run finished or not.
+    the run finished or not. Between the two, ``SIGTERM`` raises :class:`Terminated` (when the
+    logger was made in the main thread) and the file is flushed every :data:`FLUSH_INTERVAL`
+    simulated seconds.
     """
 
     def __init__(self, path: str | Path, scenario: Scenario, *, command: list[str]) -> None:
@@ -88,6 +109,9 @@ class McapLogger:
         self.samples = 0
         self._closed = False
         self._last_time: float | None = None
+        self._next_flush = FLUSH_INTERVAL
+        self._previous_handler: object = None
+        self._catching = False
         self._started = datetime.datetime.now(datetime.timezone.utc)
         self._scene = FoxgloveScene(scenario)
         self._context = context = Context()
@@ -126,9 +150,25 @@ class McapLogger:
             self._pair_keys = [pair_key(problem, pair) for pair in problem.pairs]
             self._writer.write_metadata("mtepp.problem", {"json": problem_to_json(problem)})
             self._attach_scenario()
+            self._writer.flush()  # a log killed before its first second still names its problem
         except BaseException:
             self._writer.close()
             raise
+        self._catch_sigterm()
+
+    def _catch_sigterm(self) -> None:
+        """Turn ``SIGTERM`` into :class:`Terminated` until :meth:`close` (main thread only;
+        elsewhere Python cannot install handlers, and the flushed file is what survives)."""
+        if threading.current_thread() is not threading.main_thread():
+            return
+
+        def terminated(signum: int, frame: FrameType | None) -> None:
+            if not self._closed:
+                raise Terminated(f"signal {signal.Signals(signum).name}")
+
+        previous = signal.signal(signal.SIGTERM, terminated)
+        self._previous_handler = signal.SIG_DFL if previous is None else previous
+        self._catching = True
 
     def _attach_scenario(self) -> None:
         path = Path(self.scenario.path)
@@ -204,6 +244,9 @@ class McapLogger:
         self._tf.log(self._scene.transforms(sample), log_time=log_time)
         self._last_time = time
         self.samples += 1
+        if time + 1e-9 >= self._next_flush:  # a killed run keeps everything up to here
+            self._writer.flush()
+            self._next_flush = (math.floor((time + 1e-9) / FLUSH_INTERVAL) + 1) * FLUSH_INTERVAL
 
     # --- finish -------------------------------------------------------------------------
     def close(self, result: EpisodeResult | None = None) -> None:
@@ -240,6 +283,9 @@ class McapLogger:
             )
         finally:
             self._writer.close()
+            if self._catching:
+                signal.signal(signal.SIGTERM, self._previous_handler)  # type: ignore[arg-type]
+                self._catching = False
 
     def _write_result(self, result: EpisodeResult) -> None:
         history = result.learner.get("history") if isinstance(result.learner, dict) else None

@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.log_reader import LogError, read_log
+from harness.log_reader import LogError, LoggedRun, read_log
 from harness.plots import write_trajectory_plots
 
 __all__ = ["register", "replay"]
@@ -17,6 +17,9 @@ __all__ = ["register", "replay"]
 
 def replay(log: str | Path, plots: str | Path) -> list[Path]:
     """Regenerate the run plots of ``log`` into the folder ``plots``.
+
+    A log cut short (its writer killed) is plotted up to its last flushed sample; see
+    :func:`harness.log_reader.read_log`.
 
     Parameters
     ----------
@@ -30,13 +33,18 @@ def replay(log: str | Path, plots: str | Path) -> list[Path]:
     list of Path
         The files written (the same names as ``mtepp run --plots``).
     """
-    run = read_log(log)
+    return _plot(read_log(log), plots)
+
+
+def _plot(run: LoggedRun, plots: str | Path) -> list[Path]:
     summary = run.summary
     title = run.scenario_name
     if summary:
         title = f"{summary.get('scenario', title)} · {summary.get('controller', '')}"
     elif run.status == "interrupted":
         title = f"{title} (interrupted)"
+    elif run.status == "truncated":
+        title = f"{title} (log cut at t = {run.truncated_at:.2f} s)"
     return write_trajectory_plots(
         run.problem,
         run.trajectory,
@@ -49,10 +57,17 @@ def replay(log: str | Path, plots: str | Path) -> list[Path]:
 
 def _replay(args: argparse.Namespace) -> int:
     try:
-        paths = replay(args.log, args.plots)
+        run = read_log(args.log)
     except LogError as exc:
         print(f"mtepp: error: {exc}", file=sys.stderr)
         return 2
+    if run.status == "truncated":
+        print(
+            f"log {args.log}: truncated at t = {run.truncated_at:.2f} s (the file ends without "
+            f"MCAP's footer: the run was killed); plotting its {len(run.trajectory.times)} "
+            "samples up to there"
+        )
+    paths = _plot(run, args.plots)
     for path in paths:
         print(f"wrote {path}")
     return 0

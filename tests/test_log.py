@@ -153,3 +153,175 @@ def test_not_a_log_is_a_clear_error(tmp_path):
         read_log(bogus)
     with pytest.raises(LogError, match="no such file"):
         read_log(tmp_path / "missing.mcap")
+
+
+# --- a log cut at any moment replays up to its last flushed second ---------------------------
+def test_a_log_cut_at_any_byte_reads_up_to_its_cut_or_says_why_not(tmp_path, logged):
+    path, _, result = logged
+    data = path.read_bytes()
+    full = len(result.trajectory.times)
+    cut_file = tmp_path / "cut.mcap"
+    read = 0
+    for cut in range(0, len(data), max(1, len(data) // 97)):
+        cut_file.write_bytes(data[:cut])
+        try:
+            run = read_log(cut_file)
+        except LogError as exc:
+            message = str(exc)
+            assert "\n" not in message
+            assert "before the problem record" in message or "before its first sample" in message
+            continue
+        read += 1
+        trajectory = run.trajectory
+        samples = len(trajectory.times)
+        assert run.status == "truncated"
+        assert run.summary is None or samples == full  # cut while closing: the summary is in
+        assert run.truncated_at == trajectory.times[-1]
+        assert len(trajectory.separations) == len(trajectory.cost_terms) == samples <= full
+        assert len(trajectory.inputs) == samples - 1
+        assert np.array_equal(trajectory.positions, result.trajectory.positions[:samples])
+    assert read > 50  # most cuts hold some flushed seconds
+
+
+def test_the_logger_flushes_every_simulated_second(tmp_path):
+    from harness.log import FLUSH_INTERVAL
+
+    path = tmp_path / "open.mcap"
+    scenario = load_scenario(SCENARIO)
+    logger = McapLogger(path, scenario, command=["test"])
+    try:
+        run_episode(
+            scenario,
+            make_controller("pd", ControllerOptions()),
+            settings=RunSettings(duration=3.5),
+            observers=[logger],
+        )
+        run = read_log(path)  # before close: what a kill -9 now would leave
+    finally:
+        logger.close(None)
+    assert FLUSH_INTERVAL == 1.0
+    assert run.status == "truncated"
+    assert run.truncated_at == pytest.approx(3.0)
+    assert read_log(path).status == "interrupted"  # and closed: complete and valid
+
+
+def test_sigterm_stops_the_run_and_the_log_closes_cleanly(tmp_path):
+    import os
+    import signal
+
+    from harness.log import Terminated
+
+    before = signal.getsignal(signal.SIGTERM)
+    path = tmp_path / "term.mcap"
+    scenario = load_scenario(SCENARIO)
+    logger = McapLogger(path, scenario, command=["test"])
+
+    def terminate(sample):
+        if sample.index == 30:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    result = None
+    with pytest.raises(Terminated):
+        try:
+            result = run_episode(
+                scenario,
+                make_controller("pd", ControllerOptions()),
+                settings=RunSettings(duration=5.0),
+                observers=[logger, terminate],
+            )
+        finally:
+            logger.close(result)
+    assert signal.getsignal(signal.SIGTERM) == before  # restored on close
+    assert issubclass(Terminated, KeyboardInterrupt)
+    with path.open("rb") as stream:
+        assert make_reader(stream).get_summary().statistics.message_count > 0
+    run = read_log(path)
+    assert run.status == "interrupted" and run.truncated_at is None
+    assert 31 <= len(run.trajectory.times) < 101
+
+
+def _start_logged_run(path):
+    import os
+    import subprocess
+    import sys
+    import time
+
+    command = [sys.executable, "-m", "harness.cli", "run", SCENARIO, "--duration", "2000"]
+    process = subprocess.Popen(
+        [*command, "--mcap", str(path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": os.getcwd()},
+    )
+    deadline = time.monotonic() + 120  # a guard against a hang, not a timing
+    while time.monotonic() < deadline and process.poll() is None:
+        try:
+            if read_log(path).trajectory.times[-1] >= 3.0:
+                return process
+        except LogError:
+            pass
+        time.sleep(0.2)
+    process.kill()
+    raise AssertionError(f"the run never logged 3 s: {process.communicate()}")
+
+
+def _replay(path, plots):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", "replay", str(path), "--plots", str(plots)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+@pytest.mark.slow
+def test_a_run_killed_with_sigkill_replays_up_to_its_last_flushed_second(tmp_path):
+    import signal
+
+    from mcap.exceptions import RecordLengthLimitExceeded
+    from mcap.stream_reader import StreamReader
+
+    path = tmp_path / "killed.mcap"
+    process = _start_logged_run(path)
+    process.send_signal(signal.SIGKILL)
+    process.communicate(timeout=60)
+    assert process.returncode == -signal.SIGKILL
+    run = read_log(path)
+    assert run.status == "truncated" and run.truncated_at >= 3.0
+    done = _replay(path, tmp_path / "plots")
+    assert done.returncode == 0, done.stderr
+    assert f"truncated at t = {run.truncated_at:.2f} s" in done.stdout
+    assert "Traceback" not in done.stdout + done.stderr
+    assert (tmp_path / "plots" / "trajectories.png").stat().st_size > 0
+    # mcap's own linear reader reads every record up to the chunk that was being written
+    with path.open("rb") as stream:
+        records = StreamReader(stream, record_size_limit=path.stat().st_size).records
+        with pytest.raises(RecordLengthLimitExceeded):
+            for _ in records:
+                pass
+
+
+@pytest.mark.slow
+def test_a_run_stopped_with_sigterm_leaves_a_complete_valid_file(tmp_path):
+    import signal
+
+    path = tmp_path / "terminated.mcap"
+    process = _start_logged_run(path)
+    process.send_signal(signal.SIGTERM)
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == 130
+    assert err.strip().endswith("mtepp: interrupted") and "Traceback" not in out + err
+    with path.open("rb") as stream:
+        reader = make_reader(stream)  # the summary at the end: a complete MCAP file
+        assert reader.get_summary().statistics.message_count > 0
+        assert sum(1 for _ in reader.iter_messages()) > 0
+    run = read_log(path)
+    assert run.status == "interrupted" and run.truncated_at is None
+    assert run.trajectory.times[-1] >= 3.0
+    done = _replay(path, tmp_path / "plots")
+    assert done.returncode == 0 and "truncated" not in done.stdout
+    assert "Traceback" not in done.stdout + done.stderr

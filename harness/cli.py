@@ -205,9 +205,11 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser([command], Command.add_to).parse_args(argv)
     try:
         return args.handler(args)
-    except KeyboardInterrupt:
-        print("mtepp: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        # SIGTERM (a CI timeout) arrives as harness.log.Terminated: the shell's 128 + 15
+        terminated = type(exc).__name__ == "Terminated"
+        print("mtepp: terminated" if terminated else "mtepp: interrupted", file=sys.stderr)
+        return 143 if terminated else 130
     except Exception as exc:
         status = report_error(exc)
         if status is None:

@@ -18,7 +18,10 @@ import time as wallclock
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
+import numpy as np
+
 from harness.controllers import make_controller
+from harness.disturbance import parse_disturbance
 from harness.jsondata import jsonable
 from harness.montecarlo_config import SuiteConfig, SuiteError
 from harness.montecarlo_executors import _check_executor, _executor, _worker_count
@@ -29,6 +32,7 @@ from harness.montecarlo_runs import _RunTask, run_seed
 from harness.montecarlo_source import read_scenario_source
 from harness.montecarlo_statistics import summarise
 from harness.scenario import load_scenario
+from harness.world import World
 
 __all__ = ["run_suite"]
 
@@ -152,6 +156,10 @@ def run_suite(
     scenario = load_scenario(config.scenario)  # ScenarioError lists the problems
     source = read_scenario_source(config.scenario)
     make_controller(config.controller, config.options)  # unknown names fail here
+    # a wind the world refuses for this scenario (a gust tau below its timestep) fails here
+    # once, not as an error record in every run
+    first_draw = parse_disturbance(config.disturbance).draw(np.random.default_rng(0))
+    World(scenario, first_draw, coupling=config.coupling)
     identity = config.identity(source.sha256, source.file_hashes())
     _check_executor(executor)
     if workers is not None and workers < 1:

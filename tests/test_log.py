@@ -313,8 +313,8 @@ def test_a_run_stopped_with_sigterm_leaves_a_complete_valid_file(tmp_path):
     process = _start_logged_run(path)
     process.send_signal(signal.SIGTERM)
     out, err = process.communicate(timeout=60)
-    assert process.returncode == 130
-    assert err.strip().endswith("mtepp: interrupted") and "Traceback" not in out + err
+    assert process.returncode == 143  # 128 + SIGTERM, like a shell
+    assert err.strip().endswith("mtepp: terminated") and "Traceback" not in out + err
     with path.open("rb") as stream:
         reader = make_reader(stream)  # the summary at the end: a complete MCAP file
         assert reader.get_summary().statistics.message_count > 0

@@ -984,3 +984,17 @@ def test_a_file_system_without_locks_runs_unlocked_and_says_so(
         "other mtepp montecarlo writes there"
     ) in error
     assert len(read_results(tmp_path / "results.jsonl")) == 1
+
+
+def test_a_wind_the_world_refuses_is_refused_before_any_run(tmp_path: Path, capsys) -> None:
+    """A gust time constant below the scenario's timestep: one line, no record written."""
+    out = tmp_path / "suite"
+    status = cli(
+        "montecarlo", PAPER, "--runs", "3", "--disturbance", "gust:sigma=0.5,tau=0.001",
+        "--controller", "pd", "--out", str(out), "--quiet",
+    )
+    captured = capsys.readouterr()
+    assert status == 2
+    assert "tau" in captured.err and "timestep" in captured.err
+    assert "Traceback" not in captured.out + captured.err
+    assert not (out / "results.jsonl").exists()

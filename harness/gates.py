@@ -417,7 +417,31 @@ def _load_baseline(args: argparse.Namespace, summary: Mapping[str, object]) -> d
     return baseline
 
 
+def _write_reports(args: argparse.Namespace, gates: Sequence[Gate], summary: Mapping) -> None:
+    """``--junit`` and ``--summary-markdown`` (appended, as ``$GITHUB_STEP_SUMMARY`` expects)."""
+    from harness.ci_report import junit_xml, summary_markdown
+
+    if args.junit:
+        Path(args.junit).write_text(junit_xml(gates, summary))
+    if args.summary_markdown:
+        with Path(args.summary_markdown).open("a") as stream:
+            stream.write(summary_markdown(gates, summary))
+
+
 def _check_command(args: argparse.Namespace) -> int:
+    from harness.outputs import Output, check_outputs
+
+    junit, markdown = args.junit, args.summary_markdown
+    inputs = {"the SUMMARY": args.summary}
+    if args.baseline:
+        inputs["the --baseline summary"] = args.baseline
+    check_outputs(  # OutputError: exit 2, before anything is read
+        [
+            Output("--junit", junit, suffixes=(".xml",), example="gates.xml") if junit else None,
+            Output("--summary-markdown", markdown, example="summary.md") if markdown else None,
+        ],
+        inputs=inputs,
+    )
     try:
         summary = load_summary(args.summary)
         baseline = _load_baseline(args, summary)
@@ -451,6 +475,7 @@ def _check_command(args: argparse.Namespace) -> int:
             f"{runs_needed(args.max_collision_rate)} collision-free runs)"
         )
     print("all gates hold" if not failed else f"{len(failed)} gate(s) failed")
+    _write_reports(args, gates, summary)
     return 1 if failed else 0
 
 
@@ -464,6 +489,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "2 when a file is missing, malformed or inconsistent, or the baseline is another suite.",
     )
     parser.add_argument("summary", metavar="SUMMARY", help="DIR/summary.json (or DIR)")
+    parser.add_argument(
+        "--junit",
+        metavar="FILE.xml",
+        help="also write the verdicts as JUnit XML: one test case per gate, a failure with the "
+        "measured value, the threshold and the worst run's command",
+    )
+    parser.add_argument(
+        "--summary-markdown",
+        metavar="FILE",
+        help="also append a Markdown summary (the gates, key numbers, the worst run's command), "
+        "e.g. to $GITHUB_STEP_SUMMARY",
+    )
     parser.add_argument(
         "--min-margin",
         type=finite_number,

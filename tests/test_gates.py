@@ -344,3 +344,39 @@ def test_the_command_line_never_prints_a_traceback(tmp_path: Path) -> None:
         assert done.returncode == 2, done.stderr
         assert message in done.stderr
         assert "Traceback" not in done.stdout + done.stderr
+
+
+def test_junit_and_markdown_reports_mark_exactly_the_failed_gates(clean: Path, tmp_path) -> None:
+    import xml.etree.ElementTree as ElementTree
+
+    junit, markdown = tmp_path / "gates.xml", tmp_path / "step_summary.md"
+    markdown.write_text("earlier step\n")
+    status = check(
+        str(clean),
+        "--min-margin", "2.5",
+        "--max-collision-rate", "0.01",
+        "--junit", str(junit),
+        "--summary-markdown", str(markdown),
+    )
+    assert status == 1
+    suite = ElementTree.parse(junit).getroot().find("testsuite")
+    failed = [c.get("name") for c in suite.findall("testcase") if c.find("failure") is not None]
+    assert failed == ["worst margin (m)"]
+    assert int(suite.get("tests")) == len(suite.findall("testcase")) >= 3
+    text = markdown.read_text()
+    assert text.startswith("earlier step\n### ")  # appended, as $GITHUB_STEP_SUMMARY expects
+    assert "| worst margin (m) | >= 2.5 | 2.000 | **FAIL** |" in text
+
+
+def test_a_report_path_that_cannot_be_written_is_refused_before_checking(
+    clean: Path, tmp_path, capsys
+) -> None:
+    from harness.cli import main
+
+    assert main(["check", str(clean), "--junit", str(tmp_path)]) == 2  # a folder
+    err = capsys.readouterr().err
+    assert "--junit" in err and "Traceback" not in err
+    assert main(["check", str(clean), "--summary-markdown", str(clean)]) == 2  # the summary
+    assert "overwrite" in capsys.readouterr().err
+    assert main(["check", str(clean), "--junit", str(tmp_path / "gates.txt")]) == 2
+    assert "use one of .xml" in capsys.readouterr().err

@@ -41,24 +41,31 @@ import numpy as np
 from harness.scenario_findings import Finding, ScenarioError, _Findings
 from harness.scenario_markup import _check_finite, _read_markup
 from harness.scenario_parameters import (
+    CONTROL_PERIOD,
     NUMERICS,
+    RANGES,
     TEXTS,
     _check_options,
     _energy_weight,
     _per_robot,
     _read_parameters,
     _resolve_parameters,
+    control_period_problem,
 )
+from harness.scenario_physics import _check_physics, _probe_dynamics
 from harness.scenario_robots import RobotHandles, _read_robots
 from mtepp.problem import ProblemError, TeamProblem
 
 __all__ = [
+    "CONTROL_PERIOD",
     "NUMERICS",
+    "RANGES",
     "TEXTS",
     "Finding",
     "RobotHandles",
     "Scenario",
     "ScenarioError",
+    "check_control_period",
     "check_scenario",
     "load_scenario",
 ]
@@ -119,16 +126,25 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
             message = " ".join(str(exc).split())
             found.error("mujoco", f"MuJoCo cannot load the model: {message}")
             return found, None
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
+        try:
+            data = mujoco.MjData(model)
+            mujoco.mj_forward(model, data)
+        except (ValueError, mujoco.FatalError, mujoco.UnexpectedError) as exc:
+            message = " ".join(str(exc).split())
+            found.error("mujoco", f"MuJoCo cannot simulate the model: {message}")
+            return found, None
     for message in dict.fromkeys(" ".join(m.split()) for m in warned):
         found.warning("mujoco", f"MuJoCo warns: {message}")
     _check_options(model, found)
     raw = _read_parameters(spec, found)
-    table = _read_robots(spec, model, data, found)
+    table = _read_robots(model, data, found)
+    _check_physics(model, found)
     if found.has_errors:
         return found, None
     robots = table.robots
+    _probe_dynamics(model, robots, table.gains, table.bounds, found)
+    if found.has_errors:
+        return found, None
     parameters = _resolve_parameters(raw, len(robots), found)
     if found.has_errors:
         return found, None
@@ -159,6 +175,20 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
         problem=problem, wind=raw["wind"], findings=tuple(found),
     )
     return found, scenario
+
+
+def check_control_period(scenario: Scenario, control_period: float, controller: str) -> None:
+    """Raise :class:`ScenarioError` unless ``control_period`` is a whole number of the
+    scenario's physics steps (the runner holds each input for one period).
+
+    :func:`load_scenario` checks the default controller's period, :data:`CONTROL_PERIOD`;
+    ``mtepp run`` checks the chosen controller's with this.
+    """
+    problem = control_period_problem(
+        float(scenario.model.opt.timestep), control_period, f"the {controller}"
+    )
+    if problem:
+        raise ScenarioError(scenario.path, [Finding("error", "option", problem)])
 
 
 @contextmanager

@@ -2,7 +2,11 @@
 
 :data:`NUMERICS` are the ``<numeric>`` parameters of the team problem (defaults: the paper's
 section V) and :data:`TEXTS` the ``<text>`` ones (the test environment's wind). Their values are
-read as given, then checked against the number of robots ``N`` once the robots are known.
+read as given, then checked against the number of robots ``N`` once the robots are known, and
+against :data:`RANGES` (finite numbers far outside them overflow the costs to ``inf``/``nan``).
+
+The physics timestep must divide :data:`CONTROL_PERIOD`, the control period of the default
+controller (and of every shipped one); :func:`control_period_problem` checks any other period.
 """
 
 from __future__ import annotations
@@ -14,8 +18,9 @@ import numpy as np
 
 from harness.disturbance import DisturbanceError, parse_disturbance
 from harness.scenario_findings import _Findings
+from mtepp.irl_config import IRLConfig
 
-__all__ = ["NUMERICS", "TEXTS"]
+__all__ = ["CONTROL_PERIOD", "NUMERICS", "RANGES", "TEXTS", "control_period_problem"]
 
 # name -> (allowed value counts, default); 0 means "2 * n_robots", -1 "n_robots".
 NUMERICS: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
@@ -31,11 +36,41 @@ TEXTS = ("mtepp_wind",)
 _POSITIVE = ("mtepp_rho", "mtepp_beta", "mtepp_safety_distance", "mtepp_repulsor_delta",
              "mtepp_energy_weight")
 
+RANGES: dict[str, tuple[float, float]] = {
+    "mtepp_rho": (1e-6, 1e6),
+    "mtepp_beta": (1e-6, 1e6),
+    "mtepp_safety_distance": (1e-3, 1e6),
+    "mtepp_repulsor_delta": (1e-3, 1e6),
+    "mtepp_energy_weight": (1e-6, 1e6),
+    "mtepp_robot_radius": (0.0, 1e6),
+    "input_bound": (1e-6, 1e6),
+    "input_gain": (1e-6, 1e6),
+    "timestep": (1e-4, 0.05),
+}
+"""Allowed ``(low, high)`` of each number, inclusive: the ``mtepp_*`` numerics (``kappa`` has
+its own rule, ``0 < kappa_2 < kappa_1 < 1``), the input bound ``U_M`` (ctrlrange), the input
+gain ``B = gear / (mass + armature)`` and the physics timestep (s)."""
+
+CONTROL_PERIOD = IRLConfig().control_period
+"""The default controller's control period, s (every shipped controller uses it)."""
+_STEP_TOLERANCE = 1e-6
+
 
 def _check_options(model: mujoco.MjModel, found: _Findings) -> None:
     timestep = float(model.opt.timestep)
+    low, high = RANGES["timestep"]
     if not timestep > 0:
         found.error("option", f'timestep must be positive; got {timestep:g} (timestep="0.01")')
+    elif not low <= timestep <= high:
+        found.error(
+            "option",
+            f"timestep {timestep:g} s is outside the allowed range [{low:g}, {high:g}] s "
+            '(timestep="0.01")',
+        )
+    else:
+        problem = control_period_problem(timestep, CONTROL_PERIOD, "the default (irl)")
+        if problem:
+            found.error("option", problem)
     if model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
         found.warning(
             "option",
@@ -43,11 +78,27 @@ def _check_options(model: mujoco.MjModel, found: _Findings) -> None:
             '(add <option integrator="RK4"/>)',
         )
     if np.any(model.opt.gravity[:2] != 0):
-        found.warning(
+        found.error(
             "option",
             f"gravity {model.opt.gravity.tolist()} pushes the robots in the plane, a force eq. 1 "
-            'does not model (gravity="0 0 0")',
+            'does not model and the report does not show (gravity="0 0 0")',
         )
+
+
+def control_period_problem(timestep: float, period: float, controller: str) -> str | None:
+    """Why ``period`` is not a whole number of physics steps of ``timestep``, or ``None``.
+
+    The runner holds each input for one control period, so a period must be ``k >= 1`` steps.
+    """
+    ratio = period / timestep
+    steps = round(ratio)
+    if steps >= 1 and abs(ratio - steps) <= _STEP_TOLERANCE:
+        return None
+    return (
+        f"timestep {timestep:g} s does not divide the control period {period:g} s of "
+        f"{controller} controller ({ratio:.4g} steps per period; a period must be a whole "
+        f'number of physics steps): use a divisor of it, e.g. timestep="{period / 5:g}"'
+    )
 
 
 def _read_parameters(spec: mujoco.MjSpec, found: _Findings) -> dict:
@@ -85,6 +136,18 @@ def _read_parameters(spec: mujoco.MjSpec, found: _Findings) -> dict:
     return values
 
 
+def _in_range(name: str, data: list[float], element: str, found: _Findings) -> bool:
+    low, high = RANGES[name]
+    outside = [x for x in data if not low <= x <= high]
+    if outside:
+        found.error(
+            element,
+            f"value {outside[0]:g} is outside the allowed range [{low:g}, {high:g}] "
+            "(larger or smaller numbers overflow the costs; rescale the units)",
+        )
+    return not outside
+
+
 def _count_label(count: int, n_robots: int) -> str:
     return {0: f"2*N = {2 * n_robots}", -1: f"N = {n_robots}"}.get(count, str(count))
 
@@ -110,6 +173,8 @@ def _resolve_parameters(raw: dict, n_robots: int, found: _Findings) -> dict[str,
             continue
         if name == "mtepp_robot_radius" and not all(x >= 0 for x in data):
             found.error(element, f"radii must be >= 0 (0: point masses); got {data}")
+            continue
+        if name in RANGES and not _in_range(name, data, element, found):
             continue
         if name == "mtepp_repulsor_kappa" and not 0 < data[1] < data[0] < 1:
             found.error(

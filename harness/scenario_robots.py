@@ -17,8 +17,9 @@ import mujoco
 import numpy as np
 
 from harness.scenario_findings import _Findings
+from harness.scenario_parameters import RANGES
 
-__all__ = ["RobotHandles"]
+__all__ = ["RobotHandles", "robot_bodies"]
 
 _FARTHEST = 1e9  # metres; MuJoCo calls |qpos| > 1e10 unstable
 _ROBOT = re.compile(r"^robot_([A-Za-z0-9]+)$")
@@ -50,22 +51,31 @@ class _RobotTable:
     gains: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
-def _read_robots(
-    spec: mujoco.MjSpec, model: mujoco.MjModel, data: mujoco.MjData, found: _Findings
-) -> _RobotTable:
-    names = sorted((b.name for b in spec.bodies if _ROBOT.match(b.name or "")), key=_robot_key)
+def robot_bodies(model: mujoco.MjModel) -> dict[int, str]:
+    """Body id -> name of every body named like a robot, ``robot_k`` (checked or not)."""
+    bodies = {}
+    for body in range(model.nbody):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) or ""
+        if _ROBOT.match(name):
+            bodies[body] = name
+    return bodies
+
+
+def _read_robots(model: mujoco.MjModel, data: mujoco.MjData, found: _Findings) -> _RobotTable:
+    names = sorted(robot_bodies(model).values(), key=_robot_key)
     table = _RobotTable()
     if not names:
         found.error(
             "worldbody", "no robots: add bodies named robot_1, robot_2, ... (see models/README.md)"
         )
         return table
-    inertia = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, inertia)
+    subtree_joints: dict[int, list[int]] = {}
+    for joint in range(model.njnt):
+        subtree_joints.setdefault(int(model.body_rootid[model.jnt_bodyid[joint]]), []).append(joint)
     starts, goals, bounds, gains = [], [], [], []
     for name in names:
         suffix = name[len("robot_"):]
-        read = _read_robot(model, data, inertia, name, found)
+        read = _read_robot(model, data, subtree_joints, name, found)
         goal = _read_goal(model, data, name, suffix, found)
         if read is None or goal is None:
             continue
@@ -83,7 +93,6 @@ def _read_robots(
         goals.append(goal)
         bounds.append(bound)
         gains.append(gain)
-    _check_foreign_actuators(model, table.robots, found)
     if table.robots:
         table.starts, table.goals = np.array(starts), np.array(goals)
         table.bounds, table.gains = np.array(bounds), np.array(gains)
@@ -111,7 +120,8 @@ def _read_goal(
 
 
 def _read_robot(
-    model: mujoco.MjModel, data: mujoco.MjData, inertia: np.ndarray, name: str, found: _Findings
+    model: mujoco.MjModel, data: mujoco.MjData, subtree_joints: dict[int, list[int]], name: str,
+    found: _Findings,
 ) -> tuple[RobotHandles, list[float], list[float]] | None:
     """Joints, actuators, bound and gain of one robot, or ``None`` after recording errors."""
     body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
@@ -120,30 +130,49 @@ def _read_robot(
         found.error(name, "must be a direct child of <worldbody> (robots are not nested)")
     joints = [_read_joint(model, data, body, name, axis, found) for axis in "xy"]
     expected = {f"{name}_x", f"{name}_y"}
-    extra = [
-        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"(unnamed joint {j})"
-        for j in range(model.njnt)
-        if model.jnt_bodyid[j] == body
-        and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) not in expected
-    ]
+    extra = []
+    for j in subtree_joints.get(body, []):
+        joint_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+        owner = int(model.jnt_bodyid[j])
+        if owner == body and joint_name in expected:
+            continue
+        label = repr(joint_name) if joint_name else f"(unnamed joint {j})"
+        if owner != body:
+            child = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, owner)
+            label += f" in child body {child or owner!r}"
+        extra.append(label)
     if extra:
-        found.error(name, f"has extra joints {extra} (a robot has exactly the two slide joints)")
+        found.error(
+            name,
+            f"has extra joints [{', '.join(extra)}] (a robot has exactly the two slide joints, "
+            "and its child bodies none: remove them)",
+        )
     if found.n_errors > errors_before:
         return None
     dofs = [int(model.jnt_dofadr[j]) for j in joints]
-    for dof, axis in zip(dofs, "xy"):
-        if not (math.isfinite(inertia[dof, dof]) and inertia[dof, dof] > 0):
-            found.error(name, f"mass along {axis} is {inertia[dof, dof]:g}; give the geom a mass")
+    masses = [_dof_inertia(model, data, dof) for dof in dofs]
+    for mass, axis in zip(masses, "xy"):
+        if not (math.isfinite(mass) and mass > 0):
+            found.error(name, f"mass along {axis} is {mass:g}; give the geom a mass")
             return None
-    _warn_passive(model, name, joints, dofs, body, found)
+    _check_passive(model, name, joints, dofs, body, found)
     actuators, bounds, gains = [], [], []
-    for joint, dof, axis in zip(joints, dofs, "xy"):
+    for joint, mass, axis in zip(joints, masses, "xy"):
         read = _read_actuator(model, name, axis, joint, found)
         if read is not None:
             actuator, bound, gear = read
+            gain = gear / mass
+            low, high = RANGES["input_gain"]
+            if not low <= gain <= high:
+                found.error(
+                    f"actuator '{name}_u{axis}'",
+                    f"input gain B = gear / (mass + armature) = {gain:g} is outside the allowed "
+                    f"range [{low:g}, {high:g}] (rescale gear or the mass)",
+                )
+                continue
             actuators.append(actuator)
             bounds.append(bound)
-            gains.append(gear / inertia[dof, dof])
+            gains.append(gain)
     if found.n_errors > errors_before:
         return None
     handles = RobotHandles(
@@ -155,6 +184,15 @@ def _read_robot(
         mass=float(model.body_mass[body]),
     )
     return handles, bounds, gains
+
+
+def _dof_inertia(model: mujoco.MjModel, data: mujoco.MjData, dof: int) -> float:
+    """``M[dof, dof]``: mass plus armature along a slide (one column of ``M``, ``O(nv)``)."""
+    unit = np.zeros(model.nv)
+    unit[dof] = 1.0
+    column = np.zeros(model.nv)
+    mujoco.mj_mulM(model, data, column, unit)
+    return float(column[dof])
 
 
 def _axis_text(axis: str) -> str:
@@ -192,34 +230,44 @@ def _read_joint(
     return -1
 
 
-def _warn_passive(
+def _check_passive(
     model: mujoco.MjModel, name: str, joints: list[int], dofs: list[int], body: int,
     found: _Findings,
 ) -> None:
+    """Passive joint forces and limits change the motion without the report showing them."""
     passive = {
-        "damping": model.dof_damping[dofs],
-        "stiffness": model.jnt_stiffness[joints],
+        "damping": np.concatenate([model.dof_damping[dofs], model.dof_dampingpoly[dofs].ravel()]),
+        "stiffness": np.concatenate(
+            [model.jnt_stiffness[joints], model.jnt_stiffnesspoly[joints].ravel()]
+        ),
         "frictionloss": model.dof_frictionloss[dofs],
     }
     for label, values in passive.items():
         if np.any(values != 0):
-            found.warning(
+            found.error(
                 name,
-                f"joint {label} is not zero: it adds a force that eq. 1 does not model "
-                f'({label}="0")',
+                f"joint {label} is not zero: it adds a force that eq. 1 does not model and the "
+                f'report does not show ({label}="0" on robot_k_x and robot_k_y)',
             )
     if np.any(model.jnt_limited[joints]):
-        found.warning(name, 'a joint is limited: the robot stops at its range (limited="false")')
-    for geom in range(model.ngeom):
-        if model.geom_bodyid[geom] == body and (
-            model.geom_contype[geom] or model.geom_conaffinity[geom]
-        ):
-            found.warning(
-                name,
-                'geoms collide physically; safety is measured, not simulated (contype="0" '
-                'conaffinity="0")',
-            )
-            break
+        found.error(
+            name,
+            "a joint is limited: the robot would stop at its range, unseen by the report "
+            '(limited="false")',
+        )
+    if np.any(model.jnt_actfrclimited[joints]):
+        found.error(
+            name,
+            "a joint has an actuatorfrcrange: it clips the motors' force, so the input bound is "
+            "not the ctrlrange (remove actuatorfrcrange)",
+        )
+    geoms = model.body_rootid[model.geom_bodyid] == body  # its own and its child bodies'
+    if np.any(geoms & ((model.geom_contype != 0) | (model.geom_conaffinity != 0))):
+        found.warning(
+            name,
+            'geoms collide physically; safety is measured, not simulated (contype="0" '
+            'conaffinity="0")',
+        )
 
 
 def _read_actuator(
@@ -248,6 +296,7 @@ def _read_actuator(
         or model.actuator_biastype[actuator] != mujoco.mjtBias.mjBIAS_NONE
         or model.actuator_gaintype[actuator] != mujoco.mjtGain.mjGAIN_FIXED
         or model.actuator_gainprm[actuator, 0] != 1
+        or model.actuator_plugin[actuator] != -1
     ):
         found.error(element, "must be a plain <motor> (force = gear * ctrl)")
         return None
@@ -268,6 +317,15 @@ def _read_actuator(
             f'ctrlrange="-U_M U_M" (e.g. ctrlrange="{fix}")',
         )
         return None
+    bound_low, bound_high = RANGES["input_bound"]
+    if not bound_low <= high <= bound_high:
+        found.error(
+            element,
+            f'input bound U_M = {high:g} (ctrlrange="{low:g} {high:g}") is outside the allowed '
+            f"range [{bound_low:g}, {bound_high:g}] (larger bounds overflow the energy cost; "
+            "rescale the units)",
+        )
+        return None
     gear = float(model.actuator_gear[actuator, 0])
     if not gear > 0:
         found.error(element, f'gear must be positive; got {gear:g} (gear="1")')
@@ -275,31 +333,21 @@ def _read_actuator(
     if model.actuator_forcelimited[actuator]:
         force_low, force_high = model.actuator_forcerange[actuator]
         if force_high < gear * high or force_low > -gear * high:
-            found.warning(
+            found.error(
                 element,
                 f'forcerange "{force_low:g} {force_high:g}" clips gear * U_M = {gear * high:g}, '
                 "so the input bound is not the ctrlrange (remove forcerange)",
             )
-    return actuator, high, gear
-
-
-def _check_foreign_actuators(
-    model: mujoco.MjModel, robots: list[RobotHandles], found: _Findings
-) -> None:
-    """Only a robot's two motors may drive its joints."""
-    own = {a for robot in robots for a in robot.actuators}
-    joints = {
-        j: robot.name for robot in robots for j in range(model.njnt)
-        if model.jnt_bodyid[j] == robot.body
-    }
-    for actuator in range(model.nu):
-        if actuator in own or model.actuator_trntype[actuator] != mujoco.mjtTrn.mjTRN_JOINT:
-            continue
-        joint = int(model.actuator_trnid[actuator, 0])
-        if joint in joints:
-            label = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator)
+            return None
+    for attribute, value in (
+        ("delay", model.actuator_delay[actuator]),
+        ("damping", model.actuator_damping[actuator]),
+    ):
+        if value != 0:
             found.error(
-                f"actuator '{label or actuator}'",
-                f"drives a joint of {joints[joint]}; only {joints[joint]}_ux and "
-                f"{joints[joint]}_uy may (remove it)",
+                element,
+                f"has {attribute}={value:g}: the input would not act as eq. 1 says and the "
+                f'report would not show it (remove {attribute}="...")',
             )
+            return None
+    return actuator, high, gear

@@ -329,10 +329,18 @@ def test_input_bound_and_gain_come_from_ctrlrange_gear_and_mass(tmp_path):
     np.testing.assert_allclose(problem.input_gain, [[3, 1], [1, 0.5]])
 
 
-def test_forcerange_that_clips_the_input_is_a_warning(validate):
+def test_forcerange_that_clips_the_input_is_an_error(validate):
     text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
                  '<motor name="robot_1_ux" joint="robot_1_x" forcerange="-0.5 0.5"/>'))
-    assert_warning(validate(text), "actuator 'robot_1_ux'", "forcerange", "clips")
+    assert_error(validate(text), "actuator 'robot_1_ux'", "forcerange", "clips",
+                 "remove forcerange")
+
+
+def test_forcerange_that_does_not_clip_is_fine(validate):
+    text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
+                 '<motor name="robot_1_ux" joint="robot_1_x" forcerange="-2 2"/>'))
+    status, out, err = validate(text)
+    assert status == 0 and err == "" and "warning" not in out
 
 
 def test_zero_mass_is_reported_by_mujoco(validate):
@@ -561,7 +569,7 @@ def test_unparsable_included_file(validate, tmp_path):
 
 
 # --------------------------------------------------------------------------------------------
-# options and physics warnings
+# options, passive forces and warnings
 
 
 def test_non_rk4_integrator_warns(validate):
@@ -575,9 +583,13 @@ def test_non_positive_timestep(validate, timestep):
     assert_error(validate(text), "option", "timestep must be positive")
 
 
-def test_gravity_in_the_plane_warns(validate):
+def test_gravity_in_the_plane_is_an_error(validate):
     text = edit(('gravity="0 0 0"', 'gravity="0 -9.81 0"'))
-    assert_warning(validate(text), "option", "gravity", 'gravity="0 0 0"')
+    assert_error(validate(text), "option", "gravity", "in the plane", 'gravity="0 0 0"')
+
+
+def test_gravity_along_z_is_allowed(validate):
+    assert validate(edit(('gravity="0 0 0"', 'gravity="0 0 -9.81"')))[0] == 0
 
 
 def test_colliding_geoms_warn(validate):
@@ -586,16 +598,16 @@ def test_colliding_geoms_warn(validate):
 
 
 @pytest.mark.parametrize("attribute", ["damping", "stiffness", "frictionloss"])
-def test_passive_joint_forces_warn(validate, attribute):
+def test_passive_joint_forces_are_errors(validate, attribute):
     text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
                  f'<joint name="robot_1_x" axis="1 0 0" {attribute}="0.5"/>'))
-    assert_warning(validate(text), "robot_1:", f"joint {attribute} is not zero", f'{attribute}="0"')
+    assert_error(validate(text), "robot_1:", f"joint {attribute} is not zero", f'{attribute}="0"')
 
 
-def test_limited_joint_warns(validate):
+def test_limited_joint_is_an_error(validate):
     text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
                  '<joint name="robot_1_x" axis="1 0 0" limited="true" range="-10 10"/>'))
-    assert_warning(validate(text), "robot_1:", "limited", 'limited="false"')
+    assert_error(validate(text), "robot_1:", "limited", 'limited="false"')
 
 
 def test_mujoco_warnings_are_collected_not_logged(tmp_path, monkeypatch):

@@ -24,7 +24,7 @@ from harness.controllers import (
 )
 from harness.disturbance import DISTURBANCE_HELP, DisturbanceError, parse_disturbance
 from harness.runner import ControllerError, EpisodeResult, RunSettings, run_episode
-from harness.scenario import ScenarioError, check_scenario, load_scenario
+from harness.scenario import ScenarioError, check_control_period, check_scenario, load_scenario
 from harness.world import COUPLINGS, CouplingError
 from mtepp.problem import ProblemError
 
@@ -143,6 +143,7 @@ def _run(args: argparse.Namespace) -> int:
         episodes=args.episodes, safety_filter=args.safety_filter, time_cost=args.time_cost
     )
     controller = make_controller(args.controller, options)
+    check_control_period(scenario, controller.control_period, args.controller)
     logger = None
     if args.mcap:
         from harness.log import McapLogger

@@ -80,11 +80,11 @@ def _parse_elements(source: _File, found: _Findings) -> list[_Element] | None:
     except OSError as exc:
         found.error("xml", f"cannot read {label}: {exc}")
         return None
-    if not _readable_by_mujoco(raw, label, found):
-        return None
     try:
         parser.Parse(raw, True)
     except xml.parsers.expat.ExpatError as exc:
+        if not _readable_by_mujoco(raw, label, found):
+            return None
         reason = xml.parsers.expat.ErrorString(exc.code)
         found.error(
             "xml",
@@ -98,6 +98,8 @@ def _parse_elements(source: _File, found: _Findings) -> list[_Element] | None:
             f'{label} declares encoding="{declared[0]}" and holds non-ASCII characters; MuJoCo '
             'reads every file as UTF-8 (save it as UTF-8 and write encoding="UTF-8")',
         )
+        return None
+    if not _readable_by_mujoco(raw, label, found):
         return None
     return elements
 

@@ -46,6 +46,7 @@ class _Robots:
         root = model.body_rootid
         self.of_body = {b: self.names[int(root[b])] for b in range(model.nbody)
                         if int(root[b]) in self.names}
+        self.misnamed: set[str] = set()  # robot names suggested for misnamed bodies
         self.of_tendon = {}
         for tendon in range(model.ntendon):
             start = model.tendon_adr[tendon]
@@ -155,22 +156,33 @@ def _check_flags(model: mujoco.MjModel, robots: _Robots, found: _Findings) -> No
                 )
 
 
+_EQUALITY_OBJECTS = {  # what obj1id, obj2id name (connect and weld say it in eq_objtype)
+    mujoco.mjtEq.mjEQ_JOINT: _OBJ.mjOBJ_JOINT,
+    mujoco.mjtEq.mjEQ_TENDON: _OBJ.mjOBJ_TENDON,
+    mujoco.mjtEq.mjEQ_FLEX: _OBJ.mjOBJ_FLEX,
+    mujoco.mjtEq.mjEQ_FLEXVERT: _OBJ.mjOBJ_FLEX,
+    mujoco.mjtEq.mjEQ_FLEXSTRAIN: _OBJ.mjOBJ_FLEX,
+    mujoco.mjtEq.mjEQ_DISTANCE: _OBJ.mjOBJ_GEOM,
+}
+
+
 def _check_equalities(model: mujoco.MjModel, robots: _Robots, found: _Findings) -> None:
     for eq in range(model.neq):
-        kind = _OBJ(int(model.eq_objtype[eq]))
+        kind = _EQUALITY_OBJECTS.get(int(model.eq_type[eq])) or _OBJ(int(model.eq_objtype[eq]))
         touched = robots.owner(kind, int(model.eq_obj1id[eq])) or robots.owner(
             kind, int(model.eq_obj2id[eq])
         )
-        if kind in (_OBJ.mjOBJ_BODY, _OBJ.mjOBJ_XBODY) and model.eq_obj2id[eq] == 0:
-            what = "welds or connects it to the world"
+        if touched is None:
+            continue
+        if kind in (_OBJ.mjOBJ_BODY, _OBJ.mjOBJ_XBODY) and model.eq_obj2id[eq] in (-1, 0):
+            what = f"welds or connects {touched} to the world"
         else:
-            what = "constrains it"
-        if touched is not None:
-            found.error(
-                f"equality '{_name(model, _OBJ.mjOBJ_EQUALITY, eq)}'",
-                f"{what}: robot {touched} moves only by its motors and the wind (remove the "
-                "constraint from <equality>)",
-            )
+            what = f"constrains {touched}"
+        found.error(
+            f"equality '{_name(model, _OBJ.mjOBJ_EQUALITY, eq)}'",
+            f"{what}: a robot moves only by its motors and the wind (remove the constraint "
+            "from <equality>)",
+        )
 
 
 def _check_tendons(model: mujoco.MjModel, robots: _Robots, found: _Findings) -> None:
@@ -278,7 +290,7 @@ def _check_actuators(model: mujoco.MjModel, robots: _Robots, found: _Findings) -
             continue
         name = mujoco.mj_id2name(model, _OBJ.mjOBJ_BODY, body) or ""
         if body in driven or (body in moving and _lookalike(name)):
-            _not_a_robot(name or f"#{body}", driven.get(body, []), found)
+            robots.misnamed.add(_not_a_robot(name or f"#{body}", driven.get(body, []), found))
 
 
 def _target_body(model: mujoco.MjModel, targets: list[tuple[mujoco.mjtObj, int]]) -> int | None:
@@ -304,7 +316,7 @@ def _lookalike(name: str) -> str | None:
     return None
 
 
-def _not_a_robot(name: str, actuators: list[str], found: _Findings) -> None:
+def _not_a_robot(name: str, actuators: list[str], found: _Findings) -> str:
     candidate = _lookalike(name) or "robot_<k>"
     if candidate == "robot_":
         candidate = "robot_<k>"
@@ -316,10 +328,13 @@ def _not_a_robot(name: str, actuators: list[str], found: _Findings) -> None:
         f"{candidate}_ux, {candidate}_uy; or remove its "
         f"{'actuators' if actuators else 'joints'})",
     )
+    return candidate
 
 
 def _check_goals(model: mujoco.MjModel, robots: _Robots, found: _Findings) -> None:
-    names = set(robots.names.values())
+    """A goal ``goal_k`` needs its robot ``robot_k`` (unless a misnamed body was reported as
+    the one to rename ``robot_k``)."""
+    names = set(robots.names.values()) | robots.misnamed
     for site in range(model.nsite):
         name = mujoco.mj_id2name(model, _OBJ.mjOBJ_SITE, site) or ""
         match = _GOAL.match(name)

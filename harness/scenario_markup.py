@@ -28,6 +28,8 @@ quadratic time: 10,000 take about 0.4 s)."""
 MAX_BYTES = 10_000_000
 """Most bytes a scenario may have, over all its files."""
 
+_REPEATERS = frozenset({"replicate"})  # copies its children count times
+_GENERATORS = frozenset({"composite", "flexcomp"})  # makes count[0] * count[1] * ... bodies
 _UTF8 = frozenset({"utf-8", "utf8", "us-ascii", "ascii"})
 
 # attributes that hold names or paths, never numbers (a joint may be called "inf")
@@ -44,6 +46,7 @@ class _Element:
     line: int
     tag: str
     attributes: dict[str, str]
+    copies: int = 1  # how many elements MuJoCo makes of it (<replicate>, <flexcomp>, ...)
 
     def label(self) -> str:
         name = self.attributes.get("name")
@@ -67,13 +70,22 @@ def _parse_elements(source: _File, found: _Findings) -> list[_Element] | None:
     parser = xml.parsers.expat.ParserCreate()
     label = source.label
 
+    repeats = [1]  # copies made of the current element's children
+
     def start(tag: str, attributes: dict[str, str]) -> None:
-        elements.append(_Element(label, parser.CurrentLineNumber, tag, attributes))
+        outer = repeats[-1]
+        copies = outer * (_count(attributes) if tag in _GENERATORS else 1)
+        elements.append(_Element(label, parser.CurrentLineNumber, tag, attributes, copies))
+        repeats.append(outer * (_count(attributes) if tag in _REPEATERS else 1))
+
+    def end(tag: str) -> None:
+        repeats.pop()
 
     def declaration(version: str, encoding: str | None, standalone: int) -> None:
         declared.append(encoding or "UTF-8")
 
     parser.StartElementHandler = start
+    parser.EndElementHandler = end
     parser.XmlDeclHandler = declaration
     try:
         raw = source.path.read_bytes()
@@ -102,6 +114,17 @@ def _parse_elements(source: _File, found: _Findings) -> list[_Element] | None:
     if not _readable_by_mujoco(raw, label, found):
         return None
     return elements
+
+
+def _count(attributes: dict[str, str]) -> int:
+    """The product of a ``count`` attribute's integers (1 if absent; MuJoCo reports junk)."""
+    product = 1
+    for token in attributes.get("count", "1").split():
+        try:
+            product *= max(int(token), 1)
+        except ValueError:
+            return 1
+    return product
 
 
 def _readable_by_mujoco(raw: bytes, label: str, found: _Findings) -> bool:
@@ -140,9 +163,9 @@ def _read_markup(path: Path, found: _Findings) -> list[_Element]:
         found.error("xml", f"the root element is <{tag}>, expected <mujoco> (an MJCF file)")
         return []
     everything: list[_Element] = list(elements)
-    if len(everything) > MAX_ELEMENTS:
-        found.error("xml", _too_big(path.name, f"{len(everything):,} elements",
-                                    f"{MAX_ELEMENTS:,} elements"))
+    total = sum(e.copies for e in elements)
+    if total > MAX_ELEMENTS:
+        found.error("xml", _too_big(path.name, f"{total:,} elements", f"{MAX_ELEMENTS:,} elements"))
         return everything
     pending: deque[tuple[_Element, Path]] = deque((e, folder) for e in elements)
     seen = {path.resolve()}
@@ -162,9 +185,10 @@ def _read_markup(path: Path, found: _Findings) -> list[_Element]:
             return everything
         parsed = _parse_elements(included, found) or []
         everything += parsed
-        if len(everything) > MAX_ELEMENTS:
+        total += sum(e.copies for e in parsed) * element.copies
+        if total > MAX_ELEMENTS:
             found.error("xml", _too_big("the scenario with its files",
-                                        f"{len(everything):,} elements or more",
+                                        f"{total:,} elements or more",
                                         f"{MAX_ELEMENTS:,} elements"))
             return everything
         pending.extend((e, included.base) for e in parsed)

@@ -465,6 +465,25 @@ def test_the_limit_counts_included_files(validate, tmp_path):
     refused(validate(text), "the scenario with its files", "more than the 10,000 elements")
 
 
+@pytest.mark.parametrize(
+    "generator",
+    ['<replicate count="200" offset="1 0 0"><replicate count="100" offset="0 1 0">'
+     '<geom size="1" pos="0 500 0"/></replicate></replicate>',
+     '<flexcomp name="sheet" type="grid" count="120 100 1" spacing="1 1 1" dim="2"/>'],
+)
+def test_generated_elements_count_towards_the_limit(validate, monkeypatch, generator):
+    """<replicate> and <flexcomp> make many elements from a few lines: they count as many."""
+    monkeypatch.setattr("mujoco.MjSpec.from_file", lambda *args: pytest.fail("MuJoCo ran"))
+    refused(validate(edit((END_WORLD, generator + "\n" + END_WORLD))), "xml:",
+            "more than the 10,000 elements")
+
+
+def test_a_mujoco_memory_error_is_a_finding(validate):
+    bodies = "".join(f'<body pos="{i} 500 0"><geom size="1"/></body>' for i in range(4900))
+    refused(validate(edit((END_WORLD, bodies + "\n" + END_WORLD))), "mujoco:",
+            "MuJoCo cannot simulate the model", "increase <size memory=")
+
+
 def test_a_scenario_just_under_the_limit_is_checked(validate):
     count = markup.MAX_ELEMENTS - BASE.count("<") + BASE.count("</") - 1
     accepted(validate(_many_sites(count)))

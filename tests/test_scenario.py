@@ -10,8 +10,16 @@ import numpy as np
 import pytest
 
 import harness.scenario as scenario_module
+import harness.scenario_markup as markup
 from harness.cli import main
-from harness.scenario import NUMERICS, ScenarioError, check_scenario, load_scenario
+from harness.scenario import (
+    CONTROL_PERIOD,
+    NUMERICS,
+    RANGES,
+    ScenarioError,
+    check_scenario,
+    load_scenario,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = sorted((ROOT / "models").glob("*.xml"))
@@ -725,6 +733,27 @@ def test_readme_parameter_table_matches_the_code():
         assert [float(x) for x in documented_default.split()] == list(default), name
         assert documented_count == _count_text(counts), name
     assert "mtepp_wind" in rows
+
+
+def test_readme_allowed_ranges_match_the_code():
+    text = (ROOT / "models" / "README.md").read_text()
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and cells[0].startswith("`mtepp_"):
+            rows[cells[0].strip("`")] = cells[-3]
+    for name, (low, high) in RANGES.items():
+        if name.startswith("mtepp_"):
+            assert rows[name] == f"{low:g} … {high:g}", name
+    assert rows["mtepp_repulsor_kappa"] == "0 < κ₂ < κ₁ < 1"
+    low, high = RANGES["input_bound"]
+    assert RANGES["input_gain"] == (low, high)
+    assert f"must each lie in {low:g} … {high:g}" in text
+    low, high = RANGES["timestep"]
+    assert f"lie in {low:.4f} … {high:g} s" in text
+    assert f"divide {CONTROL_PERIOD:g} s" in text
+    assert f"at most {markup.MAX_ELEMENTS:,} elements" in text
+    assert f"{markup.MAX_BYTES // 1_000_000} MB" in text
 
 
 def test_readme_example_is_a_valid_scenario(tmp_path):

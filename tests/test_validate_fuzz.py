@@ -1,8 +1,9 @@
 """``mtepp validate`` on mutated scenario files: exit 0 or 2, never a traceback, never a hang.
 
 The mutations start from the shipped scenarios in ``models/`` and delete elements and attributes,
-swap and perturb numbers (nan, inf, negative, huge, junk), add junk attributes and elements,
-duplicate names, add includes that leave the folder, and truncate the text anywhere.
+swap and perturb numbers (nan, inf, negative, huge, junk), add junk attributes and elements
+(MuJoCo's own physics among them: equalities, tendons, contact pairs, flags, a medium), duplicate
+names, add includes and model files that leave the folder, and truncate the text anywhere.
 """
 
 from __future__ import annotations
@@ -32,15 +33,19 @@ NUMBERS = [
 TAGS = [
     "body", "geom", "joint", "site", "motor", "position", "general", "numeric", "text",
     "include", "option", "default", "custom", "worldbody", "actuator", "freejoint", "frame",
-    "inertial", "junk", "mujoco",
+    "inertial", "junk", "mujoco", "equality", "weld", "connect", "tendon", "fixed", "spatial",
+    "contact", "pair", "flag", "asset", "model", "attach", "replicate", "cylinder",
 ]
 ATTRIBUTES = [
     "name", "pos", "size", "mass", "axis", "type", "joint", "ctrlrange", "gear", "data",
     "class", "file", "integrator", "timestep", "damping", "contype", "ref", "euler", "quat",
     "forcerange", "armature", "junk", "ctrllimited", "limited", "range", "childclass",
+    "wind", "density", "viscosity", "actuation", "clampctrl", "sleep", "stiffness", "body1",
+    "geom1", "tendon", "site", "delay", "nsample", "count", "actuatorgroupdisable", "group",
 ]
 NAMES = [
-    "robot_1", "robot_2", "robot_3", "robot_9", "robot_", "goal_1", "goal_2", "goal_3",
+    "robot_1", "robot_2", "robot_3", "robot_9", "robot_", "goal_1", "goal_2", "goal_3", "robt_1",
+    "Robot_2", "disable", "enable",
     "robot_1_x", "robot_1_y", "robot_1_ux", "robot_1_uy", "mtepp_rho", "mtepp_rh0", "mtepp_wind",
     "mtepp_robot_radius", "mtepp_energy_weight", "mtepp_repulsor_kappa", "ground", "inf", "",
 ]

@@ -19,10 +19,14 @@ so do its warnings (it would otherwise print them and write ``MUJOCO_LOG.TXT``).
 A bug in the checker itself is not turned into a finding: it raises.
 
 The checker's stages live beside this module: :mod:`harness.scenario_findings` (what it
-reports), :mod:`harness.scenario_markup` (XML, includes, finite numbers),
-:mod:`harness.scenario_parameters` (options and ``mtepp_*`` parameters) and
-:mod:`harness.scenario_robots` (robots and goals); this module compiles the model, runs them,
-checks the geometry and builds the :class:`~mtepp.problem.TeamProblem`.
+reports), :mod:`harness.scenario_markup` (UTF-8 XML, includes and model files, size, finite
+numbers), :mod:`harness.scenario_parameters` (options, ``mtepp_*`` parameters and their ranges,
+the control period), :mod:`harness.scenario_robots` (robots and goals) and
+:mod:`harness.scenario_physics` (MuJoCo physics that would move a robot unreported, misnamed
+robots, orphan goals, and a probe that each robot's acceleration is ``B u``); this module
+compiles the model, runs them, checks the geometry and builds the
+:class:`~mtepp.problem.TeamProblem`. :func:`check_control_period` checks another controller's
+period against a loaded scenario.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 A :class:`Finding` is one problem of a scenario file, an error or a warning;
 :class:`ScenarioError` is raised by :func:`~harness.scenario.load_scenario` with every error.
 The checker's stages (:mod:`harness.scenario_markup`, :mod:`harness.scenario_parameters`,
-:mod:`harness.scenario_robots`) record them in a ``_Findings`` list.
+:mod:`harness.scenario_robots`, :mod:`harness.scenario_physics`) record them in a ``_Findings``
+list.
 """
 
 from __future__ import annotations

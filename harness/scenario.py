@@ -170,6 +170,7 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
     except ProblemError as exc:  # a gap in the checks above; still the user's file
         found.error("custom", f"{exc} (set the mtepp_* numerics in <custom>)")
         return found, None
+    _check_repulsor(problem, found)
     _check_geometry(problem, found)
     if found.has_errors:
         return found, None
@@ -217,6 +218,22 @@ def _mujoco_warnings() -> Iterator[list[str]]:
 
 # ---------------------------------------------------------------------------------------------
 # geometry
+
+
+def _check_repulsor(problem: TeamProblem, found: _Findings) -> None:
+    """The repulsor's ``c`` and ``sigma`` (eq. 10) must be usable numbers: kappa values too
+    close together (or a huge Delta / r_s) make ``c`` vanish and ``sigma`` underflow to 0."""
+    c, sigma = problem.repulsor_shape
+    ratio = sigma / problem.safety_distance
+    if not (math.isfinite(c) and c > 0 and math.isfinite(ratio) and 1e-3 <= ratio <= 1e3):
+        found.error(
+            "custom",
+            f"mtepp_repulsor_kappa {problem.repulsor_kappa}, mtepp_repulsor_delta "
+            f"{problem.repulsor_delta:g} and mtepp_safety_distance {problem.safety_distance:g} "
+            f"give a repulsor with c = {c:.3g}, sigma = {sigma:.3g} m (eq. 10), which the cost "
+            "cannot use (move kappa_1 and kappa_2 apart, e.g. the paper's 0.95 0.2, or bring "
+            "Delta closer to r_s)",
+        )
 
 
 def _check_geometry(problem: TeamProblem, found: _Findings) -> None:

@@ -406,6 +406,17 @@ def test_parameters_at_the_ends_of_their_range(validate, old, new):
                                            "  </custom>"))))
 
 
+@pytest.mark.parametrize(
+    ("kappa", "delta"), [("0.5 0.4999999", "1"), ("0.5 0.4999999999", "1e6")]
+)
+def test_a_degenerate_repulsor(validate, kappa, delta):
+    text = edit(("  </custom>", f'    <numeric name="mtepp_repulsor_kappa" data="{kappa}"/>\n'
+                                f'    <numeric name="mtepp_repulsor_delta" data="{delta}"/>\n'
+                                "  </custom>"))
+    refused(validate(text), "custom:", "mtepp_repulsor_kappa (0.5, 0.49999", "sigma = 0 m",
+            "move kappa_1 and kappa_2 apart")
+
+
 def test_input_gain_outside_its_range(validate):
     text = edit((MOTOR_1X, '<motor name="robot_1_ux" joint="robot_1_x" gear="1e9"/>'))
     refused(validate(text), "actuator 'robot_1_ux'", "input gain B", "allowed range",

@@ -241,7 +241,19 @@ def _check_geometry(problem: TeamProblem, found: _Findings) -> None:
     names = problem.robot_names
     radius = problem.robot_radius
     what = "surfaces" if np.any(radius > 0) else "centres"
-    for i, j in problem.pairs:
+    pairs = problem.pairs
+    rim = radius[pairs[:, 0]] + radius[pairs[:, 1]]
+
+    def gaps(points: np.ndarray) -> np.ndarray:
+        return np.hypot(*(points[pairs[:, 0]] - points[pairs[:, 1]]).T) - rim
+
+    slack = 1 + 1e-9  # numpy and math.dist may round differently: re-checked below
+    start_gaps, goal_gaps = gaps(problem.starts), gaps(problem.goals)
+    close = ~(start_gaps >= slack * problem.safety_distance) | ~(
+        goal_gaps >= slack * 2 * problem.safety_distance
+    )
+    for index in np.flatnonzero(close):  # the pairs that may have a finding, in pair order
+        i, j = pairs[index]
         gap = math.dist(problem.starts[i], problem.starts[j]) - radius[i] - radius[j]
         if not gap >= problem.safety_distance:
             found.error(

@@ -535,3 +535,24 @@ def test_no_findings_for_the_base_scenario(tmp_path):
     path = tmp_path / "base.xml"
     path.write_text(BASE)
     assert check_scenario(path) == []
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_a_hostile_file_in_a_fresh_process(command):
+    """The console script itself: exit 2, one line on stderr, no traceback."""
+    import os
+    import subprocess
+    import sys
+
+    environment = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run(
+        [sys.executable, "-m", "harness.cli", command, str(HOSTILE / "option_wind.xml")],
+        capture_output=True, text=True, env=environment, timeout=120, check=False,
+    )
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stdout + done.stderr
+    assert done.stderr.splitlines() == [
+        f"{HOSTILE / 'option_wind.xml'}: error: option: wind=\"3 0 0\" is MuJoCo's own wind, "
+        "which the run does not report (remove wind=...; choose the wind with mtepp_wind or "
+        "--wind)"
+    ]

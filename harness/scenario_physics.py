@@ -64,7 +64,10 @@ class _Robots:
             return self.of_body.get(int(model.jnt_bodyid[index]))
         if kind == mujoco.mjtWrap.mjWRAP_SITE:
             return self.of_body.get(int(model.site_bodyid[index]))
-        if kind in (mujoco.mjtWrap.mjWRAP_SPHERE, mujoco.mjtWrap.mjWRAP_CYLINDER):
+        if kind in (
+            mujoco.mjtWrap.mjWRAP_SPHERE, mujoco.mjtWrap.mjWRAP_CYLINDER,
+            mujoco.mjtWrap.mjWRAP_SPOOL,
+        ):
             return self.of_body.get(int(model.geom_bodyid[index]))
         return None
 
@@ -305,21 +308,23 @@ def _target_body(model: mujoco.MjModel, targets: list[tuple[mujoco.mjtObj, int]]
 
 
 def _lookalike(name: str) -> str | None:
-    """``robot_k`` if ``name`` reads like a misspelt or mis-cased robot name, else ``None``."""
-    digits = re.findall(r"\d+", name)
-    candidate = f"robot_{digits[-1]}" if digits else "robot_"
+    """``robot_k`` if ``name`` reads like a misspelt or mis-cased robot name, else ``None``.
+
+    ``Robot_3``, ``robot-3``, ``robot3``, ``robt_3``, ``rbot_3`` do; ``robotic_arm``, ``rotor_1``,
+    ``root`` do not.
+    """
     lowered = name.lower()
-    if lowered.startswith("robot") or difflib.SequenceMatcher(
-        None, lowered, candidate
-    ).ratio() >= _LOOKALIKE:
+    digits = re.findall(r"\d+", name)
+    candidate = f"robot_{digits[-1]}" if digits else "robot_<k>"
+    if re.match(r"^robot(?![a-z])", lowered):
+        return candidate
+    if digits and difflib.SequenceMatcher(None, lowered, candidate).ratio() >= _LOOKALIKE:
         return candidate
     return None
 
 
 def _not_a_robot(name: str, actuators: list[str], found: _Findings) -> str:
     candidate = _lookalike(name) or "robot_<k>"
-    if candidate == "robot_":
-        candidate = "robot_<k>"
     driven = f"is driven by {actuators} but " if actuators else "has joints like a robot but "
     found.error(
         f"body '{name}'",

@@ -208,10 +208,19 @@ def test_an_actuator_on_a_decoration_is_not_a_robot(validate):
             "rename it robot_<k>")
 
 
-def test_a_misnamed_robot_without_motors(validate):
-    text = edit((END_WORLD, '    <body name="Robot_3" pos="0 300 0">'
+@pytest.mark.parametrize("name", ["Robot_3", "robot-3", "robot3", "robt_3", "rbot_3"])
+def test_a_misnamed_robot_without_motors(validate, name):
+    text = edit((END_WORLD, f'    <body name="{name}" pos="0 300 0">'
                             '<joint name="r3x" axis="1 0 0"/><geom/></body>\n' + END_WORLD))
-    refused(validate(text), "body 'Robot_3'", "has joints like a robot", "rename it robot_3")
+    refused(validate(text), f"body '{name}'", "has joints like a robot", "rename it robot_3",
+            "or remove its joints")
+
+
+@pytest.mark.parametrize("name", ["rotor_1", "root", "robotic_arm", "boat_3"])
+def test_moving_decorations_with_other_names_are_allowed(validate, name):
+    accepted(validate(edit((END_WORLD, f'    <body name="{name}" pos="0 300 0">'
+                                       '<joint name="spin" type="hinge"/><geom/></body>\n'
+                                       + END_WORLD))))
 
 
 def test_a_static_body_named_like_a_robot_is_allowed(validate):

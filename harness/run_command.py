@@ -270,7 +270,7 @@ def run_command(args: argparse.Namespace) -> int:
     from harness.controllers import ControllerOptions, make_controller
     from harness.disturbance import parse_disturbance
     from harness.runner import RunSettings, run_episode
-    from harness.scenario import load_scenario
+    from harness.scenario import check_control_period, load_scenario
 
     scenario = load_scenario(args.file)
     spec = parse_disturbance(args.wind) if args.wind else None
@@ -278,6 +278,7 @@ def run_command(args: argparse.Namespace) -> int:
         episodes=args.episodes, safety_filter=args.safety_filter, time_cost=args.time_cost
     )
     controller = make_controller(args.controller, options)
+    check_control_period(scenario, controller.control_period, args.controller)
     settings = RunSettings(duration=args.duration, coupling=args.coupling)
     progress = SimulationProgress(
         f"{Path(args.file).name} with {args.controller}", args.duration, stream=sys.stderr

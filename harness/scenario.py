@@ -19,10 +19,14 @@ so do its warnings (it would otherwise print them and write ``MUJOCO_LOG.TXT``).
 A bug in the checker itself is not turned into a finding: it raises.
 
 The checker's stages live beside this module: :mod:`harness.scenario_findings` (what it
-reports), :mod:`harness.scenario_markup` (XML, includes, finite numbers),
-:mod:`harness.scenario_parameters` (options and ``mtepp_*`` parameters) and
-:mod:`harness.scenario_robots` (robots and goals); this module compiles the model, runs them,
-checks the geometry and builds the :class:`~mtepp.problem.TeamProblem`.
+reports), :mod:`harness.scenario_markup` (UTF-8 XML, includes and model files, size, finite
+numbers), :mod:`harness.scenario_parameters` (options, ``mtepp_*`` parameters and their ranges,
+the control period), :mod:`harness.scenario_robots` (robots and goals) and
+:mod:`harness.scenario_physics` (MuJoCo physics that would move a robot unreported, misnamed
+robots, orphan goals, and a probe that each robot's acceleration is ``B u``); this module
+compiles the model, runs them, checks the geometry and builds the
+:class:`~mtepp.problem.TeamProblem`. :func:`check_control_period` checks another controller's
+period against a loaded scenario.
 """
 
 from __future__ import annotations
@@ -41,24 +45,31 @@ import numpy as np
 from harness.scenario_findings import Finding, ScenarioError, _Findings
 from harness.scenario_markup import _check_finite, _read_markup
 from harness.scenario_parameters import (
+    CONTROL_PERIOD,
     NUMERICS,
+    RANGES,
     TEXTS,
     _check_options,
     _energy_weight,
     _per_robot,
     _read_parameters,
     _resolve_parameters,
+    control_period_problem,
 )
+from harness.scenario_physics import _check_physics, _probe_dynamics
 from harness.scenario_robots import RobotHandles, _read_robots
 from mtepp.problem import ProblemError, TeamProblem
 
 __all__ = [
+    "CONTROL_PERIOD",
     "NUMERICS",
+    "RANGES",
     "TEXTS",
     "Finding",
     "RobotHandles",
     "Scenario",
     "ScenarioError",
+    "check_control_period",
     "check_scenario",
     "load_scenario",
 ]
@@ -119,16 +130,25 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
             message = " ".join(str(exc).split())
             found.error("mujoco", f"MuJoCo cannot load the model: {message}")
             return found, None
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
+        try:
+            data = mujoco.MjData(model)
+            mujoco.mj_forward(model, data)
+        except (ValueError, mujoco.FatalError, mujoco.UnexpectedError) as exc:
+            message = " ".join(str(exc).split())
+            found.error("mujoco", f"MuJoCo cannot simulate the model: {message}")
+            return found, None
     for message in dict.fromkeys(" ".join(m.split()) for m in warned):
         found.warning("mujoco", f"MuJoCo warns: {message}")
     _check_options(model, found)
     raw = _read_parameters(spec, found)
-    table = _read_robots(spec, model, data, found)
+    table = _read_robots(model, data, found)
+    _check_physics(model, found)
     if found.has_errors:
         return found, None
     robots = table.robots
+    _probe_dynamics(model, robots, table.gains, table.bounds, found)
+    if found.has_errors:
+        return found, None
     parameters = _resolve_parameters(raw, len(robots), found)
     if found.has_errors:
         return found, None
@@ -150,6 +170,7 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
     except ProblemError as exc:  # a gap in the checks above; still the user's file
         found.error("custom", f"{exc} (set the mtepp_* numerics in <custom>)")
         return found, None
+    _check_repulsor(problem, found)
     _check_geometry(problem, found)
     if found.has_errors:
         return found, None
@@ -159,6 +180,20 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
         problem=problem, wind=raw["wind"], findings=tuple(found),
     )
     return found, scenario
+
+
+def check_control_period(scenario: Scenario, control_period: float, controller: str) -> None:
+    """Raise :class:`ScenarioError` unless ``control_period`` is a whole number of the
+    scenario's physics steps (the runner holds each input for one period).
+
+    :func:`load_scenario` checks the default controller's period, :data:`CONTROL_PERIOD`;
+    ``mtepp run`` checks the chosen controller's with this.
+    """
+    problem = control_period_problem(
+        float(scenario.model.opt.timestep), control_period, f"the {controller}"
+    )
+    if problem:
+        raise ScenarioError(scenario.path, [Finding("error", "option", problem)])
 
 
 @contextmanager
@@ -185,12 +220,40 @@ def _mujoco_warnings() -> Iterator[list[str]]:
 # geometry
 
 
+def _check_repulsor(problem: TeamProblem, found: _Findings) -> None:
+    """The repulsor's ``c`` and ``sigma`` (eq. 10) must be usable numbers: kappa values too
+    close together (or a huge Delta / r_s) make ``c`` vanish and ``sigma`` underflow to 0."""
+    c, sigma = problem.repulsor_shape
+    ratio = sigma / problem.safety_distance
+    if not (math.isfinite(c) and c > 0 and math.isfinite(ratio) and 1e-3 <= ratio <= 1e3):
+        found.error(
+            "custom",
+            f"mtepp_repulsor_kappa {problem.repulsor_kappa}, mtepp_repulsor_delta "
+            f"{problem.repulsor_delta:g} and mtepp_safety_distance {problem.safety_distance:g} "
+            f"give a repulsor with c = {c:.3g}, sigma = {sigma:.3g} m (eq. 10), which the cost "
+            "cannot use (move kappa_1 and kappa_2 apart, e.g. the paper's 0.95 0.2, or bring "
+            "Delta closer to r_s)",
+        )
+
+
 def _check_geometry(problem: TeamProblem, found: _Findings) -> None:
     """Starts must keep r_s; goals should be well separated (the paper assumes >> r_s)."""
     names = problem.robot_names
     radius = problem.robot_radius
     what = "surfaces" if np.any(radius > 0) else "centres"
-    for i, j in problem.pairs:
+    pairs = problem.pairs
+    rim = radius[pairs[:, 0]] + radius[pairs[:, 1]]
+
+    def gaps(points: np.ndarray) -> np.ndarray:
+        return np.hypot(*(points[pairs[:, 0]] - points[pairs[:, 1]]).T) - rim
+
+    slack = 1 + 1e-9  # numpy and math.dist may round differently: re-checked below
+    start_gaps, goal_gaps = gaps(problem.starts), gaps(problem.goals)
+    close = ~(start_gaps >= slack * problem.safety_distance) | ~(
+        goal_gaps >= slack * 2 * problem.safety_distance
+    )
+    for index in np.flatnonzero(close):  # the pairs that may have a finding, in pair order
+        i, j = pairs[index]
         gap = math.dist(problem.starts[i], problem.starts[j]) - radius[i] - radius[j]
         if not gap >= problem.safety_distance:
             found.error(

@@ -114,7 +114,14 @@ def check_scenario(path: str | Path) -> list[Finding]:
 def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
     found = _Findings()
     if not path.is_file():
-        found.error(str(path), "no such file (give the path of an MJCF .xml scenario)")
+        what = (
+            "no such file"
+            if not path.exists()
+            else "is a folder, not a file"
+            if path.is_dir()
+            else "is not a regular file"
+        )
+        found.error(str(path), f"{what} (give the path of an MJCF .xml scenario)")
         return found, None
     elements = _read_markup(path, found)
     if found.has_errors:

@@ -565,3 +565,13 @@ def test_a_hostile_file_in_a_fresh_process(command):
         "which the run does not report (remove wind=...; choose the wind with mtepp_wind or "
         "--wind)"
     ]
+
+
+@pytest.mark.parametrize(
+    ("path", "says"),
+    [("/dev/null", "is not a regular file"), (".", "is a folder, not a file")],
+)
+def test_a_path_that_is_not_a_scenario_file_says_what_it_is(capsys, path, says):
+    assert main(["validate", path]) == 2
+    err = capsys.readouterr().err
+    assert says in err and "give the path of an MJCF .xml scenario" in err

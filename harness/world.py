@@ -62,8 +62,8 @@ _BAD_NUMBER_WARNINGS = (
     ("qacc", mujoco.mjtWarning.mjWARN_BADQACC),
 )
 _FIX = (
-    "check the robots' masses (fluid forces from <option density/viscosity> on a tiny mass "
-    "diverge), the timestep and the wind"
+    "check the bodies' masses and the springs and forces on them (a stiff joint on a tiny mass "
+    "diverges), the timestep and the wind"
 )
 
 

@@ -166,19 +166,11 @@ def test_wind_is_hidden_from_the_controller(single):
 
 
 # --- a run whose physics diverged is an error, never a success ------------------------------
-def _tiny_mass_with_fluid(tmp_path):
-    text = open("models/paper_three_robots.xml").read()
-    text = text.replace('gravity="0 0 0"', 'gravity="0 0 0" density="1.2" viscosity="0.00002"')
-    path = tmp_path / "blowup.xml"
-    path.write_text(text.replace('mass="1"', 'mass="1e-6"'))
-    return path
-
-
-def test_mtepp_run_of_a_diverging_scenario_exits_2_with_the_reason(tmp_path):
+def test_mtepp_run_of_a_diverging_scenario_exits_2_with_the_reason(tmp_path, diverging_scenario):
     import subprocess
     import sys
 
-    path = _tiny_mass_with_fluid(tmp_path)
+    path = diverging_scenario
     assert main(["validate", str(path)]) == 0  # it validates; only running shows it
     out = tmp_path / "out.json"
     done = subprocess.run(
@@ -205,10 +197,10 @@ def test_mtepp_run_of_a_diverging_scenario_exits_2_with_the_reason(tmp_path):
     assert "J_team" not in done.stdout
 
 
-def test_monte_carlo_turns_a_diverging_run_into_an_error_record(tmp_path):
+def test_monte_carlo_turns_a_diverging_run_into_an_error_record(tmp_path, diverging_scenario):
     from harness.montecarlo import SuiteConfig, read_results, run_suite
 
-    path = _tiny_mass_with_fluid(tmp_path)
+    path = diverging_scenario
     config = SuiteConfig(
         scenario=str(path), runs=2, disturbance="constant:2,2", duration=2.0, controller="pd"
     )

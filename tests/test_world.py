@@ -85,22 +85,11 @@ def test_unknown_coupling_is_a_clear_error(single):
 
 
 # --- the physics is checked as it runs -------------------------------------------------------
-def _tiny_mass_with_fluid(tmp_path, source="models/paper_three_robots.xml"):
-    """A scenario that validates but whose physics diverges at once: fluid forces (density,
-    viscosity) on robots of mass 1e-6 kg."""
-    text = open(source).read()
-    text = text.replace('gravity="0 0 0"', 'gravity="0 0 0" density="1.2" viscosity="0.00002"')
-    text = text.replace('mass="1"', 'mass="1e-6"')
-    path = tmp_path / "blowup.xml"
-    path.write_text(text)
-    return path
-
-
-def test_a_diverging_simulation_is_a_simulation_error_not_a_run(tmp_path):
+def test_a_diverging_simulation_is_a_simulation_error_not_a_run(diverging_scenario):
     from harness.scenario_findings import ScenarioError
     from harness.world import SimulationError
 
-    scenario = load_scenario(_tiny_mass_with_fluid(tmp_path))
+    scenario = load_scenario(diverging_scenario)
     world = World(scenario, parse_disturbance("constant:2,2").draw(np.random.default_rng(0)))
     n = scenario.problem.n_robots
     steps = 5

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import pytest
 
-import harness.cli as cli
 import harness.scenario_markup as markup
 import harness.scenario_robots as scenario_robots
 from harness.cli import main
@@ -445,9 +444,10 @@ def test_timesteps_that_divide_the_control_period(validate, timestep):
 
 def test_run_checks_the_chosen_controllers_period(capsys, monkeypatch, tmp_path):
     """A controller whose period the timestep does not divide: exit 2, one line, no run."""
+    import harness.controllers
     from mtepp.pd import PDController
 
-    monkeypatch.setattr(cli, "make_controller",
+    monkeypatch.setattr(harness.controllers, "make_controller",
                         lambda name, options: PDController(control_period=0.075))
     path = tmp_path / "two.xml"
     path.write_text(BASE)

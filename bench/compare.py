@@ -36,8 +36,8 @@ controller's true ratio). ``--reference-starts N`` sets the starts for every sce
 
 ``--sweep NAME`` (``orca``, ``orca-fine``, ``cbf``, ``cbf-fine``) instead runs that tuning grid
 on the paper scenario (in parallel with ``--jobs``) and prints every setting, best first; the
-defaults of :class:`~harness.baselines.orca.ORCAParameters` and
-:class:`~harness.baselines.cbf.CBFParameters` come from these sweeps.
+defaults of :class:`~harness.controllers.orca.ORCAParameters` and
+:class:`~harness.controllers.cbf.CBFParameters` come from these sweeps.
 """
 
 from __future__ import annotations
@@ -57,9 +57,9 @@ from pathlib import Path
 import numpy as np
 
 from harness.controllers import CONTROLLERS, ControllerOptions, make_controller
-from harness.disturbance import ConstantWind, parse_disturbance
 from harness.runner import ARRIVAL_RADIUS, ARRIVAL_SPEED, RunSettings, run_episode
 from harness.scenario import Scenario, load_scenario
+from harness.wind import ConstantWind, parse_disturbance
 from mtepp.cost import arrival_cost
 from mtepp.interface import Controller
 
@@ -110,7 +110,7 @@ class ReferenceSettings:
 
 
 def _orca_perturbed() -> Controller:
-    from harness.baselines.orca import ORCAController, ORCAParameters
+    from harness.controllers.orca import ORCAController, ORCAParameters
 
     return ORCAController(ORCAParameters(perturbation=0.1))
 
@@ -492,11 +492,11 @@ def _sweep_one(task: tuple[str, dict, float]) -> dict:
 
     scenario = load_scenario(PAPER)
     if peer == "orca":
-        from harness.baselines.orca import ORCAController, ORCAParameters
+        from harness.controllers.orca import ORCAController, ORCAParameters
 
         controller = ORCAController(ORCAParameters(**setting))
     else:
-        from harness.baselines.cbf import CBFController, CBFParameters
+        from harness.controllers.cbf import CBFController, CBFParameters
 
         alpha = setting["alpha"]
         gains = {k: v for k, v in setting.items() if k != "alpha"}

@@ -24,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from harness.controllers import make_controller  # noqa: E402
-from harness.montecarlo import SuiteConfig, run_suite  # noqa: E402
 from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
+from harness.suite import SuiteConfig, run_suite  # noqa: E402
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ IRL episodic         the same learner after ``--episodes`` learning episodes in 
 IRL + safety filter  IRL online with the explicit, reported ``SafetyFilter`` (``--safety-filter``)
 IRL, no pair term    the per-robot learner alone (robots ignore each other): the ablation floor
 PD+APF               the baseline of :mod:`mtepp.pd`
-ORCA / CBF           the peers of :mod:`harness.baselines`, when their packages are installed
+ORCA / CBF           the peers of :mod:`harness.controllers`, when their packages are installed
 paper (printed)      J = 190.5, V = 196.4, T = 40 s, 315 s on a laptop (section V)
 optimum              the offline optimum with the wind known, solved by
                      :func:`mtepp.reference.solve_reference` (CasADi; ``--no-reference`` or a
@@ -19,7 +19,7 @@ optimum              the offline optimum with the wind known, solved by
 ==================== ==========================================================================
 
 Columns: arrived, T_i (s), J_team = rho max T_i + int U'PU (and / J*_team = 70.47), J_per_robot =
-sum_i int_0^T_i (rho + U_i'PU_i) (and / J*_per_robot = 153.30), V (eq. 4 in the paper's form),
+sum_i int_0^T_i (rho + U_i'PU_i) (and / J*read_per_robot = 153.30), V (eq. 4 in the paper's form),
 |J_team - V| / J_team (V is eq. 4 as printed, whose single tanh over the stacked
 errors approximates the team accounting; the paper's row compares its printed J and V), min
 separation (m), violations, max |u|, wall and CPU seconds
@@ -102,13 +102,13 @@ def _controllers(args: argparse.Namespace) -> dict[str, Callable[[], object]]:
         "pd": lambda: PDController(),
     }
     try:  # the peers are optional (pip install 'mtepp[peers]')
-        from harness.baselines.orca import ORCAController  # noqa: PLC0415
+        from harness.controllers.orca import ORCAController  # noqa: PLC0415
 
         out["orca"] = ORCAController
     except Exception:  # noqa: BLE001 - missing package or peer not yet there
         pass
     try:
-        from harness.baselines.cbf import CBFController  # noqa: PLC0415
+        from harness.controllers.cbf import CBFController  # noqa: PLC0415
 
         out["cbf"] = CBFController
     except Exception:  # noqa: BLE001

@@ -4,7 +4,7 @@
         [--disturbance random-constant:max_speed=2] [--coupling current] [--duration 80]
         [--pair '{"urgency_price": 0}' ...] [--markdown] [--out DIR]
 
-Runs one suite (``harness.montecarlo.run_suite``, IRL online, the wind drawn per run and hidden
+Runs one suite (``harness.suite.run_suite``, IRL online, the wind drawn per run and hidden
 from the learner) for every scenario and every ``--pair`` setting (JSON fields of
 :class:`mtepp.team.PairTerm` changed from the shipped defaults; ``{}`` is the shipped learner) and
 prints one row each: runs that violate ``r_s``, runs where some robot did not arrive, the worst
@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from harness.controllers import ControllerOptions  # noqa: E402
-from harness.montecarlo import SuiteConfig, read_results, run_suite  # noqa: E402
+from harness.suite import SuiteConfig, read_results, run_suite  # noqa: E402
 from mtepp.interface import Controller  # noqa: E402
 from mtepp.pair_term import PairTerm, PairTermError  # noqa: E402
 

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from harness.safety import SafetyMonitor
+from harness.world.safety import SafetyMonitor
 
 STEPS = 16_000
 

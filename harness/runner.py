@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.disturbance import DisturbanceSpec, Wind, parse_disturbance
-from harness.safety import SafetyMonitor, SafetyReport
 from harness.scenario import Scenario
+from harness.wind import DisturbanceSpec, Wind, parse_disturbance
 from harness.world import World
+from harness.world.safety import SafetyMonitor, SafetyReport
 from mtepp.cost import RunningCost, arrival_cost
 from mtepp.interface import Controller, Observation, Rollout
 
@@ -28,6 +28,7 @@ __all__ = [
     "EpisodeResult",
     "HarnessSimulator",
     "PeriodSample",
+    "PeriodStepper",
     "RunSettings",
     "Trajectory",
     "run_episode",
@@ -225,8 +226,18 @@ def _checked_inputs(inputs: object, n_robots: int, name: str, time: float) -> np
     return array
 
 
-class _Episode:
-    """The per-period bookkeeping of one run through a :class:`World`."""
+class PeriodStepper:
+    """The per-period bookkeeping of one run through a :class:`World`: physics steps with the
+    inputs held, both running costs integrated, the observation the controller gets.
+
+    Parameters
+    ----------
+    world : World
+    declared : RunningCost
+        The controller's running cost, integrated into ``Observation.cost_integral``.
+    paper : RunningCost
+        Eq. 4 as printed, whose terms a run reports.
+    """
 
     def __init__(self, world: World, declared: RunningCost, paper: RunningCost) -> None:
         self.world = world
@@ -312,7 +323,7 @@ class HarnessSimulator:
         world.reset(positions, velocities)
         self.episodes += 1
         substeps = _substeps(control_period, world.timestep, "simulator policy")
-        episode = _Episode(world, running_cost, running_cost)
+        episode = PeriodStepper(world, running_cost, running_cost)
         n = world.scenario.problem.n_robots
         steps = int(round(duration / control_period))
         observations = [episode.observation()]
@@ -377,7 +388,7 @@ def run_episode(
     controller.reset(problem, rng=controller_rng, simulator=simulator)
     world = World(scenario, wind, coupling=settings.coupling)
     substeps = _substeps(controller.control_period, world.timestep, controller.name)
-    episode = _Episode(world, controller.running_cost, RunningCost.from_problem(problem))
+    episode = PeriodStepper(world, controller.running_cost, RunningCost.from_problem(problem))
     monitor = SafetyMonitor(problem.robot_names, problem.robot_radius, problem.safety_distance)
 
     n = problem.n_robots

@@ -45,7 +45,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from mtepp.cost import RunningCost, input_cost, saturation
+from mtepp.cost import RunningCost
 from mtepp.exact_world import ExactSimulator, run_exact_episode
 from mtepp.interface import Observation, Rollout, Simulator
 from mtepp.irl_config import IRLConfig, IRLConfigError
@@ -53,6 +53,7 @@ from mtepp.irl_robot import _disturbance_track, _ground_frame, _Probe, _RobotLea
 from mtepp.observer import DisturbanceObserver, DisturbanceObserverConfig
 from mtepp.pd import WindEstimator
 from mtepp.problem import TeamProblem
+from mtepp.shapes import input_cost, saturation
 
 __all__ = ["ExactSimulator", "IRLConfig", "IRLConfigError", "IRLController", "run_exact_episode"]
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 
 from mtepp.basis import TimeToGoBasis
-from mtepp.cost import saturation
 from mtepp.interface import Observation, Rollout
 from mtepp.irl_config import IRLConfig
 from mtepp.learner import (
@@ -28,6 +27,7 @@ from mtepp.learner import (
 from mtepp.observer import DisturbanceObserver
 from mtepp.pd import WindEstimator
 from mtepp.problem import TeamProblem
+from mtepp.shapes import saturation
 
 __all__: list[str] = []  # package internals of mtepp.irl
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mtepp.basis import Basis
-from mtepp.cost import input_cost, saturation
+from mtepp.shapes import input_cost, saturation
 
 __all__ = [
     "IntervalData",

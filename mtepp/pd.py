@@ -12,9 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mtepp.cost import RunningCost, saturation
+from mtepp.cost import RunningCost
 from mtepp.interface import Observation, Simulator
 from mtepp.problem import ProblemError, TeamProblem
+from mtepp.shapes import saturation
 
 __all__ = ["PDController", "PDGains", "WindEstimator"]
 

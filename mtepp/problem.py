@@ -17,11 +17,10 @@ from functools import cached_property
 
 import numpy as np
 
+from mtepp.errors import ProblemError
+from mtepp.shapes import fit_input_weight, repulsor_parameters
+
 __all__ = ["ProblemError", "TeamProblem"]
-
-
-class ProblemError(ValueError):
-    """A problem parameter is out of range or of the wrong shape."""
 
 
 def _per_input(name: str, value: object, n_robots: int) -> np.ndarray:
@@ -145,15 +144,11 @@ class TeamProblem:
     @cached_property
     def input_weight(self) -> np.ndarray:
         """``R`` of eq. 5 fitted to ``P`` by least squares (eq. 8, corrected), ``(n_robots, 2)``."""
-        from mtepp.cost import fit_input_weight
-
         return fit_input_weight(self.energy_weight)
 
     @cached_property
     def repulsor_shape(self) -> tuple[float, float]:
         """``(c, sigma)`` of the Gaussian repulsor from eq. 10 (corrected)."""
-        from mtepp.cost import repulsor_parameters
-
         return repulsor_parameters(
             safety_distance=self.safety_distance,
             delta=self.repulsor_delta,

@@ -26,10 +26,11 @@ from typing import Literal
 
 import numpy as np
 
-from mtepp.cost import RunningCost, saturation
+from mtepp.cost import RunningCost
 from mtepp.irl import IRLConfig, IRLController
 from mtepp.pair_term import PairTerm, PairTermError, pair_values, responsibility
 from mtepp.problem import TeamProblem
+from mtepp.shapes import saturation
 
 __all__ = [
     "PairTerm",

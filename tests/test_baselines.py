@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.baselines import PeerUnavailable
 from harness.controllers import make_controller
+from harness.controllers.peers import PeerUnavailable
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario
 from mtepp.interface import Controller, Observation
@@ -99,8 +99,8 @@ def test_registry_knows_the_peers():
 @needs_pyrvo
 @needs_qp
 def test_parameters_are_validated():
-    from harness.baselines.cbf import CBFParameters
-    from harness.baselines.orca import ORCAParameters
+    from harness.controllers.cbf import CBFParameters
+    from harness.controllers.orca import ORCAParameters
 
     with pytest.raises(ProblemError, match="time_horizon must be positive"):
         ORCAParameters(time_horizon=0)
@@ -152,7 +152,7 @@ def test_cbf_brings_the_paper_team_home():
 def test_orca_margin_is_thin_with_radius_exactly_half_rs():
     """ORCA assumes instant velocity changes: with radius r_s / 2 and a short horizon the
     double integrator dips below r_s (measured 29.85 m); a 1 m radius margin keeps it."""
-    from harness.baselines.orca import ORCAController, ORCAParameters
+    from harness.controllers.orca import ORCAController, ORCAParameters
 
     scenario = load_scenario(PAPER)
     thin = run_episode(
@@ -174,7 +174,7 @@ def test_cbf_keeps_barrier_head_on_with_wind_unknown(tmp_path, wind):
     """The filter alone (nominal PD without repulsion) keeps h = d^2 - r_s^2 >= 0 head-on:
     ``models/two_robot_head_on.xml`` (crosswind 0, 1.5) and a 200 m line, still air and a wind
     along and across it."""
-    from harness.baselines.cbf import CBFController
+    from harness.controllers.cbf import CBFController
 
     if wind == "model":
         scenario = load_scenario("models/two_robot_head_on.xml")
@@ -206,7 +206,7 @@ def _approach(n_steps: int = 120, dt: float = 0.05) -> list[Observation]:
 def test_cbf_clarabel_is_exact_osqp_slips_by_its_tolerance():
     """The same QPs with both solvers: clarabel meets the constraints to ~1e-8, OSQP at its
     default tolerance (eps 1e-3) lets them slip by ~1e-4..1e-3 m/s^2; tightened, it doesn't."""
-    from harness.baselines.cbf import CBFController, CBFParameters
+    from harness.controllers.cbf import CBFController, CBFParameters
 
     problem = load_scenario(PAPER).problem
     tight = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 100000}
@@ -234,7 +234,7 @@ def test_cbf_relaxes_instead_of_crashing_when_braking_is_impossible():
     """Robots 31 m apart closing at 8 m/s: no input in the box meets the barrier condition
     (it needs 2|v|^2 + 2 d a >= 4 alpha d v - alpha^2 h with a <= 2 m/s^2 of relative braking),
     so the slack relaxes the QP, the period is counted, and the inputs stay in the box."""
-    from harness.baselines.cbf import CBFController
+    from harness.controllers.cbf import CBFController
 
     problem = load_scenario(PAPER).problem
     controller = CBFController()
@@ -266,7 +266,7 @@ def test_orca_deadlocks_on_the_antipodal_swap():
     120 s, no violation); 0.1 m/s of noise on the preferred velocities unjams it; the faster,
     softer prototype setting pushes through but crosses r_s (ORCA assumes instant velocity
     changes, a bounded double integrator cannot make them in a crowd)."""
-    from harness.baselines.orca import ORCAController, ORCAParameters
+    from harness.controllers.orca import ORCAController, ORCAParameters
 
     scenario = load_scenario("models/eight_robot_swap.xml")
     settings = RunSettings(duration=120)

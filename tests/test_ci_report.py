@@ -2,8 +2,8 @@
 
 import xml.etree.ElementTree as ElementTree
 
-from harness.ci_report import junit_xml, summary_markdown
-from harness.gates import Gate
+from harness.suite.ci_report import junit_xml, summary_markdown
+from harness.suite.gates import Gate
 
 SUMMARY = {
     "suite": {"scenario": "paper_three_robots", "controller": "pd", "disturbance": "none"},

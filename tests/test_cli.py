@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from harness.cli import COMMANDS, build_parser, main
-from harness.run_command import COUPLING_CHOICES, SimulationProgress, render_progress
+from harness.cli.run import COUPLING_CHOICES, SimulationProgress, render_progress
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,7 +76,7 @@ def test_irl_reports_which_time_cost_it_optimised(tmp_path):
 
 def test_a_missing_peer_package_is_one_line(monkeypatch, capsys):
     import harness.controllers as controllers
-    from harness.baselines import PeerUnavailable
+    from harness.controllers.peers import PeerUnavailable
 
     def missing(options):
         raise PeerUnavailable("the orca controller needs pyrvo: pip install 'mtepp[peers]'")
@@ -199,7 +199,7 @@ def test_a_bad_seed_is_one_line_from_the_console_script():
 
 
 def test_the_largest_seed_is_accepted():
-    from harness.arguments import MAX_SEED, seed
+    from harness.cli.arguments import MAX_SEED, seed
 
     assert seed(str(MAX_SEED)) == 2**63 - 1
     assert seed("0") == 0
@@ -289,9 +289,9 @@ def test_every_bad_output_is_refused_before_the_run(tmp_path, scenario, capsys, 
 def test_an_unwritable_folder_is_refused_before_the_run(
     tmp_path, scenario, monkeypatch, capsys, no_simulation
 ):
-    import harness.outputs
+    import harness.cli.outputs
 
-    real = harness.outputs.tempfile.TemporaryFile
+    real = harness.cli.outputs.tempfile.TemporaryFile
     locked = tmp_path / "locked"
     locked.mkdir()
 
@@ -300,7 +300,7 @@ def test_an_unwritable_folder_is_refused_before_the_run(
             raise PermissionError(13, "Permission denied")
         return real(dir=dir)
 
-    monkeypatch.setattr(harness.outputs.tempfile, "TemporaryFile", temporary_file)
+    monkeypatch.setattr(harness.cli.outputs.tempfile, "TemporaryFile", temporary_file)
     for flag in ("--json", "--plots", "--mcap"):
         assert main(["run", str(scenario), flag, str(locked / "out")]) == 2
         err = capsys.readouterr().err
@@ -309,12 +309,12 @@ def test_an_unwritable_folder_is_refused_before_the_run(
 
 
 def test_no_render_backend_is_one_line_before_the_run(tmp_path, monkeypatch, capsys, no_simulation):
-    import harness.render
+    import harness.view.render
 
     def no_backend():
-        raise harness.render.RenderError("no headless OpenGL backend works here; install one")
+        raise harness.view.render.RenderError("no headless OpenGL backend works here; install one")
 
-    monkeypatch.setattr(harness.render, "gl_backend", no_backend)
+    monkeypatch.setattr(harness.view.render, "gl_backend", no_backend)
     assert main(["run", "models/single_robot.xml", "--video", str(tmp_path / "v.gif")]) == 2
     err = capsys.readouterr().err
     assert "mtepp: error: no headless OpenGL backend works here" in err and "Traceback" not in err
@@ -323,14 +323,14 @@ def test_no_render_backend_is_one_line_before_the_run(tmp_path, monkeypatch, cap
 def test_plots_without_matplotlib_is_one_line_before_the_run(
     tmp_path, monkeypatch, capsys, no_simulation
 ):
-    monkeypatch.setitem(sys.modules, "harness.plots", None)  # import fails as if not installed
+    monkeypatch.setitem(sys.modules, "harness.view.plots", None)  # import fails as if not installed
     assert main(["run", "models/single_robot.xml", "--plots", str(tmp_path / "p")]) == 2
     err = capsys.readouterr().err
     assert "--plots needs matplotlib (pip install matplotlib)" in err and "Traceback" not in err
 
 
 def test_an_existing_writable_file_outside_a_writable_folder_is_fine():
-    from harness.outputs import Output, check_outputs
+    from harness.cli.outputs import Output, check_outputs
 
     check_outputs([Output("--json", os.devnull)])  # /dev/null: its folder may be read-only
 
@@ -345,12 +345,12 @@ def test_json_to_standard_output_keeps_stdout_pure_json(capsys):
 
 
 def test_a_write_failing_after_the_run_keeps_the_other_outputs(tmp_path, monkeypatch, capsys):
-    import harness.run_command
+    import harness.cli.run
 
     def broken(path, payload):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(harness.run_command, "write_json", broken)
+    monkeypatch.setattr(harness.cli.run, "write_json", broken)
     trajectory = tmp_path / "t.npz"
     argv = ["run", "models/single_robot.xml", "--controller", "pd", "--duration", "5"]
     status = main([*argv, "--json", str(tmp_path / "r.json"), "--trajectory", str(trajectory)])
@@ -362,12 +362,12 @@ def test_a_write_failing_after_the_run_keeps_the_other_outputs(tmp_path, monkeyp
 
 
 def test_reference_outputs_are_checked_before_solving(tmp_path, monkeypatch, capsys):
-    import harness.reference_command  # imported by main anyway; patched before it runs
+    import harness.cli.reference  # imported by main anyway; patched before it runs
 
     def solved(*args, **kwargs):
         raise AssertionError("solved before the output error")
 
-    monkeypatch.setattr(harness.reference_command, "solve_reference", solved)
+    monkeypatch.setattr(harness.cli.reference, "solve_reference", solved)
     for flags, message in [
         (["--json", str(tmp_path)], "is a folder; give a file name"),
         (["--trajectory", "-"], "cannot write to standard output"),
@@ -529,7 +529,7 @@ def test_render_progress_lines():
 def test_render_run_reports_about_every_tenth_of_the_frames(tmp_path, monkeypatch):
     import numpy as np
 
-    import harness.render
+    import harness.view.render
     from harness.controllers import make_controller
     from harness.runner import RunSettings, run_episode
     from harness.scenario import load_scenario
@@ -547,11 +547,11 @@ def test_render_run_reports_about_every_tenth_of_the_frames(tmp_path, monkeypatc
         def frame(self, time):
             return np.zeros((4, 4, 3), dtype=np.uint8)
 
-    monkeypatch.setattr(harness.render, "Frames", FakeFrames)
+    monkeypatch.setattr(harness.view.render, "Frames", FakeFrames)
     scenario = load_scenario("models/single_robot.xml")
     result = run_episode(scenario, make_controller("pd"), settings=RunSettings(duration=4.0))
     calls = []
-    harness.render.render_run(
+    harness.view.render.render_run(
         scenario,
         result,
         video=None,
@@ -590,7 +590,7 @@ def test_episodic_learning_says_so_when_it_starts_and_ends(capsys):
 
 
 def test_a_video_reports_render_progress_on_stderr(tmp_path, capsys):
-    from harness.render import RenderError, gl_backend
+    from harness.view.render import RenderError, gl_backend
 
     try:
         gl_backend()

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from mtepp.cost import (
-    RunningCost,
-    arrival_cost,
+from mtepp.cost import RunningCost, arrival_cost
+from mtepp.problem import ProblemError, TeamProblem
+from mtepp.shapes import (
     fit_input_weight,
     input_cost,
     input_cost_shape,
@@ -14,7 +14,6 @@ from mtepp.cost import (
     repulsor_parameters,
     saturation,
 )
-from mtepp.problem import ProblemError, TeamProblem
 
 PAPER = TeamProblem(starts=[[185, 160], [0, 160], [90, 150]], goals=[[0, 0], [185, 0], [0, 60]])
 

@@ -10,8 +10,8 @@ import re
 import numpy as np
 import pytest
 
-import harness.disturbance as disturbance
-from harness.disturbance import (
+import harness.wind.spec as disturbance
+from harness.wind import (
     DISTURBANCE_HELP,
     ConstantWind,
     DisturbanceError,

@@ -8,12 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from harness import gates
+import harness.cli.check as check_command
+from harness.suite import gates
 
 
 def check(*argv: str) -> int:
     parser = argparse.ArgumentParser(prog="mtepp")
-    gates.register(parser.add_subparsers(dest="command", required=True))
+    check_command.register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["check", *argv])
     return args.handler(args)
 

@@ -7,8 +7,8 @@ import pytest
 from mcap.reader import make_reader
 
 from harness.controllers import ControllerOptions, make_controller
-from harness.log import McapLogger
-from harness.log_reader import LogError, read_log
+from harness.log.reader import LogError, read_log
+from harness.log.writer import McapLogger
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario
 
@@ -184,7 +184,7 @@ def test_a_log_cut_at_any_byte_reads_up_to_its_cut_or_says_why_not(tmp_path, log
 
 
 def test_the_logger_flushes_every_simulated_second(tmp_path):
-    from harness.log import FLUSH_INTERVAL
+    from harness.log.writer import FLUSH_INTERVAL
 
     path = tmp_path / "open.mcap"
     scenario = load_scenario(SCENARIO)
@@ -209,7 +209,7 @@ def test_sigterm_stops_the_run_and_the_log_closes_cleanly(tmp_path):
     import os
     import signal
 
-    from harness.log import Terminated
+    from harness.log.writer import Terminated
 
     before = signal.getsignal(signal.SIGTERM)
     path = tmp_path / "term.mcap"

@@ -14,16 +14,15 @@ import numpy as np
 import pytest
 from scipy.stats import beta
 
-from harness import (
-    gates,
-    montecarlo,
-    montecarlo_executors,
-    montecarlo_results,
-    montecarlo_runs,
-    montecarlo_source,
-)
+import harness.cli.check as check_command
+import harness.cli.montecarlo as montecarlo_command
+import harness.suite as montecarlo
 from harness.controllers import CONTROLLERS
-from harness.montecarlo import SuiteConfig, SuiteError, read_results, run_suite, strip_timings
+from harness.suite import SuiteConfig, SuiteError, gates, read_results, run_suite, strip_timings
+from harness.suite import executors as montecarlo_executors
+from harness.suite import results as montecarlo_results
+from harness.suite import runs as montecarlo_runs
+from harness.suite import source as montecarlo_source
 from mtepp.pd import PDController
 
 PAPER = "models/paper_three_robots.xml"
@@ -44,8 +43,8 @@ def config(**overrides: object) -> SuiteConfig:
 def cli(*argv: str) -> int:
     parser = argparse.ArgumentParser(prog="mtepp")
     commands = parser.add_subparsers(dest="command", required=True)
-    montecarlo.register(commands)
-    gates.register(commands)
+    montecarlo_command.register(commands)
+    check_command.register(commands)
     args = parser.parse_args(list(argv))
     return args.handler(args)
 
@@ -99,7 +98,7 @@ def test_the_drawn_disturbance_of_an_error_line_is_the_one_the_run_would_draw() 
         rng=seed,
         settings=RunSettings(duration=1.0),
     )
-    drawn = montecarlo_runs._drawn_disturbance(WIND, seed, "current")
+    drawn = montecarlo_runs.drawn_disturbance(WIND, seed, "current")
     assert drawn == result.to_dict()["disturbance"]
 
 
@@ -212,7 +211,7 @@ def test_a_raising_run_is_an_error_line_and_the_suite_goes_on(
     records = read_results(tmp_path / "results.jsonl")
     assert [r["status"] for r in records] == ["error"] * 3
     assert records[0]["error"] == "ZeroDivisionError: the controller divided by zero"
-    assert records[0]["disturbance"] == montecarlo_runs._drawn_disturbance(
+    assert records[0]["disturbance"] == montecarlo_runs.drawn_disturbance(
         WIND, records[0]["seed"], "current"
     )
     assert summary["errors"] == 3 and summary["completed"] == 0
@@ -436,7 +435,7 @@ def test_plots_without_matplotlib_is_one_line_before_any_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises
-    monkeypatch.delitem(sys.modules, "harness.suite_plots", raising=False)
+    monkeypatch.delitem(sys.modules, "harness.view.suite_plots", raising=False)
     assert _plotted_suite(tmp_path / "suite", 1) == 2
     error = capsys.readouterr().err.strip()
     assert len(error.splitlines()) == 1, error
@@ -582,7 +581,7 @@ def test_the_pytest_fixture_runs_a_suite_in_a_users_test(pytester_free_run) -> N
 
         def test_the_default_controller_is_the_commands(mtepp_suite):
             import inspect
-            from harness.montecarlo import DEFAULT_CONTROLLER
+            from harness.suite import DEFAULT_CONTROLLER
             default = inspect.signature(mtepp_suite).parameters["controller"].default
             assert default == DEFAULT_CONTROLLER == "irl"
         """
@@ -593,7 +592,7 @@ def test_the_pytest_fixture_runs_a_suite_in_a_users_test(pytester_free_run) -> N
 
 def test_one_default_controller_for_the_command_and_the_config() -> None:
     parser = argparse.ArgumentParser(prog="mtepp")
-    montecarlo.register(parser.add_subparsers(dest="command"))
+    montecarlo_command.register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["montecarlo", PAPER, "--runs", "1", "--disturbance", WIND])
     default = SuiteConfig(scenario=PAPER, runs=1, disturbance=WIND).controller
     assert args.controller == default == montecarlo.DEFAULT_CONTROLLER == "irl"
@@ -608,12 +607,13 @@ def pytester_free_run(tmp_path: Path):
     from importlib.metadata import entry_points
 
     root = Path(__file__).resolve().parents[1]
-    registered = any(ep.value == "harness.pytest_plugin" for ep in entry_points(group="pytest11"))
+    plugin = "harness.suite.pytest_plugin"
+    registered = any(ep.value == plugin for ep in entry_points(group="pytest11"))
 
     def run(source: str):
         test_file = tmp_path / "test_user_suite.py"
         test_file.write_text(textwrap.dedent(source))
-        plugin = [] if registered else ["-p", "harness.pytest_plugin"]
+        plugin = [] if registered else ["-p", "harness.suite.pytest_plugin"]
         return subprocess.run(
             [
                 sys.executable,
@@ -734,7 +734,7 @@ def test_a_worker_without_the_files_rebuilds_the_exact_model(tmp_path: Path) -> 
 
     scenario = _included_scenario(tmp_path / "s", goal="170 5 0")
     source = montecarlo_source.read_scenario_source(scenario)
-    task = montecarlo_runs._RunTask(
+    task = montecarlo_runs.RunTask(
         run=0,
         seed=1,
         source=source,
@@ -745,14 +745,14 @@ def test_a_worker_without_the_files_rebuilds_the_exact_model(tmp_path: Path) -> 
         duration=2.0,
         episodic=False,
     )
-    here = montecarlo_runs._execute(task)
+    here = montecarlo_runs.execute_run(task)
     (tmp_path / "s").rename(tmp_path / "elsewhere")  # a remote worker has no such folder
     remote = pickle.loads(pickle.dumps(task))
     montecarlo_source._load.cache_clear()  # a fresh worker process
     loaded = remote.source.load()
     assert loaded.path != scenario
     assert loaded.problem.goals[1].tolist() == [170.0, 5.0]
-    there = montecarlo_runs._execute(remote)
+    there = montecarlo_runs.execute_run(remote)
     assert there["status"] == "ok", there.get("error")
     assert strip_timings(there) == strip_timings(here)
 
@@ -785,8 +785,8 @@ def test_a_second_writer_on_the_same_folder_is_refused(tmp_path: Path, capsys) -
             sys.executable,
             "-c",
             "import sys, time; from pathlib import Path; "
-            "from harness.montecarlo_results import _FolderLock; "
-            "lock = _FolderLock(Path(sys.argv[1])); print('locked', flush=True); time.sleep(120)",
+            "from harness.suite.results import FolderLock; "
+            "lock = FolderLock(Path(sys.argv[1])); print('locked', flush=True); time.sleep(120)",
             str(out),
         ],
         cwd=root,
@@ -814,13 +814,13 @@ def test_a_second_writer_on_the_same_folder_is_refused(tmp_path: Path, capsys) -
 
 def test_the_lock_is_released_when_the_suite_ends(tmp_path: Path) -> None:
     run_suite(config(runs=1), out=tmp_path, workers=1)
-    lock = montecarlo_results._FolderLock(tmp_path)  # would raise if still held
+    lock = montecarlo_results.FolderLock(tmp_path)  # would raise if still held
     lock.release()
 
 
 def test_atomic_writes_use_unique_temporary_files(tmp_path: Path) -> None:
     (tmp_path / ".summary.json.tmp").mkdir()  # the old fixed name, taken
-    montecarlo_results._atomic_write(tmp_path / "summary.json", "{}\n")
+    montecarlo_results.atomic_write(tmp_path / "summary.json", "{}\n")
     assert (tmp_path / "summary.json").read_text() == "{}\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == [".summary.json.tmp", "summary.json"]
 
@@ -885,14 +885,14 @@ def test_workers_are_capped_at_the_cores_and_the_runs(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
     monkeypatch.setattr(montecarlo_executors, "_default_workers", lambda: 2)
-    assert montecarlo_executors._worker_count(64, 20) == (
+    assert montecarlo_executors.worker_count(64, 20) == (
         2,
         "--workers 64 lowered to 2 (2 cores available)",
     )
-    assert montecarlo_executors._worker_count(None, 20) == (2, None)
-    assert montecarlo_executors._worker_count(2, 20) == (2, None)
-    assert montecarlo_executors._worker_count(None, 1) == (1, None)
-    assert montecarlo_executors._worker_count(2, 1) == (1, "--workers 2 lowered to 1 (1 run to do)")
+    assert montecarlo_executors.worker_count(None, 20) == (2, None)
+    assert montecarlo_executors.worker_count(2, 20) == (2, None)
+    assert montecarlo_executors.worker_count(None, 1) == (1, None)
+    assert montecarlo_executors.worker_count(2, 1) == (1, "--workers 2 lowered to 1 (1 run to do)")
     argv = _suite_argv(Path(PAPER), tmp_path)
     argv[argv.index("--workers") + 1] = "64"
     assert cli(*argv) == 0
@@ -915,7 +915,7 @@ def test_progress_without_a_terminal_is_lines(tmp_path: Path, capsys) -> None:
 
 
 def test_progress_lines_come_every_five_percent(capsys) -> None:
-    from harness import montecarlo_progress
+    from harness.suite import progress as montecarlo_progress
 
     counts = montecarlo_progress._Counts([], 100)
     lines = montecarlo_progress._Lines(counts, sys.stderr)
@@ -947,7 +947,7 @@ def test_the_source_holds_asset_files_relative_to_the_compiler_folders(tmp_path:
 def test_progress_lines_come_every_30_seconds_too(
     monkeypatch: pytest.MonkeyPatch, capsys
 ) -> None:
-    from harness import montecarlo_progress
+    from harness.suite import progress as montecarlo_progress
 
     clock = iter([0.0, 10.0, 31.0, 31.0, 62.0, 62.0])  # one per update, one per printed line
 

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from harness.cli.replay import register
 from harness.controllers import ControllerOptions, make_controller
-from harness.log import McapLogger
-from harness.plots import write_run_plots
-from harness.replay import register
+from harness.log.writer import McapLogger
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario
-from harness.suite_plots import write_suite_plots
+from harness.view.plots import write_run_plots
+from harness.view.suite_plots import write_suite_plots
 
 SCENARIO = "models/paper_three_robots.xml"
 RUN_PLOTS = {

@@ -291,7 +291,7 @@ def test_time_budget_stops_starting_new_starts(monkeypatch) -> None:
 def _reference_cli(argv: list[str]) -> int:
     import argparse
 
-    reference_command = pytest.importorskip("harness.reference_command")
+    reference_command = pytest.importorskip("harness.cli.reference")
     parser = argparse.ArgumentParser(prog="mtepp")
     reference_command.register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["reference", *argv])
@@ -362,8 +362,8 @@ def test_cli_without_casadi_says_how_to_install(monkeypatch, capsys) -> None:
 def test_optimal_trajectory_replays_open_loop_in_mujoco(team_result) -> None:
     """Held inputs, averaged over each physics step, drive the MuJoCo world to the goals."""
     pytest.importorskip("mujoco")
-    from harness.disturbance import ConstantWind
     from harness.scenario import load_scenario
+    from harness.wind import ConstantWind
     from harness.world import World
 
     scenario = load_scenario(MODELS / "paper_three_robots.xml")

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from harness.colors import robot_color
 from harness.controllers import ControllerOptions, make_controller
-from harness.render import Frames, RenderError, gl_backend, render_run
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario
+from harness.view.colors import robot_color
+from harness.view.render import Frames, RenderError, gl_backend, render_run
 
 SCENARIO = "models/paper_three_robots.xml"
 WIDTH, HEIGHT = 160, 120

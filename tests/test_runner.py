@@ -198,7 +198,7 @@ def test_mtepp_run_of_a_diverging_scenario_exits_2_with_the_reason(tmp_path, div
 
 
 def test_monte_carlo_turns_a_diverging_run_into_an_error_record(tmp_path, diverging_scenario):
-    from harness.montecarlo import SuiteConfig, read_results, run_suite
+    from harness.suite import SuiteConfig, read_results, run_suite
 
     path = diverging_scenario
     config = SuiteConfig(

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harness.safety import SafetyError, SafetyMonitor, SafetyReport, Violation
+from harness.world.safety import SafetyError, SafetyMonitor, SafetyReport, Violation
 
 
 def brute_force(positions: np.ndarray, radii: np.ndarray) -> dict[tuple[int, int], float]:

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import harness.scenario as scenario_module
-import harness.scenario_markup as markup
+import harness.scenario.loader as scenario_module
+import harness.scenario.markup as markup
 from harness.cli import main
 from harness.scenario import (
     CONTROL_PERIOD,
@@ -774,7 +774,7 @@ def test_readme_lists_every_shipped_scenario():
 
 
 def test_readme_wind_examples_parse_and_cover_every_kind():
-    from harness.disturbance import DISTURBANCE_HELP, parse_disturbance
+    from harness.wind import DISTURBANCE_HELP, parse_disturbance
 
     text = (ROOT / "models" / "README.md").read_text()
     section = text[text.index("### The wind"):text.index("## Options")]

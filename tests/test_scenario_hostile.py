@@ -13,11 +13,11 @@ from pathlib import Path
 
 import pytest
 
-import harness.scenario_markup as markup
-import harness.scenario_robots as scenario_robots
+import harness.scenario.markup as markup
+import harness.scenario.robots as scenario_robots
 from harness.cli import main
 from harness.scenario import RANGES, check_scenario, load_scenario
-from harness.scenario_findings import _Findings
+from harness.scenario.findings import Findings
 
 ROOT = Path(__file__).resolve().parents[1]
 HOSTILE = ROOT / "tests" / "data" / "hostile"
@@ -533,8 +533,8 @@ def test_reading_the_markup_is_linear(tmp_path, monkeypatch):
     path = tmp_path / "main.xml"
     path.write_text(edit((END_WORLD, '<include file="part.xml"/>' + "<site/>" * 3000 + "\n"
                           + END_WORLD)))
-    found = _Findings()
-    elements = markup._read_markup(path, found)
+    found = Findings()
+    elements = markup.read_markup(path, found)
     assert not found.has_errors
     assert len(taken) == len(elements)  # one O(1) step per element, nothing re-read
 

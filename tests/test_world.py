@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from harness.disturbance import parse_disturbance
 from harness.scenario import load_scenario
+from harness.wind import parse_disturbance
 from harness.world import CouplingError, World
 
 
@@ -86,7 +86,7 @@ def test_unknown_coupling_is_a_clear_error(single):
 
 # --- the physics is checked as it runs -------------------------------------------------------
 def test_a_diverging_simulation_is_a_simulation_error_not_a_run(diverging_scenario):
-    from harness.scenario_findings import ScenarioError
+    from harness.scenario.findings import ScenarioError
     from harness.world import SimulationError
 
     scenario = load_scenario(diverging_scenario)
@@ -123,7 +123,7 @@ def test_a_non_finite_state_is_caught(single):
 
 
 def test_a_non_finite_wind_is_refused_not_run(single):
-    from harness.disturbance import ConstantWind, DisturbanceError, ShearWind
+    from harness.wind import ConstantWind, DisturbanceError, ShearWind
 
     with pytest.raises(DisturbanceError, match="wind at the robots' starts is not finite"):
         World(single, ConstantWind(np.inf, 0.0))

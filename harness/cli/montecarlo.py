@@ -1,0 +1,166 @@
+"""``mtepp montecarlo``: the command that runs a suite (:func:`harness.suite.run_suite`).
+
+Exit status: 0 the suite ran (gate it with ``mtepp check``), 1 every run raised an error, 2 bad
+input, a folder that holds another suite, or a folder in use.
+"""
+
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+from harness.cli.arguments import duration, seed, whole_number
+from harness.suite.config import (
+    DEFAULT_CONTROLLER,
+    SuiteConfig,
+    SuiteError,
+)
+from harness.suite.results import read_results
+from harness.suite.run_suite import run_suite
+from harness.suite.statistics import format_summary
+from harness.wind import DISTURBANCE_HELP
+from harness.world import COUPLINGS
+
+__all__ = ["register"]
+
+
+def _suite_plotter() -> Callable[[Sequence[Mapping[str, object]], Path], list[Path]]:
+    """:func:`harness.view.suite_plots.write_suite_plots`, or a :class:`SuiteError` saying what to
+    install."""
+    try:
+        from harness.view.suite_plots import write_suite_plots
+    except ImportError as exc:
+        raise SuiteError(f"--plots needs matplotlib (pip install matplotlib): {exc}") from None
+    return write_suite_plots
+
+
+def _montecarlo_command(args: argparse.Namespace) -> int:
+    from harness.controllers import UnknownControllerError
+    from harness.scenario import ScenarioError
+    from harness.wind import DisturbanceError
+
+    try:
+        write_suite_plots = _suite_plotter() if args.plots else None  # fail before the runs
+        config = SuiteConfig(
+            scenario=args.file,
+            runs=args.runs,
+            disturbance=args.disturbance,
+            coupling=args.coupling,
+            controller=args.controller,
+            seed=args.seed,
+            duration=args.duration,
+            episodes=args.episodes,
+            safety_filter=args.safety_filter,
+            learn_disturbance=args.learn_disturbance,
+        )
+        out = Path(args.out or f"montecarlo-{Path(args.file).stem}-seed{args.seed}")
+        summary = run_suite(
+            config,
+            out=out,
+            workers=args.workers,
+            executor=args.executor,
+            progress=not args.quiet,
+            retry_errors=args.retry_errors,
+            relearn=args.relearn,
+            policy_cache=args.policy_cache,
+        )
+    except ScenarioError as exc:
+        for finding in exc.findings:
+            if finding.severity == "error":
+                print(f"{exc.path}: {finding}", file=sys.stderr)
+        return 2
+    except (SuiteError, DisturbanceError, UnknownControllerError) as exc:
+        print(f"mtepp: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_summary(summary))
+    print(f"wrote {out / 'results.jsonl'} and {out / 'summary.json'}")
+    if write_suite_plots is not None:
+        paths = write_suite_plots(read_results(out / "results.jsonl"), out / "plots")
+        for path in paths:
+            print(f"wrote {path}")
+        if not paths:
+            print(f"no plots written: no finished run in {out / 'results.jsonl'} has data to plot")
+    if summary["completed"] == 0:
+        print(
+            f"mtepp: error: every run of the suite raised an error ({summary['errors']} of "
+            f"{summary['runs']}; see error_runs in {out / 'summary.json'}); fix the cause, then "
+            "rerun with --retry-errors",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``mtepp montecarlo`` to the CLI's subcommands."""
+    parser = subparsers.add_parser(
+        "montecarlo",
+        help="run a Monte Carlo suite over disturbance draws",
+        description="Run N episodes of a controller under N draws of a disturbance, resumable, "
+        "in parallel; write DIR/results.jsonl (a line per run) and DIR/summary.json "
+        "(success and collision rates with exact 95% bounds, safety margins, costs). "
+        "Exit status: 0 the suite ran (check its gates with mtepp check), 1 every run "
+        "raised an error, 2 bad input or a folder that holds another suite or is in use.",
+        epilog=DISTURBANCE_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("file", metavar="FILE")
+    parser.add_argument("--runs", type=whole_number(1), required=True, metavar="N")
+    parser.add_argument("--disturbance", required=True, metavar="SPEC")
+    parser.add_argument("--coupling", default="current", choices=COUPLINGS)
+    parser.add_argument(
+        "--controller",
+        default=DEFAULT_CONTROLLER,
+        metavar="NAME",
+        help=f"registered name ({DEFAULT_CONTROLLER}: the learning planner, default; pd, cbf, "
+        "orca) or package.module:factory",
+    )
+    parser.add_argument("--seed", type=seed, default=0, metavar="S")
+    parser.add_argument("--duration", type=duration, default=80.0, metavar="SECONDS")
+    parser.add_argument(
+        "--out", metavar="DIR", help="suite folder (default montecarlo-<scenario>-seed<S>)"
+    )
+    parser.add_argument(
+        "--workers",
+        type=whole_number(1),
+        metavar="K",
+        help="local processes (default: all cores; never more than the cores or the runs; "
+        "1 runs in this process)",
+    )
+    parser.add_argument("--executor", default="local", metavar="local|dask://HOST:PORT")
+    parser.add_argument(
+        "--episodes",
+        type=whole_number(1),
+        metavar="K",
+        help="episodic learning over K simulated episodes (learned once, cached)",
+    )
+    parser.add_argument(
+        "--learn-disturbance",
+        metavar="SPEC",
+        help="wind of the learning session (default: the scenario's mtepp_wind)",
+    )
+    parser.add_argument("--relearn", action="store_true", help="ignore the policy cache")
+    parser.add_argument(
+        "--policy-cache",
+        metavar="DIR",
+        help="learned-state cache (default ~/.cache/mtepp/policies)",
+    )
+    parser.add_argument("--safety-filter", action="store_true")
+    parser.add_argument(
+        "--retry-errors", action="store_true", help="rerun the runs recorded as errors"
+    )
+    parser.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress (a bar on a terminal; otherwise a line every 5%% of the runs or 30 s)",
+    )
+    parser.add_argument(
+        "--plots",
+        action="store_true",
+        help="write DIR/plots/suite_*.png: safety margins (histogram, against wind direction "
+        "and speed), costs (histograms, against wind speed)",
+    )
+    parser.set_defaults(handler=_montecarlo_command)

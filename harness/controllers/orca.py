@@ -1,0 +1,247 @@
+"""ORCA (optimal reciprocal collision avoidance) with a bounded velocity-tracking loop.
+
+Each control period, for every robot ``i`` with sensed position ``L_i``, own velocity ``V_i``
+and the sensed-state wind estimate ``w_i`` (:class:`mtepp.pd.WindEstimator`):
+
+1. the ground velocity is ``g_i = V_i + w_i`` (eq. 1 with ``A_s = E_s = I``);
+2. the preferred ground velocity points at the goal with speed
+   ``min(v_max, sqrt(2 a_b |e_i|), c |e_i|)``: cruise, a braking curve, a linear capture;
+3. ORCA [1]_ (the ``pyrvo`` binding of RVO2) turns the preferred velocities into velocities
+   over ground that are collision-free for ``time_horizon`` seconds, *assuming every robot
+   can change its velocity instantly*;
+4. a tracking loop gives the bounded input ``U_i = sat(k (v_i^orca - g_i)) / B_i``,
+   ``|U_i| <= U_M`` per axis (hard saturation).
+
+Near the goal ORCA's velocity equals the linear capture velocity ``-c e_i``, so the loop is the
+PD law ``U = sat(-k c e - k g)``, critically damped for ``c = k / 4``: robots stop at the goal
+and hold (the harness's arrival test: within 1 m, ground speed below 0.1 m/s).
+
+Limits that are ORCA's own, shown by the benchmark rather than hidden: a double integrator
+with ``|U| <= U_M`` cannot follow ORCA's instant velocity changes, so the separation can dip
+below ``2 * radius`` (keep a radius margin); perfectly symmetric encounters (an antipodal swap)
+deadlock unless the preferred velocities are perturbed (``perturbation``).
+
+References
+----------
+.. [1] J. van den Berg, S. J. Guy, M. Lin, D. Manocha, "Reciprocal n-body collision
+   avoidance", Robotics Research (ISRR), Springer, 2011.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from harness.controllers.peers import import_peer
+from mtepp.cost import RunningCost
+from mtepp.interface import Observation, Simulator
+from mtepp.pd import WindEstimator
+from mtepp.problem import ProblemError, TeamProblem
+
+__all__ = ["ORCAController", "ORCAParameters"]
+
+_STALL_SPEED = 0.1
+"""Ground speed (m/s) below which a robot away from its goal counts as stalled."""
+
+
+@dataclass(frozen=True)
+class ORCAParameters:
+    """Settings of :class:`ORCAController`.
+
+    The defaults are the best admissible setting of the ``orca`` and ``orca-fine`` sweeps of
+    ``bench/compare.py`` on the paper scenario (``J_per_robot`` 179.7, min separation 32.0 m);
+    ``radius_margin = 0`` is slightly cheaper (181.3 against 181.9 at the coarse grid's best)
+    but grazes ``r_s`` (30.00 m) and crosses it at a 5 s horizon, so a 1 m margin is kept.
+
+    Attributes
+    ----------
+    radius_margin : float
+        Metres added to ``r_s / 2 + robot_radius`` to form each ORCA agent's radius; ORCA keeps
+        centre distances ``>= 2 * radius`` only for instant velocity changes.
+    time_horizon : float
+        Seconds over which ORCA's velocities are collision-free (``timeHorizon``).
+    neighbor_distance : float
+        Centre distance (m) within which other robots are considered (``neighborDist``).
+    max_neighbors : int
+        Most neighbours considered per robot.
+    max_speed : float
+        Cruise speed over ground (m/s), ORCA's ``maxSpeed``.
+    tracking_gain : float
+        ``k`` (1/s) of the velocity-tracking loop.
+    approach_deceleration : float
+        ``a_b`` (m/s^2) of the braking curve towards the goal; keep it below ``B U_M``.
+    capture_gain : float or None
+        ``c`` (1/s) of the linear capture; ``None`` is ``k / 4`` (critical damping).
+    perturbation : float
+        Standard deviation (m/s) of a random perturbation added to each preferred velocity
+        away from the goal, the usual remedy for symmetric deadlocks; 0 disables it.
+    """
+
+    radius_margin: float = 1.0
+    time_horizon: float = 10.0
+    neighbor_distance: float = 120.0
+    max_neighbors: int = 10
+    max_speed: float = 8.0
+    tracking_gain: float = 2.0
+    approach_deceleration: float = 0.5
+    capture_gain: float | None = None
+    perturbation: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "time_horizon",
+            "neighbor_distance",
+            "max_speed",
+            "tracking_gain",
+            "approach_deceleration",
+        ):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ProblemError(f"ORCAParameters.{name} must be positive; got {value}")
+        if not self.radius_margin >= 0:
+            raise ProblemError(
+                f"ORCAParameters.radius_margin must be >= 0; got {self.radius_margin}"
+            )
+        if not (isinstance(self.max_neighbors, int) and self.max_neighbors >= 1):
+            raise ProblemError(
+                f"ORCAParameters.max_neighbors must be an integer >= 1; got {self.max_neighbors}"
+            )
+        if self.capture_gain is not None and not self.capture_gain > 0:
+            raise ProblemError(
+                f"ORCAParameters.capture_gain must be positive or None; got {self.capture_gain}"
+            )
+        if not self.perturbation >= 0:
+            raise ProblemError(f"ORCAParameters.perturbation must be >= 0; got {self.perturbation}")
+
+    @property
+    def capture(self) -> float:
+        """The capture gain ``c`` in use (1/s)."""
+        return self.capture_gain if self.capture_gain is not None else self.tracking_gain / 4
+
+
+class ORCAController:
+    """ORCA over ground with a bounded tracking loop; implements
+    :class:`mtepp.interface.Controller`.
+
+    Parameters
+    ----------
+    parameters : ORCAParameters, optional
+    control_period : float
+        Seconds between decisions; also ORCA's time step.
+    wind_time_constant : float
+        Low-pass time constant (s) of the :class:`~mtepp.pd.WindEstimator`.
+
+    Raises
+    ------
+    harness.controllers.peers.PeerUnavailable
+        ``pyrvo`` is not installed.
+    """
+
+    name = "orca"
+
+    def __init__(
+        self,
+        parameters: ORCAParameters | None = None,
+        *,
+        control_period: float = 0.05,
+        wind_time_constant: float = 1.0,
+    ) -> None:
+        self._pyrvo = import_peer("pyrvo", controller="orca")
+        self.parameters = parameters or ORCAParameters()
+        if not control_period > 0:
+            raise ProblemError(f"control_period must be positive; got {control_period}")
+        self.control_period = float(control_period)
+        self.wind = WindEstimator(time_constant=wind_time_constant)
+        self.problem: TeamProblem | None = None
+        self.running_cost: RunningCost
+        self._simulator: Any = None
+        self._rng = np.random.default_rng()
+        self._stalled_time = np.zeros(0)
+        self._limited_periods = 0
+        self._periods = 0
+
+    def reset(
+        self,
+        problem: TeamProblem,
+        *,
+        rng: np.random.Generator,
+        simulator: Simulator | None = None,
+    ) -> None:
+        """Start an episode: one ORCA agent per robot (``simulator`` is not used)."""
+        p = self.parameters
+        self.problem = problem
+        self.running_cost = RunningCost.from_problem(problem)
+        self.wind.reset()
+        self._rng = rng
+        orca = self._pyrvo.RVOSimulator()
+        orca.set_time_step(self.control_period)
+        for i in range(problem.n_robots):
+            radius = problem.safety_distance / 2 + problem.robot_radius[i] + p.radius_margin
+            orca.add_agent(
+                tuple(problem.starts[i]),
+                p.neighbor_distance,
+                p.max_neighbors,
+                p.time_horizon,
+                p.time_horizon,
+                radius,
+                p.max_speed,
+                (0.0, 0.0),
+            )
+        self._simulator = orca
+        self._stalled_time = np.zeros(problem.n_robots)
+        self._limited_periods = 0
+        self._periods = 0
+
+    def preferred_velocities(self, positions: np.ndarray) -> np.ndarray:
+        """Preferred ground velocities ``(n_robots, 2)``: cruise, braking curve, linear capture."""
+        if self.problem is None:
+            raise RuntimeError("ORCAController used before reset(problem)")
+        p = self.parameters
+        error = positions - self.problem.goals
+        distance = np.linalg.norm(error, axis=1, keepdims=True)
+        speed = np.minimum(
+            np.minimum(p.max_speed, np.sqrt(2 * p.approach_deceleration * distance)),
+            p.capture * distance,
+        )
+        preferred = -speed * error / np.maximum(distance, 1e-12)
+        if p.perturbation > 0:
+            away = distance[:, 0] > 2 * p.max_speed / max(p.capture, 1e-12)
+            noise = self._rng.normal(scale=p.perturbation, size=preferred.shape)
+            preferred[away] += noise[away]
+        return preferred
+
+    def act(self, observation: Observation) -> np.ndarray:
+        """Bounded inputs ``(n_robots, 2)`` for one control period."""
+        if self.problem is None:
+            raise RuntimeError("ORCAController.act called before reset(problem)")
+        problem, p, orca = self.problem, self.parameters, self._simulator
+        ground = observation.velocities + self.wind.update(observation)
+        preferred = self.preferred_velocities(observation.positions)
+        for i in range(problem.n_robots):
+            orca.set_agent_position(i, tuple(observation.positions[i]))
+            orca.set_agent_velocity(i, tuple(ground[i]))
+            orca.set_agent_pref_velocity(i, tuple(preferred[i]))
+        orca.do_step()
+        target = np.array([orca.get_agent_velocity(i).to_tuple() for i in range(problem.n_robots)])
+        acceleration = p.tracking_gain * (target - ground)
+        command = acceleration / problem.input_gain
+        bounded = np.clip(command, -problem.input_bound, problem.input_bound)
+        self._periods += 1
+        self._limited_periods += int(np.any(bounded != command))
+        far = np.linalg.norm(observation.positions - problem.goals, axis=1) > 5.0
+        slow = np.linalg.norm(ground, axis=1) < _STALL_SPEED
+        self._stalled_time += self.control_period * (far & slow)
+        return bounded
+
+    def summary(self) -> dict[str, object]:
+        """Parameters, the share of periods with a saturated input and each robot's stalled time
+        (away from its goal at ground speed below 0.1 m/s: a deadlock shows here)."""
+        return {
+            "mode": "none",
+            "parameters": asdict(self.parameters),
+            "saturated_periods": self._limited_periods,
+            "periods": self._periods,
+            "stalled_time_s": [round(float(t), 3) for t in self._stalled_time],
+        }

@@ -1,0 +1,1 @@
+"""Run logs: MCAP files Foxglove opens, their format, scene and reader."""

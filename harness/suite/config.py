@@ -1,0 +1,131 @@
+"""Monte Carlo suite configuration: what a suite is (:mod:`harness.suite`).
+
+:class:`SuiteConfig` describes a suite and validates it; its :meth:`~SuiteConfig.identity` is
+what ``suite.json`` stores, so that a rerun resumes only the same suite. :class:`SuiteError` is
+raised when a suite cannot start or resume. The suite's controller is built by
+:func:`harness.controllers.make_controller` (a registered name or ``"package.module:factory"``),
+the same resolver as ``mtepp run``'s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from harness.controllers import ControllerOptions
+from harness.wind import parse_disturbance
+from harness.world import COUPLINGS
+
+__all__ = [
+    "DEFAULT_CONTROLLER",
+    "SUITE_FORMAT",
+    "SuiteConfig",
+    "SuiteError",
+]
+
+SUITE_FORMAT = 1
+
+DEFAULT_CONTROLLER = "irl"
+"""The controller of a suite when none is named (``mtepp montecarlo``, the pytest fixture)."""
+
+
+class SuiteError(ValueError):
+    """A suite cannot start or resume (bad argument, unwritable folder, different suite)."""
+
+
+@dataclass(frozen=True)
+class SuiteConfig:
+    """What a suite is; everything except ``runs`` must match to resume a folder.
+
+    Attributes
+    ----------
+    scenario : str
+        Path of the MJCF scenario.
+    runs : int
+        Number of runs, >= 1 (a rerun with a larger ``runs`` extends the suite).
+    disturbance : str
+        Disturbance spec, e.g. ``"random-constant:max_speed=2"``, drawn once per run.
+    coupling : {"current", "force"}
+    controller : str
+        A registered controller name (``"pd"``, ``"irl"``) or ``"package.module:factory"``, a
+        callable taking :class:`~harness.controllers.ControllerOptions`; default
+        :data:`DEFAULT_CONTROLLER` (``"irl"``).
+    seed : int
+        Suite seed, >= 0; run ``k`` uses :func:`~harness.suite.runs.run_seed` ``(seed, k)``.
+    duration : float
+        Simulated seconds per run.
+    episodes : int or None
+        Episodic learning over this many simulated episodes (``None``: online / no learning).
+    safety_filter : bool
+        Passed to the controller (:class:`~harness.controllers.ControllerOptions`).
+    learn_disturbance : str or None
+        Wind of the one learning session of an episodic suite (default: the scenario's
+        ``mtepp_wind``, else ``none``).
+    """
+
+    scenario: str
+    runs: int
+    disturbance: str
+    coupling: str = "current"
+    controller: str = DEFAULT_CONTROLLER
+    seed: int = 0
+    duration: float = 80.0
+    episodes: int | None = None
+    safety_filter: bool = False
+    learn_disturbance: str | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.runs, bool) or not isinstance(self.runs, (int, np.integer)):
+            raise SuiteError(f"runs must be a whole number >= 1; got {self.runs!r}")
+        if self.runs < 1:
+            raise SuiteError(f"--runs must be at least 1; got {self.runs} (e.g. --runs 50)")
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise SuiteError(f"--seed must be a whole number >= 0; got {self.seed!r}")
+        if self.coupling not in COUPLINGS:
+            raise SuiteError(
+                f"--coupling must be one of {', '.join(COUPLINGS)}; got {self.coupling!r}"
+            )
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise SuiteError(
+                f"--duration must be a positive number of seconds; got {self.duration}"
+            )
+        if self.episodes is not None and self.episodes < 1:
+            raise SuiteError(f"--episodes must be at least 1; got {self.episodes}")
+        parse_disturbance(self.disturbance)  # DisturbanceError names the problem
+        if self.learn_disturbance is not None:
+            parse_disturbance(self.learn_disturbance)
+
+    @property
+    def options(self) -> ControllerOptions:
+        return ControllerOptions(episodes=self.episodes, safety_filter=self.safety_filter)
+
+    def identity(
+        self, scenario_sha256: str, scenario_files: Mapping[str, str] | None = None
+    ) -> dict[str, object]:
+        """The suite's identity as stored in ``suite.json`` (``runs`` excluded).
+
+        ``scenario_sha256`` identifies the whole model
+        (:attr:`~harness.suite.source.ScenarioSource.sha256`), ``scenario_files`` is the
+        SHA-256 of each included or asset file, to say which one changed.
+        """
+        return {
+            "format": SUITE_FORMAT,
+            "scenario": self.scenario,
+            "scenario_sha256": scenario_sha256,
+            "scenario_files": dict(scenario_files or {}),
+            "disturbance": parse_disturbance(self.disturbance).canonical,
+            "coupling": self.coupling,
+            "controller": self.controller,
+            "seed": int(self.seed),
+            "duration": float(self.duration),
+            "episodes": self.episodes,
+            "safety_filter": self.safety_filter,
+            "learn_disturbance": (
+                None
+                if self.learn_disturbance is None
+                else parse_disturbance(self.learn_disturbance).canonical
+            ),
+        }

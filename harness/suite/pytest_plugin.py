@@ -1,0 +1,123 @@
+"""A pytest plugin: run a small Monte Carlo suite inside a test and assert on its statistics.
+
+Enabled by the ``pytest11`` entry point ``mtepp`` (or ``pytest -p harness.suite.pytest_plugin``)::
+
+    def test_no_collisions(mtepp_suite):
+        suite = mtepp_suite(
+            "models/paper_three_robots.xml",
+            runs=20,
+            disturbance="random-constant:max_speed=2",
+            controller="pd",
+            seed=0,
+        )
+        assert suite.errors == 0
+        assert suite.worst_margin > 0
+        assert suite.collision_rate_upper95 < 0.2  # 0 collisions in 20 runs: below 13.9 %
+
+Each call runs :func:`harness.suite.run_suite` into a fresh temporary folder (or ``out``);
+keyword arguments are those of :class:`~harness.suite.SuiteConfig` plus ``workers``;
+the controller defaults to ``mtepp montecarlo``'s (``irl``, the learning planner).
+A collision-rate bound below ``P`` needs about ``3 / P`` collision-free runs
+(:func:`harness.suite.gates.runs_needed`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from harness.suite import DEFAULT_CONTROLLER, SuiteConfig, read_results, run_suite
+
+__all__ = ["SuiteOutcome", "mtepp_suite"]
+
+
+@dataclass(frozen=True, eq=False)
+class SuiteOutcome:
+    """A finished suite: its ``summary`` (``summary.json``) and the folder it lives in.
+
+    Attributes
+    ----------
+    summary : mapping
+    out : Path
+    """
+
+    summary: Mapping[str, object] = field(repr=False)
+    out: Path
+
+    @property
+    def collision_rate_upper95(self) -> float:
+        """Exact one-sided Clopper-Pearson 95 % upper bound on the collision rate."""
+        return float(self.summary["collision_rate_upper95"])
+
+    @property
+    def collision_rate(self) -> float | None:
+        return self.summary["collision_rate"]
+
+    @property
+    def success_rate(self) -> float | None:
+        """Runs where every robot arrived and ``r_s`` was never crossed (errors fail)."""
+        return self.summary["success_rate"]
+
+    @property
+    def success_rate_lower95(self) -> float:
+        """Exact one-sided Clopper-Pearson 95 % lower bound on the success rate."""
+        return float(self.summary["success_rate_lower95"])
+
+    @property
+    def worst_margin(self) -> float | None:
+        """``min over runs of (min_separation - safety_distance)``, m."""
+        return self.summary["worst_margin"]
+
+    @property
+    def errors(self) -> int:
+        return int(self.summary["errors"])
+
+    @property
+    def statement(self) -> str:
+        """``"0 collisions in 20 runs: rate below 13.9% with 95% confidence"``."""
+        return str(self.summary["collision_bound"]["statement"])
+
+    @property
+    def records(self) -> list[dict[str, object]]:
+        """The lines of ``results.jsonl``."""
+        return read_results(self.out / "results.jsonl")
+
+
+@pytest.fixture
+def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., SuiteOutcome]:
+    """A factory ``mtepp_suite(scenario, *, runs, disturbance, controller="irl", seed=0,
+    duration=80.0, coupling="current", episodes=None, workers=None, out=None)``
+    returning a :class:`SuiteOutcome`; the default controller is the CLI's,
+    :data:`harness.suite.DEFAULT_CONTROLLER`."""
+
+    def run(
+        scenario: str,
+        *,
+        runs: int,
+        disturbance: str,
+        controller: str = DEFAULT_CONTROLLER,
+        seed: int = 0,
+        duration: float = 80.0,
+        coupling: str = "current",
+        episodes: int | None = None,
+        workers: int | None = None,
+        out: str | Path | None = None,
+    ) -> SuiteOutcome:
+        config = SuiteConfig(
+            scenario=str(scenario),
+            runs=runs,
+            disturbance=disturbance,
+            controller=controller,
+            seed=seed,
+            duration=duration,
+            coupling=coupling,
+            episodes=episodes,
+        )
+        folder = Path(out) if out is not None else tmp_path_factory.mktemp("mtepp-suite")
+        summary = run_suite(config, out=folder, workers=workers)
+        return SuiteOutcome(summary=summary, out=folder)
+
+    return run

@@ -1,0 +1,133 @@
+"""One run of a Monte Carlo suite: its seed, its drawn disturbance, and its execution.
+
+:func:`run_seed` gives run ``k`` of a suite its own seed. ``RunTask`` is everything a worker
+needs for one run (picklable), and ``execute_run`` runs it, in the driver or in a worker, turning
+any exception into an ``"error"`` record (``error_record``) that carries the disturbance the
+run would have drawn (``drawn_disturbance``) and the ``mtepp run`` command that replays it.
+"""
+
+from __future__ import annotations
+
+import shlex
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from harness.controllers import ControllerOptions, make_controller
+from harness.runner import RunSettings, run_episode
+from harness.suite.source import ScenarioSource
+from harness.wind import parse_disturbance
+
+__all__ = [
+    "RunTask",
+    "drawn_disturbance",
+    "error_record",
+    "execute_run",
+    "run_seed",
+]
+
+
+def run_seed(seed: int, run: int) -> int:
+    """The seed of run ``run`` of a suite seeded ``seed``: 63 bits of
+    ``numpy.random.SeedSequence([seed, run])``, independent streams for every run, usable as
+    ``mtepp run --seed``."""
+    state = np.random.SeedSequence([int(seed), int(run)]).generate_state(1, dtype=np.uint64)[0]
+    return int(state >> np.uint64(1))
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """Everything a worker needs for one run (picklable; carries the scenario's files, the
+    included ones too, so a remote worker without them rebuilds the exact model)."""
+
+    run: int
+    seed: int
+    source: ScenarioSource = field(repr=False)
+    controller: str
+    options: ControllerOptions
+    disturbance: str
+    coupling: str
+    duration: float
+    episodic: bool
+    learned_state: Mapping[str, object] | None = field(default=None, repr=False)
+
+
+def drawn_disturbance(spec_text: str, seed: int, coupling: str) -> dict[str, object]:
+    """The disturbance :func:`run_episode` draws with ``rng=seed`` (same generator split)."""
+    spec = parse_disturbance(spec_text)
+    wind_rng, _ = np.random.default_rng(seed).spawn(2)
+    return {"spec": spec.text, "coupling": coupling, **spec.draw(wind_rng).describe()}
+
+
+def _reproduce(task: RunTask) -> str:
+    words = [
+        "mtepp",
+        "run",
+        task.source.path,
+        "--controller",
+        task.controller,
+        "--wind",
+        task.disturbance,
+        "--coupling",
+        task.coupling,
+        "--duration",
+        f"{task.duration:g}",
+        "--seed",
+        str(task.seed),
+    ]
+    if task.options.episodes is not None:
+        words += ["--episodes", str(task.options.episodes)]
+    if task.options.safety_filter:
+        words.append("--safety-filter")
+    return shlex.join(words)
+
+
+def execute_run(task: RunTask) -> dict[str, object]:
+    """Run one episode; any exception becomes an ``"error"`` record (never raises one).
+
+    ``cpu_time_s`` is the CPU time of the process running it (``time.process_time``), scenario
+    loading included."""
+    head: dict[str, object] = {"run": task.run, "status": "ok"}
+    cpu_started = time.process_time()
+    try:
+        scenario = task.source.load()
+        controller = make_controller(task.controller, task.options)
+        if task.learned_state is not None:
+            controller.load_state(task.learned_state)
+        result = run_episode(
+            scenario,
+            controller,
+            disturbance=task.disturbance,
+            settings=RunSettings(duration=task.duration, coupling=task.coupling),
+            rng=task.seed,
+            episodic=task.episodic,
+        )
+        return {
+            **head,
+            **result.to_dict(),
+            "cpu_time_s": time.process_time() - cpu_started,
+            "reproduce": _reproduce(task),
+        }
+    except Exception as exc:  # noqa: BLE001 - a failing run is a result, not a crash
+        try:
+            drawn: object = drawn_disturbance(task.disturbance, task.seed, task.coupling)
+        except Exception:  # noqa: BLE001
+            drawn = drawn_disturbance(task.disturbance, task.seed, task.coupling)
+        return error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn)
+
+
+def error_record(task: RunTask, message: str, kind: str, drawn: object) -> dict[str, object]:
+    return {
+        "run": task.run,
+        "status": "error",
+        "seed": task.seed,
+        "scenario": Path(task.source.path).stem,
+        "controller": task.controller,
+        "disturbance": drawn,
+        "error": message,
+        "error_type": kind,
+        "reproduce": _reproduce(task),
+    }

@@ -214,15 +214,27 @@ def _substeps(controller_period: float, timestep: float, name: str) -> int:
     return steps
 
 
-def _checked_inputs(inputs: object, n_robots: int, name: str, time: float) -> np.ndarray:
+def _checked_inputs(
+    inputs: object, bound: np.ndarray, name: str, time: float
+) -> np.ndarray:
+    """The controller's inputs as ``(n_robots, 2)`` floats, or a :class:`ControllerError`: the
+    shape, finiteness and ``|u| <= U_M`` (eq. 3) are the controller's part of the contract."""
     array = np.asarray(inputs, dtype=float)
-    if array.shape != (n_robots, 2):
+    if array.shape != bound.shape:
         raise ControllerError(
             f"controller '{name}' returned inputs of shape {array.shape} at t = {time:.2f} s; "
-            f"expected ({n_robots}, 2)"
+            f"expected {bound.shape}"
         )
     if not np.all(np.isfinite(array)):
         raise ControllerError(f"controller '{name}' returned non-finite inputs at t = {time:.2f} s")
+    excess = np.abs(array) - bound
+    if np.any(excess > 1e-9 * bound):
+        robot, axis = np.unravel_index(int(np.argmax(excess)), bound.shape)
+        raise ControllerError(
+            f"controller '{name}' returned |u| = {abs(array[robot, axis]):.6g} for robot "
+            f"{robot + 1} ({'xy'[axis]}) at t = {time:.2f} s, above its bound U_M = "
+            f"{bound[robot, axis]:g} (the motor's ctrlrange); saturate the inputs (eq. 15)"
+        )
     return array
 
 
@@ -324,12 +336,15 @@ class HarnessSimulator:
         self.episodes += 1
         substeps = _substeps(control_period, world.timestep, "simulator policy")
         episode = PeriodStepper(world, running_cost, running_cost)
-        n = world.scenario.problem.n_robots
+        bound = world.scenario.problem.input_bound
+        n = len(bound)
         steps = int(round(duration / control_period))
         observations = [episode.observation()]
         inputs = np.zeros((steps, n, 2))
         for k in range(steps):
-            inputs[k] = _checked_inputs(policy(observations[-1]), n, "simulator policy", world.time)
+            inputs[k] = _checked_inputs(
+                policy(observations[-1]), bound, "simulator policy", world.time
+            )
             episode.period(inputs[k], substeps)
             observations.append(episode.observation())
         return Rollout(
@@ -458,7 +473,9 @@ def run_episode(
     observation = episode.observation()
     sample(observation, None)
     for k in range(periods):
-        inputs[k] = _checked_inputs(controller.act(observation), n, controller.name, world.time)
+        inputs[k] = _checked_inputs(
+            controller.act(observation), problem.input_bound, controller.name, world.time
+        )
         after_period(*episode.period(inputs[k], substeps))
         observation = episode.observation()
         sample(observation, inputs[k])

@@ -8,12 +8,13 @@ interval:
     V_{k+1} = V_k + B_s U_k h_k, \\qquad
     L_{k+1} = L_k + (V_k + W) h_k + \\tfrac12 B_s U_k h_k^2,
 
-so the shooting is exact and only the input parametrisation is approximate. The final time is
-free (each interval length is a decision variable through the phase durations), ``|U| <= U_M``
-are box bounds, ``L(T) = L_f`` and ``dL/dt(T) = 0`` (``V(T) = -W``) are bounds on the last node,
-and ``d_ij >= r_s + radius_i + radius_j`` holds at every node and at ``collision_substeps``
-points inside every interval (:mod:`mtepp.reference_result` evaluates the exact separation
-between those points afterwards).
+so the shooting is exact and only the input parametrisation is approximate. Problem 1
+[Paper]_ is transcribed for CasADi [CasADi]_; the final time is free (each interval length is a
+decision variable through the phase durations), ``|U| <= U_M`` are box bounds,
+``L(T) = L_f`` and ``dL/dt(T) = 0`` (``V(T) = -W``) are bounds on the last node, and
+``d_ij >= r_s + radius_i + radius_j`` holds at every node and at ``collision_substeps`` points
+inside every interval (:mod:`mtepp.reference_result` evaluates the exact separation between
+those points afterwards).
 
 This module holds the decision vector's layout, the CasADi NLP shared by all starts on one grid
 (with the optional passing-side constraints), the box bounds, the initial guesses and the exact
@@ -23,8 +24,8 @@ that drives it is :func:`mtepp.reference.solve_reference`.
 
 References
 ----------
-.. [1] Paper of ``seed/000_7e8159ce7b81467a.txt``, Problem 1 (eq. 3).
-.. [2] J. A. E. Andersson et al., "CasADi: a software framework for nonlinear optimization and
+.. [Paper] Paper of ``seed/000_7e8159ce7b81467a.txt``, Problem 1 (eq. 3).
+.. [CasADi] J. A. E. Andersson et al., "CasADi: a software framework for nonlinear optimization and
    optimal control", Math. Prog. Comp. 11, 2019.
 """
 

@@ -9,7 +9,7 @@ For each pair ``(i, j)`` with relative position ``p = L_i - L_j`` and relative g
     h = |p|^2 - D^2, \\qquad D = r_s + \\mathrm{radius}_i + \\mathrm{radius}_j,
 
 of relative degree two for the double integrator ``dg/dt = B U`` (eq. 1, constant wind). The
-exponential (high-order) CBF condition [1]_, [2]_ with poles ``alpha_1, alpha_2``,
+exponential (high-order) CBF condition [Ames2019]_, [Nguyen2016]_ with poles ``alpha_1, alpha_2``,
 
 .. math::
 
@@ -35,8 +35,8 @@ Inputs are clipped to the box after the solve, so the bound always holds.
 
 References
 ----------
-.. [1] A. D. Ames et al., "Control barrier functions: theory and applications", ECC 2019.
-.. [2] Q. Nguyen, K. Sreenath, "Exponential control barrier functions for enforcing high
+.. [Ames2019] A. D. Ames et al., "Control barrier functions: theory and applications", ECC 2019.
+.. [Nguyen2016] Q. Nguyen, K. Sreenath, "Exponential control barrier functions for enforcing high
    relative-degree safety-critical constraints", ACC 2016.
 """
 

@@ -6,9 +6,9 @@ and the sensed-state wind estimate ``w_i`` (:class:`mtepp.pd.WindEstimator`):
 1. the ground velocity is ``g_i = V_i + w_i`` (eq. 1 with ``A_s = E_s = I``);
 2. the preferred ground velocity points at the goal with speed
    ``min(v_max, sqrt(2 a_b |e_i|), c |e_i|)``: cruise, a braking curve, a linear capture;
-3. ORCA [1]_ (the ``pyrvo`` binding of RVO2) turns the preferred velocities into velocities
-   over ground that are collision-free for ``time_horizon`` seconds, *assuming every robot
-   can change its velocity instantly*;
+3. ORCA [vandenBerg2011]_ (the ``pyrvo`` binding of RVO2) turns the preferred velocities into
+   velocities over ground that are collision-free for ``time_horizon`` seconds, *assuming every
+   robot can change its velocity instantly*;
 4. a tracking loop gives the bounded input ``U_i = sat(k (v_i^orca - g_i)) / B_i``,
    ``|U_i| <= U_M`` per axis (hard saturation).
 
@@ -23,7 +23,7 @@ deadlock unless the preferred velocities are perturbed (``perturbation``).
 
 References
 ----------
-.. [1] J. van den Berg, S. J. Guy, M. Lin, D. Manocha, "Reciprocal n-body collision
+.. [vandenBerg2011] J. van den Berg, S. J. Guy, M. Lin, D. Manocha, "Reciprocal n-body collision
    avoidance", Robotics Research (ISRR), Springer, 2011.
 """
 

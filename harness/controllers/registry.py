@@ -1,8 +1,21 @@
 """The controllers ``mtepp run --controller NAME`` knows, built by name or by factory.
 
-``NAME`` is a registered name (:data:`CONTROLLERS`) or ``package.module:factory``, a callable
-importable from ``sys.path`` (e.g. through ``PYTHONPATH``) that takes one
-:class:`ControllerOptions` and returns a controller (:class:`mtepp.interface.Controller`).
+``NAME`` is one of three forms, the same everywhere (``mtepp run``, ``mtepp montecarlo``, the
+``mtepp_suite`` fixture):
+
+* a built-in name (:data:`CONTROLLERS`: ``irl``, ``pd``, ``orca``, ``cbf``);
+* a name an installed package registers in the entry-point group ``mtepp.controllers``
+  (:data:`ENTRY_POINT_GROUP`), e.g. in its ``pyproject.toml``::
+
+      [project.entry-points."mtepp.controllers"]
+      mpc = "my_package.controllers:make_mpc"
+
+* ``package.module:factory``, a callable importable from ``sys.path`` (e.g. through
+  ``PYTHONPATH``).
+
+A factory takes one :class:`ControllerOptions` and returns a controller
+(:class:`mtepp.interface.Controller`); :func:`harness.controllers.checker.check_controller`
+checks one.
 ``mtepp run`` and ``mtepp montecarlo`` resolve both forms through :func:`make_controller`, so a
 suite's ``reproduce`` command replays a custom controller too.
 
@@ -24,6 +37,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROLLERS",
     "CONTROLLER_ATTRIBUTES",
+    "ENTRY_POINT_GROUP",
     "ControllerOptions",
     "UnknownControllerError",
     "controller_name",
@@ -98,8 +112,19 @@ CONTROLLER_ATTRIBUTES = ("name", "control_period", "reset", "act", "summary")
 a factory's result must have them all."""
 
 
+ENTRY_POINT_GROUP = "mtepp.controllers"
+"""The entry-point group in which installed packages register controller factories by name."""
+
+
+def _registered() -> dict[str, object]:
+    """Entry points of :data:`ENTRY_POINT_GROUP` by name (read from metadata; nothing imported)."""
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
 def _known() -> str:
-    return ", ".join(sorted(CONTROLLERS))
+    return ", ".join(sorted(CONTROLLERS) + sorted(set(_registered()) - set(CONTROLLERS)))
 
 
 def _split_factory(name: str) -> tuple[str, str]:
@@ -125,7 +150,7 @@ def controller_name(text: str) -> str:
             _split_factory(text)
         except UnknownControllerError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
-    elif text not in CONTROLLERS:
+    elif text not in CONTROLLERS and text not in _registered():
         raise argparse.ArgumentTypeError(
             f"unknown controller {text!r} (known: {_known()}; or 'package.module:factory')"
         )
@@ -133,6 +158,15 @@ def controller_name(text: str) -> str:
 
 
 def _factory(name: str) -> Callable[[ControllerOptions], Controller]:
+    if ":" not in name:  # an installed package's entry point
+        entry = _registered()[name]
+        try:
+            return entry.load()
+        except Exception as exc:  # the package's code: one line naming it
+            raise UnknownControllerError(
+                f"--controller {name!r}: cannot load {entry.value!r} registered by an installed "
+                f"package in {ENTRY_POINT_GROUP!r} ({type(exc).__name__}: {exc})"
+            ) from None
     module_name, attribute = _split_factory(name)
     try:
         module = importlib.import_module(module_name)
@@ -156,7 +190,8 @@ def _factory(name: str) -> Callable[[ControllerOptions], Controller]:
 
 
 def make_controller(name: str, options: ControllerOptions | None = None) -> Controller:
-    """Build controller ``name``: one of :data:`CONTROLLERS` or ``"package.module:factory"``.
+    """Build controller ``name``: built in (:data:`CONTROLLERS`), registered by an installed
+    package (:data:`ENTRY_POINT_GROUP`), or ``"package.module:factory"``.
 
     Parameters
     ----------
@@ -177,12 +212,12 @@ def make_controller(name: str, options: ControllerOptions | None = None) -> Cont
         something without :data:`CONTROLLER_ATTRIBUTES`.
     """
     options = options or ControllerOptions()
-    if ":" not in name:
-        if name not in CONTROLLERS:
-            raise UnknownControllerError(
-                f"unknown controller {name!r} (known: {_known()}; or 'package.module:factory')"
-            )
+    if name in CONTROLLERS:
         return CONTROLLERS[name](options)
+    if ":" not in name and name not in _registered():
+        raise UnknownControllerError(
+            f"unknown controller {name!r} (known: {_known()}; or 'package.module:factory')"
+        )
     factory = _factory(name)
     try:
         controller = factory(options)

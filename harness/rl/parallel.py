@@ -96,10 +96,12 @@ class TeamParallelEnv(ParallelEnv):
 
     @functools.cache  # noqa: B019 - one space object per agent, as the API asks
     def observation_space(self, agent: str) -> spaces.Box:
+        """The agent's observation vector (module table)."""
         return spaces.Box(-np.inf, np.inf, shape=(self._size,), dtype=np.float32)
 
     @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
+        """The agent's input, bounded by its motors' ``ctrlrange``."""
         bound = self.simulation.problem.input_bound[self.possible_agents.index(agent)]
         return spaces.Box(-bound.astype(np.float32), bound.astype(np.float32), dtype=np.float32)
 
@@ -114,6 +116,7 @@ class TeamParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+        """Start an episode: the wind drawn from ``seed``; observations and infos by agent."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         observation = self.simulation.reset(self._rng)
@@ -132,6 +135,8 @@ class TeamParallelEnv(ParallelEnv):
         return self._observations(observation), infos
 
     def step(self, actions: dict[str, np.ndarray]):
+        """Hold each agent's action for one control period (an agent without one holds zero);
+        returns observations, rewards, terminations, truncations and infos by agent."""
         if not self.agents:
             raise RuntimeError("the episode is over; call reset()")
         inputs = np.zeros((len(self.possible_agents), 2))
@@ -172,4 +177,5 @@ class TeamParallelEnv(ParallelEnv):
         return None
 
     def close(self) -> None:
+        """End the episode."""
         self.agents = []

@@ -93,12 +93,15 @@ class TeamEnv(gymnasium.Env):
         return self.simulation.observation()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode: the wind drawn from ``seed``; returns ``(observation, info)``."""
         super().reset(seed=seed)
         observation = self.simulation.reset(self.np_random)
         home = np.zeros(self.simulation.problem.n_robots, dtype=bool)
         return self._vector(observation), self._info(observation, home, np.inf, 0)
 
     def step(self, action: np.ndarray):
+        """Hold ``action`` ``(2 N,)`` for one control period; returns ``(observation, reward,
+        terminated, truncated, info)`` (module table)."""
         outcome = self.simulation.step(np.asarray(action, dtype=float))
         observation = self.simulation.observation()
         terminated = bool(np.all(outcome.home))

@@ -3,23 +3,23 @@
 A disturbance is written as text, ``kind[:args]``, with comma-separated arguments given by position
 or as ``key=value`` (positional ones first), all finite numbers:
 
-==================  ===============================  ============================================
-kind                arguments (defaults)             wind ``W`` at robot position ``(x, y)``, m/s
-==================  ===============================  ============================================
-``none``                                             ``(0, 0)``
-``constant``        ``wx, wy``                       ``(wx, wy)``
-``random-constant`` ``max_speed, min_speed=0``       constant; direction uniform in ``[0, 2 pi)``,
-                                                     speed uniform in ``[min_speed, max_speed]``,
-                                                     drawn once per run
-``gust``            ``sigma, tau, wx=0, wy=0``       Ornstein-Uhlenbeck process per axis around
-                                                     ``(wx, wy)``: stationary std ``sigma``,
-                                                     correlation time ``tau``; uniform in space
-``shear``           ``rate, wx=0, wy=0, y0=0``       ``(wx + rate (y - y0), wy)``
-``vortex``          ``cx, cy, strength, core,``      Lamb-Oseen vortex of circulation
-                    ``wx=0, wy=0``                   ``strength`` (m^2/s, counter-clockwise if
-                                                     positive) and core radius ``core`` centred
-                                                     at ``(cx, cy)``, plus ``(wx, wy)``
-==================  ===============================  ============================================
+====================  ===============================  ============================================
+kind                  arguments (defaults)             wind ``W`` at robot position ``(x, y)``, m/s
+====================  ===============================  ============================================
+``none``                                               ``(0, 0)``
+``constant``          ``wx, wy``                       ``(wx, wy)``
+``random-constant``   ``max_speed, min_speed=0``       constant; direction uniform in ``[0, 2 pi)``,
+                                                       speed uniform in ``[min_speed, max_speed]``,
+                                                       drawn once per run
+``gust``              ``sigma, tau, wx=0, wy=0``       Ornstein-Uhlenbeck process per axis around
+                                                       ``(wx, wy)``: stationary std ``sigma``,
+                                                       correlation time ``tau``; uniform in space
+``shear``             ``rate, wx=0, wy=0, y0=0``       ``(wx + rate (y - y0), wy)``
+``vortex``            ``cx, cy, strength, core,``      Lamb-Oseen vortex of circulation
+                      ``wx=0, wy=0``                   ``strength`` (m^2/s, counter-clockwise if
+                                                       positive) and core radius ``core`` centred
+                                                       at ``(cx, cy)``, plus ``(wx, wy)``
+====================  ===============================  ============================================
 
 Examples: ``constant:2,2``, ``constant:wx=2,wy=2``, ``random-constant:max_speed=3``,
 ``gust:sigma=0.5,tau=5,wx=2,wy=2``, ``shear:rate=0.02,wx=1``, ``vortex:90,80,strength=600,core=20``.

@@ -6,8 +6,16 @@ from importlib.metadata import version as _version
 project = "mtepp"
 author = "mtepp developers"
 release = _version("mtepp")
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax"]
-source_suffix = {".md": "markdown"}
+extensions = [
+    "myst_parser",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+]
+autosummary_generate = True
+autosummary_imported_members = False
+source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build", "img/*.md"]
 myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3

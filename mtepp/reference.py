@@ -1,5 +1,7 @@
 """The offline optimum of Problem 1 (eq. 3) with the wind known: the yardstick for every planner.
 
+Problem 1 is the paper's [Problem1]_; it is solved with CasADi and IPOPT [CasADi2019]_.
+
 :func:`solve_reference` transcribes the problem by direct multiple shooting with the exact
 discretisation of eq. 1 under held inputs (:mod:`mtepp.shooting`; CasADi + IPOPT, imported
 lazily: the ``reference`` extra is optional), searches over arrival orders and passing sides from
@@ -28,9 +30,9 @@ number of starts that reached it (``best_hits``, within 1e-3 relative on the sea
 
 References
 ----------
-.. [1] Paper of ``seed/000_7e8159ce7b81467a.txt``, Problem 1 (eq. 3).
-.. [2] J. A. E. Andersson et al., "CasADi: a software framework for nonlinear optimization and
-   optimal control", Math. Prog. Comp. 11, 2019.
+.. [Problem1] Paper of ``seed/000_7e8159ce7b81467a.txt``, Problem 1 (eq. 3).
+.. [CasADi2019] J. A. E. Andersson et al., "CasADi: a software framework for nonlinear
+   optimization and optimal control", Math. Prog. Comp. 11, 2019.
 """
 
 from __future__ import annotations

@@ -607,13 +607,13 @@ def pytester_free_run(tmp_path: Path):
     from importlib.metadata import entry_points
 
     root = Path(__file__).resolve().parents[1]
-    plugin = "harness.suite.pytest_plugin"
+    plugin = "harness.pytest_plugin"
     registered = any(ep.value == plugin for ep in entry_points(group="pytest11"))
 
     def run(source: str):
         test_file = tmp_path / "test_user_suite.py"
         test_file.write_text(textwrap.dedent(source))
-        plugin = [] if registered else ["-p", "harness.suite.pytest_plugin"]
+        plugin = [] if registered else ["-p", "harness.pytest_plugin"]
         return subprocess.run(
             [
                 sys.executable,

@@ -135,3 +135,14 @@ def test_unusable_backend_names_the_fix(monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "glfw")
     with pytest.raises(RenderError, match="MUJOCO_GL=egl or MUJOCO_GL=osmesa"):
         gl_backend()
+
+
+def test_past_the_scenario_s_floor_the_map_is_not_black(backend):
+    """The four-robot crossing's floor is narrower than the view: the map colour fills the rest."""
+    scenario = load_scenario("models/four_robot_crossing.xml")
+    result = run_episode(
+        scenario, make_controller("pd", ControllerOptions()), settings=RunSettings(duration=1.0)
+    )
+    with Frames(scenario, result.trajectory, width=WIDTH, height=HEIGHT) as frames:
+        image = frames.frame(0.0).astype(int)
+    assert (image[HEIGHT // 8 :].max(axis=2) < 40).mean() < 0.01

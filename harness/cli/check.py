@@ -55,6 +55,13 @@ def _write_reports(args: argparse.Namespace, gates: Sequence[Gate], summary: Map
     if args.summary_markdown:
         with Path(args.summary_markdown).open("a") as stream:
             stream.write(summary_markdown(gates, summary))
+    if args.report:
+        from harness.report.pages import write_report
+
+        folder = Path(args.summary)
+        folder = folder if folder.is_dir() else folder.parent
+        for path in write_report(folder, summary, gates=gates):
+            print(f"wrote {path}")
 
 
 def _check_command(args: argparse.Namespace) -> int:
@@ -123,6 +130,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="FILE.xml",
         help="also write the verdicts as JUnit XML: one test case per gate, a failure with the "
         "measured value, the threshold and the worst run's command",
+    )
+    parser.add_argument(
+        "--report",
+        action="store_true",
+        help="also write the suite folder's report.md and report.html with these gates (and "
+        "the runs mtepp montecarlo --render rendered)",
     )
     parser.add_argument(
         "--summary-markdown",

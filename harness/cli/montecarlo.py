@@ -12,7 +12,7 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from harness.cli.arguments import duration, seed, whole_number
+from harness.cli.arguments import duration, positive_number, seed, whole_number
 from harness.suite.config import (
     DEFAULT_CONTROLLER,
     SuiteConfig,
@@ -37,6 +37,30 @@ def _suite_plotter() -> Callable[[Sequence[Mapping[str, object]], Path], list[Pa
     return write_suite_plots
 
 
+def _render_and_report(
+    args: argparse.Namespace, config: SuiteConfig, out: Path, summary: dict
+) -> None:
+    from harness.report.pages import write_report
+    from harness.report.rerun import choose_runs, render_runs
+
+    if args.render:
+        chosen = choose_runs(
+            read_results(out / "results.jsonl"), args.render, limit=args.render_limit
+        )
+        if not chosen:
+            print(f"--render {args.render}: no run to render")
+        render_runs(
+            config,
+            out,
+            chosen,
+            video_speed=args.render_speed,
+            policy_cache=args.policy_cache,
+            announce=lambda line: print(f"mtepp: {line}", file=sys.stderr, flush=True),
+        )
+    for path in write_report(out, summary):
+        print(f"wrote {path}")
+
+
 def _montecarlo_command(args: argparse.Namespace) -> int:
     from harness.controllers import UnknownControllerError
     from harness.scenario import ScenarioError
@@ -44,6 +68,11 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
 
     try:
         write_suite_plots = _suite_plotter() if args.plots else None  # fail before the runs
+        if args.render:
+            from harness.view.render import gl_backend
+
+            gl_backend()  # RenderError (exit 2) before the runs, not after them
+            _suite_plotter()  # the rendered runs' plots need matplotlib too
         config = SuiteConfig(
             scenario=args.file,
             runs=args.runs,
@@ -83,6 +112,8 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
             print(f"wrote {path}")
         if not paths:
             print(f"no plots written: no finished run in {out / 'results.jsonl'} has data to plot")
+    if args.render or args.report:
+        _render_and_report(args, config, out, summary)
     if summary["completed"] == 0:
         print(
             f"mtepp: error: every run of the suite raised an error ({summary['errors']} of "
@@ -156,6 +187,33 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--quiet",
         action="store_true",
         help="no progress (a bar on a terminal; otherwise a line every 5%% of the runs or 30 s)",
+    )
+    parser.add_argument(
+        "--render",
+        choices=("worst", "failures", "all"),
+        help="after the suite, run again (bit-identical, from their seeds) the run with the "
+        "smallest margin and the costliest (worst), every run that crossed r_s, left a robot "
+        "away or raised (failures), or every run (all), with a video, plots and an MCAP log "
+        "into DIR/runs/run-<k>/, and write DIR/report.md and DIR/report.html",
+    )
+    parser.add_argument(
+        "--render-limit",
+        type=whole_number(1),
+        default=5,
+        metavar="N",
+        help="render at most N runs, the worst first (default 5)",
+    )
+    parser.add_argument(
+        "--render-speed",
+        type=positive_number,
+        default=4.0,
+        metavar="X",
+        help="simulated seconds per second of the rendered videos (default 4)",
+    )
+    parser.add_argument(
+        "--report",
+        action="store_true",
+        help="write DIR/report.md and DIR/report.html (with --render, always)",
     )
     parser.add_argument(
         "--plots",

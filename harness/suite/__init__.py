@@ -51,7 +51,7 @@ The code, one module per concept: :mod:`harness.suite.config` (:class:`SuiteConf
 
 from harness.suite.config import DEFAULT_CONTROLLER, SuiteConfig, SuiteError
 from harness.suite.results import TIMING_KEYS, read_results, strip_timings
-from harness.suite.run_suite import run_suite
+from harness.suite.run_suite import run_suite, suite_tasks
 from harness.suite.runs import run_seed
 
 __all__ = [
@@ -63,4 +63,5 @@ __all__ = [
     "run_seed",
     "run_suite",
     "strip_timings",
+    "suite_tasks",
 ]

@@ -4,24 +4,24 @@
 :mod:`harness.suite.statistics`) turns the records of a suite (:mod:`harness.suite`)
 into the statistics of ``summary.json``; ``mtepp check`` gates a CI job on them:
 
-=========================  ====================================================================
-gate                       holds when
-=========================  ====================================================================
-``completed runs``         at least one run completed (always checked)
-``errors``                 at most ``--max-errors`` runs raised (default 0)
-``complete``               every requested run finished (skip with ``--allow-incomplete``)
-``--min-margin M``         ``worst_margin = min over runs of (min_separation - r_s) >= M`` (m)
-``--max-collision-rate P`` the exact one-sided 95 % Clopper-Pearson *upper bound* on the
-                           collision rate is ``<= P`` (not the observed rate: zero collisions
-                           in 50 runs only shows a rate below 5.8 %)
-``--min-success-rate P``   the exact one-sided 95 % Clopper-Pearson *lower bound* on the
-                           success rate is ``>= P`` (errors count as failures; 20 successes in
-                           20 runs only show a rate above 86.1 %)
-``--baseline OLD``         worst margin ``>= OLD - T |OLD|`` (or ``OLD - --margin-tolerance``)
-                           and observed success rate ``>= OLD - T``, ``T = --tolerance``
-                           (default 0.05); ``OLD`` must be a summary of the same suite
-                           (:data:`COMPARED_SETTINGS`) unless ``--allow-different-baseline``
-=========================  ====================================================================
+===========================  ====================================================================
+gate                         holds when
+===========================  ====================================================================
+``completed runs``           at least one run completed (always checked)
+``errors``                   at most ``--max-errors`` runs raised (default 0)
+``complete``                 every requested run finished (skip with ``--allow-incomplete``)
+``--min-margin M``           ``worst_margin = min over runs of (min_separation - r_s) >= M`` (m)
+``--max-collision-rate P``   the exact one-sided 95 % Clopper-Pearson *upper bound* on the
+                             collision rate is ``<= P`` (not the observed rate: zero collisions
+                             in 50 runs only shows a rate below 5.8 %)
+``--min-success-rate P``     the exact one-sided 95 % Clopper-Pearson *lower bound* on the
+                             success rate is ``>= P`` (errors count as failures; 20 successes in
+                             20 runs only show a rate above 86.1 %)
+``--baseline OLD``           worst margin ``>= OLD - T |OLD|`` (or ``OLD - --margin-tolerance``)
+                             and observed success rate ``>= OLD - T``, ``T = --tolerance``
+                             (default 0.05); ``OLD`` must be a summary of the same suite
+                             (:data:`COMPARED_SETTINGS`) unless ``--allow-different-baseline``
+===========================  ====================================================================
 
 The gates never trust a stored rate or bound: :func:`validate_summary` checks every field's
 type and range and that the stored bounds are the ones the counts give, and the gates

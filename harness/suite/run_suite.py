@@ -15,7 +15,7 @@ import os
 import sys
 import tempfile
 import time as wallclock
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -29,12 +29,12 @@ from harness.suite.learning import default_policy_cache, learn_once
 from harness.suite.progress import make_progress
 from harness.suite.results import FolderLock, atomic_write, read_results, result_line
 from harness.suite.runs import RunTask, run_seed
-from harness.suite.source import read_scenario_source
+from harness.suite.source import ScenarioSource, read_scenario_source
 from harness.suite.statistics import summarise
 from harness.wind import parse_disturbance
 from harness.world import World
 
-__all__ = ["run_suite"]
+__all__ = ["run_suite", "suite_tasks"]
 
 _SUMMARY_INTERVAL = 1.0  # seconds between summary rewrites while the suite runs
 
@@ -101,6 +101,47 @@ def _check_identity(out: Path, identity: Mapping[str, object]) -> bool:
             "rerun with its settings and files to resume, or choose another --out folder"
         )
     return False
+
+
+def _task(
+    config: SuiteConfig, source: ScenarioSource, state: Mapping[str, object] | None, run: int
+) -> RunTask:
+    return RunTask(
+        run=run,
+        seed=run_seed(config.seed, run),
+        source=source,
+        controller=config.controller,
+        options=config.options,
+        disturbance=config.disturbance,
+        coupling=config.coupling,
+        duration=config.duration,
+        episodic=config.episodes is not None and state is None,
+        learned_state=state,
+    )
+
+
+def suite_tasks(
+    config: SuiteConfig,
+    runs: Sequence[int],
+    *,
+    policy_cache: str | Path | None = None,
+) -> list[RunTask]:
+    """The tasks of ``runs`` exactly as :func:`run_suite` hands them to its workers (the same
+    seeds, scenario files and, for an episodic suite, the same cached learned state), so that a
+    run done again gives its record again, wherever it first ran.
+
+    Raises
+    ------
+    SuiteError, ScenarioError
+        As :func:`run_suite`.
+    """
+    scenario = load_scenario(config.scenario)
+    source = read_scenario_source(config.scenario)
+    state = None
+    if config.episodes is not None:
+        cache = Path(policy_cache) if policy_cache is not None else default_policy_cache()
+        state, _ = learn_once(config, scenario, source.sha256, cache_dir=cache, relearn=False)
+    return [_task(config, source, state, int(k)) for k in runs]
 
 
 def run_suite(
@@ -206,21 +247,7 @@ def run_suite(
             atomic_write(summary_path, json.dumps(jsonable(summary), indent=2) + "\n")
             return summary
 
-        tasks = [
-            RunTask(
-                run=k,
-                seed=run_seed(config.seed, k),
-                source=source,
-                controller=config.controller,
-                options=config.options,
-                disturbance=config.disturbance,
-                coupling=config.coupling,
-                duration=config.duration,
-                episodic=config.episodes is not None and state is None,
-                learned_state=state,
-            )
-            for k in missing
-        ]
+        tasks = [_task(config, source, state, k) for k in missing]
         display = make_progress(records, config.runs, progress and bool(missing))
         last_summary = wallclock.monotonic()
         try:

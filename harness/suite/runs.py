@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import shlex
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from harness.controllers import ControllerOptions, make_controller
-from harness.runner import RunSettings, run_episode
+from harness.runner import EpisodeResult, PeriodSample, RunSettings, run_episode
 from harness.suite.source import ScenarioSource
 from harness.wind import parse_disturbance
 
@@ -25,8 +25,10 @@ __all__ = [
     "RunTask",
     "drawn_disturbance",
     "error_record",
+    "reproduce_command",
     "execute_run",
     "run_seed",
+    "run_task",
 ]
 
 
@@ -62,7 +64,7 @@ def drawn_disturbance(spec_text: str, seed: int, coupling: str) -> dict[str, obj
     return {"spec": spec.text, "coupling": coupling, **spec.draw(wind_rng).describe()}
 
 
-def _reproduce(task: RunTask) -> str:
+def reproduce_command(task: RunTask) -> str:
     words = [
         "mtepp",
         "run",
@@ -90,6 +92,14 @@ def execute_run(task: RunTask) -> dict[str, object]:
 
     ``cpu_time_s`` is the CPU time of the process running it (``time.process_time``), scenario
     loading included."""
+    return run_task(task)[0]
+
+
+def run_task(
+    task: RunTask, observers: Sequence[Callable[[PeriodSample], None]] = ()
+) -> tuple[dict[str, object], EpisodeResult | None]:
+    """:func:`execute_run` that also returns the episode (``None`` for an error record), with
+    ``observers`` handed to :func:`run_episode` (a log writer, when a run is rendered again)."""
     head: dict[str, object] = {"run": task.run, "status": "ok"}
     cpu_started = time.process_time()
     try:
@@ -104,19 +114,21 @@ def execute_run(task: RunTask) -> dict[str, object]:
             settings=RunSettings(duration=task.duration, coupling=task.coupling),
             rng=task.seed,
             episodic=task.episodic,
+            observers=observers,
         )
-        return {
+        record = {
             **head,
             **result.to_dict(),
             "cpu_time_s": time.process_time() - cpu_started,
-            "reproduce": _reproduce(task),
+            "reproduce": reproduce_command(task),
         }
+        return record, result
     except Exception as exc:  # noqa: BLE001 - a failing run is a result, not a crash
         try:
             drawn: object = drawn_disturbance(task.disturbance, task.seed, task.coupling)
-        except Exception:  # noqa: BLE001
-            drawn = drawn_disturbance(task.disturbance, task.seed, task.coupling)
-        return error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn)
+        except Exception:  # noqa: BLE001 - the spec itself failed: record it as given
+            drawn = {"spec": task.disturbance, "coupling": task.coupling}
+        return error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn), None
 
 
 def error_record(task: RunTask, message: str, kind: str, drawn: object) -> dict[str, object]:
@@ -129,5 +141,5 @@ def error_record(task: RunTask, message: str, kind: str, drawn: object) -> dict[
         "disturbance": drawn,
         "error": message,
         "error_type": kind,
-        "reproduce": _reproduce(task),
+        "reproduce": reproduce_command(task),
     }

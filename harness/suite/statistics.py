@@ -39,9 +39,10 @@ CONFIDENCE = 0.95
 
 
 def collision_upper_bound(collisions: int, runs: int, confidence: float = CONFIDENCE) -> float:
-    """Exact one-sided Clopper-Pearson upper bound on a rate after ``collisions`` in ``runs``
-    (``scipy.stats.binomtest(k, n, alternative="less").proportion_ci(method="exact")``);
-    1.0 when ``runs == 0``."""
+    """Exact one-sided Clopper-Pearson upper bound on a rate after ``collisions`` in ``runs``.
+
+    Computed by ``scipy.stats.binomtest(k, n, alternative="less")`` and its exact
+    ``proportion_ci``; 1.0 when ``runs == 0``."""
     if runs == 0:
         return 1.0
     test = binomtest(int(collisions), int(runs), alternative="less")
@@ -49,9 +50,10 @@ def collision_upper_bound(collisions: int, runs: int, confidence: float = CONFID
 
 
 def success_lower_bound(successes: int, runs: int, confidence: float = CONFIDENCE) -> float:
-    """Exact one-sided Clopper-Pearson lower bound on a rate after ``successes`` in ``runs``
-    (``scipy.stats.binomtest(k, n, alternative="greater").proportion_ci(method="exact")``);
-    0.0 when ``runs == 0``. With ``k = n`` it is ``0.05^(1/n)``."""
+    """Exact one-sided Clopper-Pearson lower bound on a rate after ``successes`` in ``runs``.
+
+    Computed by ``scipy.stats.binomtest(k, n, alternative="greater")`` and its exact
+    ``proportion_ci``; 0.0 when ``runs == 0``. With ``k = n`` it is ``0.05^(1/n)``."""
     if runs == 0:
         return 0.0
     test = binomtest(int(successes), int(runs), alternative="greater")
@@ -63,7 +65,9 @@ def _percent(value: float) -> str:
 
 
 def bound_statement(collisions: int, runs: int, confidence: float = CONFIDENCE) -> str:
-    """``"0 collisions in 300 runs: rate below 1.0% with 95% confidence"``."""
+    """The collision bound as a sentence.
+
+    For example ``"0 collisions in 300 runs: rate below 1.0% with 95% confidence"``."""
     noun = "collision" if collisions == 1 else "collisions"
     if runs == 0:
         return "no completed runs: nothing is known about the collision rate"
@@ -76,7 +80,9 @@ def bound_statement(collisions: int, runs: int, confidence: float = CONFIDENCE) 
 
 
 def success_statement(successes: int, runs: int, confidence: float = CONFIDENCE) -> str:
-    """``"20 successes in 20 runs: rate above 86.1% with 95% confidence"``."""
+    """The success bound as a sentence.
+
+    For example ``"20 successes in 20 runs: rate above 86.1% with 95% confidence"``."""
     if runs == 0:
         return "no finished runs: nothing is known about the success rate"
     noun = "success" if successes == 1 else "successes"
@@ -108,7 +114,7 @@ def summarise(
     suite: Mapping[str, object] | None = None,
     wall_time_s: float | None = None,
 ) -> dict[str, object]:
-    """The statistics of ``summary.json`` over the records of runs ``0 .. runs - 1``.
+    """The statistics of ``summary.json`` over the records of runs ``0`` to ``runs - 1``.
 
     Definitions: a run *succeeds* when every robot arrived and ``r_s`` was never crossed;
     ``success_rate`` counts error runs as failures (successes / finished runs). A *collision*

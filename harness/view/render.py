@@ -46,6 +46,8 @@ __all__ = [
 BACKENDS = ("egl", "osmesa")
 """Headless OpenGL backends, in the order tried when ``MUJOCO_GL`` is not set."""
 VIDEO_SUFFIXES = (".mp4", ".gif")
+BACKGROUND = (0.90, 0.90, 0.88)
+"""The map's colour where the scenario has no floor."""
 TRAIL_SECONDS = 20.0
 """How far back the fading trails reach (simulated seconds)."""
 _TRAIL_SEGMENTS = 60
@@ -298,7 +300,7 @@ class Frames:
     def _max_geom(self) -> int:
         n = self.problem.n_robots
         per_robot = 2 * _CIRCLE_SEGMENTS + _TRAIL_SEGMENTS + 8  # circle, goal ring, trail, discs
-        return self.model.ngeom + self.model.nsite + n * per_robot
+        return self.model.ngeom + self.model.nsite + n * per_robot + 1  # + the background
 
     def world_to_pixel(self, xy: np.ndarray) -> np.ndarray:
         """Pixel ``(column, row)`` of world points ``(..., 2)`` in metres."""
@@ -333,6 +335,7 @@ class Frames:
             renderer.scene.flags[flag] = 0  # a flat map; shadows cost more than they show
         self._place_camera(renderer.scene)
         violating = self._violating(gaps)
+        self._background(renderer.scene)
         self._add_overlays(renderer.scene, positions, wind, time, violating)
         image = renderer.render()
         return self._caption(image, time, gaps, wind)
@@ -436,6 +439,22 @@ class Frames:
             width,
             np.asarray(a, dtype=float),
             np.asarray(b, dtype=float),
+        )
+
+    def _background(self, scene) -> None:
+        """A map-coloured slab under everything, so that the view past the edge of the
+        scenario's floor (or a scenario without one) is not black."""
+        geom = self._add(scene)
+        if geom is None:
+            return
+        half = 0.5 * self._extent
+        mujoco.mjv_initGeom(
+            geom,
+            mujoco.mjtGeom.mjGEOM_BOX,
+            np.array([half * self.width / self.height + 1.0, half + 1.0, 0.05]),
+            np.array([self._centre[0], self._centre[1], -5.0]),
+            np.eye(3).ravel(),
+            _rgba(BACKGROUND),
         )
 
     def _disc(self, scene, centre, radius, rgba) -> None:

@@ -1,6 +1,6 @@
 """A pytest plugin: run a small Monte Carlo suite inside a test and assert on its statistics.
 
-Enabled by the ``pytest11`` entry point ``mtepp`` (or ``pytest -p harness.suite.pytest_plugin``)::
+Enabled by the ``pytest11`` entry point ``mtepp`` (or ``pytest -p harness.pytest_plugin``)::
 
     def test_no_collisions(mtepp_suite):
         suite = mtepp_suite(
@@ -89,9 +89,10 @@ class SuiteOutcome:
 @pytest.fixture
 def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., SuiteOutcome]:
     """A factory ``mtepp_suite(scenario, *, runs, disturbance, controller="irl", seed=0,
-    duration=80.0, coupling="current", episodes=None, workers=None, out=None)``
-    returning a :class:`SuiteOutcome`; the default controller is the CLI's,
-    :data:`harness.suite.DEFAULT_CONTROLLER`."""
+    duration=80.0, coupling="current", episodes=None, workers=None, out=None, render=None,
+    render_limit=5)`` returning a :class:`SuiteOutcome`; the default controller is the CLI's,
+    :data:`harness.suite.DEFAULT_CONTROLLER`. ``render="worst"|"failures"|"all"`` does as
+    ``mtepp montecarlo --render`` (videos, plots and logs in ``out/runs/``, ``out/report.md``)."""
 
     def run(
         scenario: str,
@@ -105,6 +106,8 @@ def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Suite
         episodes: int | None = None,
         workers: int | None = None,
         out: str | Path | None = None,
+        render: str | None = None,
+        render_limit: int = 5,
     ) -> SuiteOutcome:
         config = SuiteConfig(
             scenario=str(scenario),
@@ -118,6 +121,13 @@ def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Suite
         )
         folder = Path(out) if out is not None else tmp_path_factory.mktemp("mtepp-suite")
         summary = run_suite(config, out=folder, workers=workers)
+        if render is not None:
+            from harness.report.pages import write_report
+            from harness.report.rerun import choose_runs, render_runs
+
+            chosen = choose_runs(read_results(folder / "results.jsonl"), render, limit=render_limit)
+            render_runs(config, folder, chosen)
+            write_report(folder, summary)
         return SuiteOutcome(summary=summary, out=folder)
 
     return run

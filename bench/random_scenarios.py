@@ -1,0 +1,229 @@
+"""Every controller and the per-robot optimum on a fixed set of generated scenarios.
+
+Run ``python bench/random_scenarios.py --jobs 2`` (about ten minutes on two free cores, most
+of it the optima the first time; they are cached). The layouts are
+``harness.generate.generate_scenario(n_robots=N, seed=S)`` for the fixed list :data:`LAYOUTS`
+(24 layouts, N = 2-8, constant winds up to 3 m/s written in each file). Each controller runs
+once per layout (``mtepp run FILE --controller C --duration 150 --seed 0``), the wind hidden
+from it; the optimum is ``mtepp reference FILE --accounting per-robot`` with the wind known
+(:func:`bench.compare.run_reference`, at most :data:`REFERENCE_STARTS` starts and
+:data:`REFERENCE_BUDGET` s of solver time per layout), cached in ``optima.json`` in ``--out``
+(delete it to re-solve).
+
+The table: per controller, how many layouts had every robot home with 0 violations and
+``|u| <= U_M``, the median and worst ``J_per_robot / J*`` (``inf`` if a robot never arrived),
+on how many layouts it was at or below ``orca``, and the worst layout with the command that
+reproduces it. ``--per-layout`` adds one line per layout.
+
+Controllers (:data:`VARIANTS`): ``irl`` (the shipped learner), ``irl-nominal-frozen`` (the
+nominal-weights prior, no learning), ``irl-nominal`` (learning from the nominal prior),
+``irl-pd-frozen`` (the PD prior with the pair term, no learning), ``orca``, ``pd``, ``cbf``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from harness.generate import generate_scenario  # noqa: E402
+from harness.runner import RunSettings, run_episode  # noqa: E402
+from harness.scenario import load_scenario  # noqa: E402
+
+LAYOUTS: tuple[tuple[int, int], ...] = tuple(
+    (2 + i % 7, 100 + i) for i in range(24)
+)
+"""``(n_robots, seed)`` of each generated layout: N cycles 2..8."""
+DURATION = 150.0
+SEED = 0
+REFERENCE_STARTS = 8
+REFERENCE_BUDGET = 60.0
+DEFAULT_CONTROLLERS = ("irl", "irl-nominal-frozen", "irl-nominal", "orca", "pd")
+
+
+def _irl(**config: object) -> Callable[[], object]:
+    def build() -> object:
+        from mtepp.team import TeamConfig, TeamIRLController
+
+        return TeamIRLController(team=TeamConfig(), **config)
+
+    return build
+
+
+def _registered(name: str) -> Callable[[], object]:
+    def build() -> object:
+        from harness.controllers import make_controller
+
+        return make_controller(name)
+
+    return build
+
+
+VARIANTS: dict[str, Callable[[], object]] = {
+    "irl": _registered("irl"),
+    "irl-nominal-frozen": _irl(initial_policy="nominal", learn=False),
+    "irl-nominal": _irl(initial_policy="nominal"),
+    "irl-pd-frozen": _irl(initial_policy="pd", learn=False),
+    "orca": _registered("orca"),
+    "pd": _registered("pd"),
+    "cbf": _registered("cbf"),
+}
+
+
+def layout_path(out: Path, n_robots: int, seed: int) -> Path:
+    """Write (once) and return the layout's MJCF file in ``out``."""
+    path = out / f"generated_n{n_robots}_s{seed}.xml"
+    text = generate_scenario(n_robots=n_robots, seed=seed)
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+    return path
+
+
+def _run(task: tuple[str, str, float, dict]) -> dict:
+    path, name, duration, extra = task
+    scenario = load_scenario(path)
+    controller = VARIANTS[name]() if not extra else _irl(**extra)()
+    started = time.perf_counter()
+    result = run_episode(scenario, controller, settings=RunSettings(duration=duration), rng=SEED)
+    bound = float(np.max(scenario.problem.input_bound))
+    return {
+        "path": path, "controller": name,
+        "all_arrived": all(result.arrived), "violations": len(result.safety.violations),
+        "within_bound": result.max_abs_u <= bound + 1e-9,
+        "j_per_robot": result.j_per_robot, "arrival_times": list(result.arrival_times),
+        "min_separation": result.safety.min_separation,
+        "wall_s": time.perf_counter() - started,
+    }
+
+
+def _optimum(path: str) -> dict:
+    from compare import ReferenceSettings, constant_wind, run_reference
+
+    scenario = load_scenario(path)
+    wind = constant_wind(scenario, None)
+    row = run_reference(scenario, wind, "per-robot",
+                        ReferenceSettings(starts=REFERENCE_STARTS, time_budget=REFERENCE_BUDGET))
+    return {"j_star": row.j_per_robot, "notes": row.notes, "wall_s": row.wall_time_s}
+
+
+def optima(paths: list[str], cache: Path, jobs: int) -> dict[str, dict]:
+    """The per-robot optimum of each layout, from ``cache`` or solved (and cached)."""
+    known = json.loads(cache.read_text()) if cache.exists() else {}
+    missing = [p for p in paths if Path(p).name not in known]
+    if missing:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for path, entry in zip(missing, pool.map(_optimum, missing)):
+                known[Path(path).name] = entry
+                cache.write_text(json.dumps(known, indent=1, sort_keys=True))
+    return {p: known[Path(p).name] for p in paths}
+
+
+def _ratio(run: dict, j_star: float | None) -> float:
+    if not (run["all_arrived"] and run["j_per_robot"] and j_star):
+        return math.inf
+    return run["j_per_robot"] / j_star
+
+
+def table(runs: list[dict], stars: dict[str, dict], controllers: list[str], *,
+          duration: float, per_layout: bool) -> str:
+    """The markdown table (and the per-layout lines)."""
+    by = {(r["path"], r["controller"]): r for r in runs}
+    paths = sorted({r["path"] for r in runs}, key=lambda p: (len(p), p))
+    lines = ["| controller | every robot home, 0 violations, abs u <= U_M | median J/J* | worst "
+             "J/J* | at or below orca | worst layout | reproduce the worst |",
+             "|---|---|---|---|---|---|---|"]
+    for name in controllers:
+        ratios, ok, below = [], 0, 0
+        for p in paths:
+            run = by[(p, name)]
+            ratio = _ratio(run, stars[p]["j_star"])
+            ratios.append(ratio)
+            ok += run["all_arrived"] and run["violations"] == 0 and run["within_bound"]
+            if (p, "orca") in by:
+                below += ratio <= _ratio(by[(p, "orca")], stars[p]["j_star"]) + 1e-12
+        worst = int(np.argmax(ratios))
+        stem = Path(paths[worst]).stem
+        command = (f"`mtepp run {stem}.xml --controller {name} --duration {duration:g} "
+                   f"--seed {SEED}`" if name in ("irl", "orca", "pd", "cbf") else
+                   f"`python bench/random_scenarios.py --only {stem} --controllers {name}`")
+        lines.append(
+            f"| {name} | {ok}/{len(paths)} | {np.median(ratios):.3f} | {ratios[worst]:.3f} | "
+            f"{below}/{len(paths)} | {stem} | {command} |"
+        )
+    if per_layout:
+        lines += ["", "| layout | J* | " + " | ".join(controllers) + " |",
+                  "|---|---|" + "---|" * len(controllers)]
+        for p in paths:
+            cells = []
+            for name in controllers:
+                run = by[(p, name)]
+                cell = f"{_ratio(run, stars[p]['j_star']):.3f}"
+                if run["violations"]:
+                    cell += f" ({run['violations']} viol)"
+                cells.append(cell)
+            j_star = stars[p]["j_star"]
+            lines.append(f"| {Path(p).stem} | {j_star:.1f} | " + " | ".join(cells) + " |"
+                         if j_star else f"| {Path(p).stem} | - | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default=str(ROOT / "bench" / "out" / "random_scenarios"),
+                        help="folder for the layouts, optima.json and runs.json")
+    parser.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS),
+                        help=f"comma-separated, of {', '.join(VARIANTS)}")
+    parser.add_argument("--config", default=None,
+                        help="JSON of IRLConfig fields: adds a controller 'irl+CONFIG'")
+    parser.add_argument("--optima", default=str(ROOT / "bench" / "random_scenarios_optima.json"),
+                        help="cache of the optima (JSON, by layout file name)")
+    parser.add_argument("--duration", type=float, default=DURATION)
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--only", default=None, help="comma-separated layout stems")
+    parser.add_argument("--per-layout", action="store_true")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    controllers = [c for c in args.controllers.split(",") if c]
+    unknown = [c for c in controllers if c not in VARIANTS]
+    if unknown:
+        print(f"random_scenarios: unknown controllers {unknown} (known: {', '.join(VARIANTS)})",
+              file=sys.stderr)
+        return 2
+    paths = [str(layout_path(out, n, s)) for n, s in LAYOUTS]
+    if args.only:
+        keep = set(args.only.split(","))
+        paths = [p for p in paths if Path(p).stem in keep]
+    stars = optima(paths, Path(args.optima), args.jobs)
+    tasks = [(p, c, args.duration, {}) for p in paths for c in controllers]
+    if args.config:
+        extra = json.loads(args.config)
+        name = "irl+" + args.config
+        VARIANTS[name] = _irl(**extra)
+        controllers.append(name)
+        tasks += [(p, name, args.duration, extra) for p in paths]
+    if "orca" not in controllers:  # the "at or below orca" column needs it
+        tasks += [(p, "orca", args.duration, {}) for p in paths]
+    started = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        runs = list(pool.map(_run, tasks))
+    (out / "runs.json").write_text(json.dumps(runs, indent=1))
+    print(table(runs, stars, controllers, duration=args.duration, per_layout=args.per_layout))
+    print(f"\n{len(paths)} layouts, {len(tasks)} runs, {time.perf_counter() - started:.0f} s "
+          f"of runs (optima cached in {args.optima})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,275 @@
+"""``mtepp generate``: a random, valid team scenario (MJCF text) from a seed.
+
+Usage::
+
+    mtepp generate --robots N --seed S [--box M] [--safety-distance R] [--margin M]
+                   [--min-trip M] [--max-trip M] [--max-wind V] [--out FILE]
+
+:func:`generate_scenario` draws ``n_robots`` starts and goals uniformly in a square of side
+``box`` metres, by rejection: starts at least ``safety_distance + margin`` apart (the checker
+requires ``r_s``), goals at least ``2 safety_distance`` apart (the checker warns below that),
+each robot's trip between ``min_trip`` and ``max_trip`` metres, and a constant wind of uniform
+direction and uniform speed in ``[0, max_wind]`` written into the file (``mtepp_wind``). The
+robots are the conventions of ``models/README.md`` (unit masses, ``gear="1"``,
+``ctrlrange="-1 1"``, RK4, 10 ms steps), so ``mtepp validate`` accepts every generated file.
+The same arguments give the same text, byte for byte.
+
+Register it with ``harness.cli`` by listing ``"harness.generate"`` in ``COMMAND_MODULES``
+(:func:`register`), or wire :func:`add_arguments` and :func:`run` yourself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.arguments import positive_number, whole_number
+
+__all__ = [
+    "GenerateError",
+    "GeneratorSettings",
+    "add_arguments",
+    "generate_scenario",
+    "register",
+    "run",
+]
+
+USAGE_ERROR = 2
+MAX_ATTEMPTS = 20_000
+"""Rejection-sampling draws per layout before the generator gives up."""
+
+
+class GenerateError(ValueError):
+    """The generator's settings admit no layout (or one it cannot find)."""
+
+
+@dataclass(frozen=True)
+class GeneratorSettings:
+    """The geometry a generated scenario obeys (all lengths in metres, speeds in m/s).
+
+    Attributes
+    ----------
+    box : float
+        Side of the square, with its lower-left corner at the origin, holding starts and goals.
+    safety_distance : float
+        ``r_s`` written into the file (``mtepp_safety_distance``).
+    margin : float
+        Starts are at least ``safety_distance + margin`` apart.
+    min_trip, max_trip : float
+        Bounds of each robot's start-goal distance.
+    max_wind : float
+        Largest wind speed; the wind is constant, its speed uniform in ``[0, max_wind]``.
+    """
+
+    box: float = 300.0
+    safety_distance: float = 30.0
+    margin: float = 10.0
+    min_trip: float = 60.0
+    max_trip: float = 300.0
+    max_wind: float = 3.0
+
+    def __post_init__(self) -> None:
+        for name in ("box", "safety_distance", "min_trip", "max_trip"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise GenerateError(f"{name} must be a positive number of metres; got {value}")
+        for name in ("margin", "max_wind"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise GenerateError(f"{name} must be >= 0; got {value}")
+        if self.min_trip > self.max_trip:
+            raise GenerateError(
+                f"min_trip {self.min_trip:g} m is above max_trip {self.max_trip:g} m "
+                "(swap them or widen the range)"
+            )
+        if self.min_trip > self.box * math.sqrt(2):
+            raise GenerateError(
+                f"min_trip {self.min_trip:g} m does not fit in a {self.box:g} m box "
+                f"(its diagonal is {self.box * math.sqrt(2):.0f} m; lower --min-trip or "
+                "raise --box)"
+            )
+
+
+def _draw_layout(n_robots: int, settings: GeneratorSettings, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and goals ``(n_robots, 2)`` by rejection, one robot at a time."""
+    start_gap = settings.safety_distance + settings.margin
+    goal_gap = 2.0 * settings.safety_distance
+    starts: list[np.ndarray] = []
+    goals: list[np.ndarray] = []
+    for _ in range(MAX_ATTEMPTS):
+        if len(starts) == n_robots:
+            break
+        start = rng.uniform(0.0, settings.box, size=2)
+        goal = rng.uniform(0.0, settings.box, size=2)
+        trip = float(np.linalg.norm(goal - start))
+        if not settings.min_trip <= trip <= settings.max_trip:
+            continue
+        if any(np.linalg.norm(start - s) < start_gap for s in starts):
+            continue
+        if any(np.linalg.norm(goal - g) < goal_gap for g in goals):
+            continue
+        starts.append(start)
+        goals.append(goal)
+    if len(starts) < n_robots:
+        raise GenerateError(
+            f"could not place {n_robots} robots in a {settings.box:g} m box with starts "
+            f"{start_gap:g} m and goals {goal_gap:g} m apart after {MAX_ATTEMPTS} draws "
+            "(use fewer robots, a larger --box or a smaller --safety-distance)"
+        )
+    return np.round(np.array(starts), 1), np.round(np.array(goals), 1)
+
+
+def _robot_xml(k: int, start: np.ndarray) -> str:
+    return (
+        f'    <body name="robot_{k}" pos="{start[0]:g} {start[1]:g} 0">\n'
+        f'      <joint name="robot_{k}_x" axis="1 0 0"/>\n'
+        f'      <joint name="robot_{k}_y" axis="0 1 0"/>\n'
+        f'      <geom name="robot_{k}"/>\n'
+        "    </body>\n"
+    )
+
+
+def generate_scenario(
+    *,
+    n_robots: int,
+    seed: int,
+    settings: GeneratorSettings | None = None,
+) -> str:
+    """A random team scenario as MJCF text (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    n_robots : int
+        Number of robots, at least 1.
+    seed : int
+        Seeds ``numpy.random.default_rng``; the same seed and settings give the same text.
+    settings : GeneratorSettings, optional
+        The geometry and the wind range (defaults: a 300 m box, ``r_s = 30`` m, trips
+        60-300 m, winds up to 3 m/s).
+
+    Returns
+    -------
+    str
+        A complete MJCF document that ``mtepp validate`` accepts.
+
+    Raises
+    ------
+    GenerateError
+        ``n_robots`` below 1, or no layout satisfies the settings.
+    """
+    if int(n_robots) != n_robots or n_robots < 1:
+        raise GenerateError(f"n_robots must be a whole number >= 1; got {n_robots!r}")
+    settings = settings or GeneratorSettings()
+    rng = np.random.default_rng(seed)
+    starts, goals = _draw_layout(int(n_robots), settings, rng)
+    speed = rng.uniform(0.0, settings.max_wind)
+    heading = rng.uniform(0.0, 2.0 * math.pi)
+    wx, wy = round(speed * math.cos(heading), 2), round(speed * math.sin(heading), 2)
+    wx, wy = wx + 0.0, wy + 0.0  # no "-0"
+    trips = np.linalg.norm(goals - starts, axis=1)
+    name = f"generated_n{n_robots}_s{seed}"
+    half = settings.box / 2
+    goal_sites = "".join(
+        f'    <site name="goal_{k}" pos="{g[0]:g} {g[1]:g} 0"/>\n'
+        for k, g in enumerate(goals, start=1)
+    )
+    bodies = "".join(_robot_xml(k, s) for k, s in enumerate(starts, start=1))
+    motors = "".join(
+        f'    <motor name="robot_{k}_u{a}" joint="robot_{k}_{a}"/>\n'
+        for k in range(1, n_robots + 1) for a in ("x", "y")
+    )
+    return (
+        f"<!-- Generated by mtepp generate (robots {n_robots}, seed {seed}): {n_robots} "
+        f"robots, starts and goals uniform in a {settings.box:g} m box (starts >= "
+        f"{settings.safety_distance + settings.margin:g} m apart, goals >= "
+        f"{2 * settings.safety_distance:g} m apart), trips {trips.min():.0f}-{trips.max():.0f} m, "
+        f"constant wind ({wx:g}, {wy:g}) m/s. Conventions: models/README.md. -->\n"
+        f'<mujoco model="{name}">\n'
+        '  <option timestep="0.01" integrator="RK4" gravity="0 0 0"/>\n'
+        "\n"
+        "  <custom>\n"
+        f'    <numeric name="mtepp_safety_distance" data="{settings.safety_distance:g}"/>\n'
+        f'    <text name="mtepp_wind" data="constant:{wx:g},{wy:g}"/>\n'
+        "  </custom>\n"
+        "\n"
+        "  <default>\n"
+        '    <joint type="slide" limited="false"/>\n'
+        '    <geom type="sphere" size="2" mass="1" contype="0" conaffinity="0"/>\n'
+        '    <motor ctrlrange="-1 1" gear="1"/>\n'
+        '    <site type="cylinder" size="1.5 0.05" group="1"/>\n'
+        "  </default>\n"
+        "\n"
+        "  <worldbody>\n"
+        f'    <geom name="ground" type="plane" size="{half + 20:g} {half + 20:g} 0.1" '
+        f'pos="{half:g} {half:g} -2"/>\n'
+        f"{goal_sites}{bodies}"
+        "  </worldbody>\n"
+        "\n"
+        "  <actuator>\n"
+        f"{motors}"
+        "  </actuator>\n"
+        "</mujoco>\n"
+    )
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``mtepp generate``."""
+    defaults = GeneratorSettings()
+    parser.add_argument("--robots", type=whole_number(1), required=True,
+                        help="number of robots")
+    parser.add_argument("--seed", type=whole_number(0), default=0,
+                        help="random seed (default: %(default)s)")
+    parser.add_argument("--box", type=positive_number, default=defaults.box,
+                        help="side of the square of starts and goals, m (default: %(default)s)")
+    parser.add_argument("--safety-distance", type=positive_number,
+                        default=defaults.safety_distance, help="r_s, m (default: %(default)s)")
+    parser.add_argument("--margin", type=float, default=defaults.margin,
+                        help="starts are r_s + margin apart, m (default: %(default)s)")
+    parser.add_argument("--min-trip", type=positive_number, default=defaults.min_trip,
+                        help="shortest start-goal distance, m (default: %(default)s)")
+    parser.add_argument("--max-trip", type=positive_number, default=defaults.max_trip,
+                        help="longest start-goal distance, m (default: %(default)s)")
+    parser.add_argument("--max-wind", type=float, default=defaults.max_wind,
+                        help="largest constant wind speed, m/s (default: %(default)s)")
+    parser.add_argument("--out", default=None,
+                        help="write the MJCF here (default: standard output)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate one scenario; exit status 0, or 2 with one line on stderr for bad settings."""
+    try:
+        settings = GeneratorSettings(
+            box=args.box, safety_distance=args.safety_distance, margin=args.margin,
+            min_trip=args.min_trip, max_trip=args.max_trip, max_wind=args.max_wind,
+        )
+        text = generate_scenario(n_robots=args.robots, seed=args.seed, settings=settings)
+    except GenerateError as error:
+        print(f"mtepp generate: {error}", file=sys.stderr)
+        return USAGE_ERROR
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        Path(args.out).write_text(text)
+    except OSError as error:
+        print(f"mtepp generate: cannot write --out {args.out!r}: {error.strerror}",
+              file=sys.stderr)
+        return USAGE_ERROR
+    print(f"wrote {args.out}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``mtepp generate`` to the CLI (``harness.cli.COMMAND_MODULES``)."""
+    parser = subparsers.add_parser(
+        "generate", help="write a random, valid team scenario (MJCF) from a seed",
+        description=__doc__.split("\n\n")[0],
+    )
+    add_arguments(parser)
+    parser.set_defaults(handler=run)

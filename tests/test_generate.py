@@ -1,0 +1,74 @@
+"""``mtepp generate``: seeded, valid scenarios (every file passes the checker), the geometry it
+promises, and one clear line for settings that admit no layout."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+
+from harness.generate import GenerateError, GeneratorSettings, generate_scenario, register
+from harness.scenario import check_scenario, load_scenario
+
+
+@pytest.mark.parametrize("n_robots", [1, 2, 5, 8])
+@pytest.mark.parametrize("seed", [0, 7])
+def test_generated_scenarios_pass_the_checker_and_keep_the_rules(tmp_path, n_robots, seed):
+    path = tmp_path / "g.xml"
+    path.write_text(generate_scenario(n_robots=n_robots, seed=seed))
+    assert check_scenario(str(path)) == []  # no error, no warning
+    scenario = load_scenario(str(path))
+    problem = scenario.problem
+    settings = GeneratorSettings()
+    assert problem.n_robots == n_robots
+    assert problem.safety_distance == settings.safety_distance
+    trips = np.linalg.norm(problem.goals - problem.starts, axis=1)
+    assert np.all(trips >= settings.min_trip - 0.2) and np.all(trips <= settings.max_trip + 0.2)
+    for i, j in problem.pairs:
+        assert np.linalg.norm(problem.starts[i] - problem.starts[j]) >= 40.0 - 0.2
+        assert np.linalg.norm(problem.goals[i] - problem.goals[j]) >= 60.0 - 0.2
+    kind, numbers = scenario.wind.split(":")
+    assert kind == "constant"
+    assert np.hypot(*map(float, numbers.split(","))) <= settings.max_wind + 0.01
+
+
+def test_same_seed_same_text_other_seed_other_layout():
+    a = generate_scenario(n_robots=4, seed=3)
+    assert a == generate_scenario(n_robots=4, seed=3)
+    assert a != generate_scenario(n_robots=4, seed=4)
+
+
+def _cli(argv):
+    parser = argparse.ArgumentParser(prog="mtepp")
+    register(parser.add_subparsers())
+    args = parser.parse_args(argv)
+    return args.handler(args)
+
+
+def test_the_command_writes_a_file(tmp_path, capsys):
+    out = tmp_path / "s.xml"
+    assert _cli(["generate", "--robots", "3", "--seed", "2", "--out", str(out)]) == 0
+    assert out.read_text() == generate_scenario(n_robots=3, seed=2)
+    assert capsys.readouterr().out.strip() == f"wrote {out}"
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--robots", "30", "--box", "100"], "could not place 30 robots in a 100 m box"),
+        (["--robots", "2", "--min-trip", "200", "--max-trip", "100"], "min_trip 200 m is above"),
+        (["--robots", "2", "--min-trip", "500", "--max-trip", "600"], "does not fit in a 300 m"),
+        (["--robots", "2", "--max-wind", "-1"], "max_wind must be >= 0"),
+    ],
+)
+def test_settings_without_a_layout_are_one_clear_line(argv, message, capsys):
+    assert _cli(["generate", *argv]) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and captured.err.count("\n") == 1
+    assert "Traceback" not in captured.err + captured.out
+
+
+def test_bad_counts_are_refused():
+    with pytest.raises(GenerateError, match="n_robots must be a whole number >= 1"):
+        generate_scenario(n_robots=0, seed=0)

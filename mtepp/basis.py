@@ -329,8 +329,9 @@ class TimeToGoBasis:
         """Weights of ``rho tau + c_E (12|e|^2/tau^3 + 12 e.g/tau^2 + 4|g|^2/tau)``.
 
         The value of the unconstrained time-energy double integrator (exact for
-        ``cross_coefficient = 24`` and no floor). Used only by tests and as a yardstick; the
-        learner starts from an admissible PD policy, not from these.
+        ``cross_coefficient = 24`` and no floor). From ``B_s``, ``P`` and ``rho`` only (never
+        the wind): the learner's default prior (``IRLConfig.initial_policy = "nominal"``) and
+        the centre of its ridge (``IRLConfig.prior_ridge``).
         """
         w = np.zeros(self.n_features)
         c = self.energy_weight

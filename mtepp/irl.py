@@ -162,11 +162,15 @@ class IRLController:
         self.running_cost = RunningCost.from_problem(problem, time_cost=time_cost,
                                                      goal_width=cfg.goal_width)
         self.robots = [_RobotLearner(problem, i, cfg) for i in range(n)]
+        if cfg.initial_policy == "nominal":
+            for robot in self.robots:
+                robot.set_prior(robot.basis.nominal_weights())
         self.probe = _Probe(cfg.probing_amplitude, rng, n)
-        self.learning = True
+        self.learning = cfg.learn
         self.converged = False
-        self.reason = "not started"
+        self.reason = "not started" if cfg.learn else f"prior '{cfg.initial_policy}', no learning"
         self.fits = self.accepted = self.rejected = self.iterations = 0
+        self.rejections: dict[str, int] = {}
         self.weight_change = float("nan")
         self.policy_change = float("nan")
         self.converged_at: float | None = None
@@ -179,7 +183,7 @@ class IRLController:
         if self._loaded_state is not None:
             self._apply_state(self._loaded_state)
             return
-        if cfg.mode == "episodic":
+        if cfg.mode == "episodic" and cfg.learn:
             if simulator is None:
                 raise IRLConfigError(
                     "mode='episodic' needs the harness's simulator: run with episodes "
@@ -219,6 +223,10 @@ class IRLController:
         self._prev_obs: Observation | None = None
         self._prev_wind: np.ndarray | None = None
         self._home_since: float | None = None
+        n = self.problem.n_robots
+        self._near_since = np.full(n, np.nan)
+        self.parked_at: list[float | None] = [None] * n
+        self._z_now: np.ndarray | None = None
         self._probing = self.learning
 
     def act(self, observation: Observation) -> np.ndarray:
@@ -244,6 +252,8 @@ class IRLController:
                 robot_open[1][-1] = robot_open[1][-1] + shift[i]
         self._prev_wind = wind.copy()
         z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
+        self._z_now = z
+        self._park(observation.time, z)
         if self.learning and cfg.mode == "online":
             home = ((np.linalg.norm(z[:, :2], axis=1) < 1.0)
                     & (np.linalg.norm(z[:, 2:], axis=1) < 0.1))
@@ -298,6 +308,10 @@ class IRLController:
             "weights": [None if r.weights is None else r.weights.tolist() for r in robots],
             "check_costs": list(self.check_costs),
             "history": list(getattr(self, "history", [])),
+            "initial_policy": self.config.initial_policy,
+            "learn": bool(self.config.learn),
+            "parked_at_s": list(getattr(self, "parked_at", [])),
+            "rejections": dict(getattr(self, "rejections", {})),
             "disturbance_observer": self._observer_summary(),
         }
 
@@ -311,17 +325,69 @@ class IRLController:
         }
 
     # -- internals ------------------------------------------------------------------------
+    def _park(self, t: float, z: np.ndarray) -> None:
+        """The sensed arrival rule: within ``park_radius`` of the goal for ``park_hold`` s.
+
+        A parked robot's learning and probing stop for the rest of the run (its policy is
+        frozen, whatever the wind does); when every robot is parked, learning stops.
+        """
+        cfg = self.config
+        inside = np.linalg.norm(z[:, :2], axis=1) < cfg.park_radius
+        since = self._near_since
+        since[~inside] = np.nan
+        since[inside & np.isnan(since)] = t
+        for i, robot in enumerate(self.robots):
+            if not robot.parked and inside[i] and t - since[i] >= cfg.park_hold - 1e-9:
+                robot.parked = True
+                self.parked_at[i] = float(t)
+        if self.learning and all(r.parked for r in self.robots):
+            self.learning = self._probing = False
+            self.reason = (f"every robot parked (within {cfg.park_radius:g} m for "
+                           f"{cfg.park_hold:g} s) by t={t:.2f} s, learning stopped; "
+                           f"last fit: {self.reason}")
+
+    def _count(self, verdict: str) -> None:
+        """Tally one fit's verdict by its kind (the words before any number)."""
+        kind = verdict.split(" ")[0] if verdict.startswith(("residual", "predicted")) else verdict
+        self.rejections[kind] = self.rejections.get(kind, 0) + 1
+
+    def _noise(self, t: float) -> np.ndarray:
+        """The probing signal, zero for parked robots, ``(n_robots, 2)``."""
+        noise = self.probe(t)
+        parked = np.array([r.parked for r in self.robots])
+        if np.any(parked):
+            noise = np.where(parked[:, None], 0.0, noise)
+        return noise
+
     def _inputs(self, z: np.ndarray, t: float, *, probing: bool,
                 weights: list[np.ndarray | None] | None = None) -> np.ndarray:
         u = np.zeros((len(self.robots), 2))
-        noise = self.probe(t) if probing else None
+        noise = self._noise(t) if probing else None
         for i, robot in enumerate(self.robots):
             w = robot.weights if weights is None else weights[i]
             arg = robot.argument(z[i:i + 1], w)[0]
             if noise is not None:
                 arg = arg + noise[i]
             u[i] = saturation(arg, robot.bound)
+        if weights is None:
+            u = self._station_keeping(z, u)
         return u
+
+    def _station_keeping(self, z: np.ndarray, u: np.ndarray, *,
+                         argument: bool = False) -> np.ndarray:
+        """Parked robots hold their goal with a critically damped PD on the ground frame,
+        ``B_s U = -(omega^2 e + 2 omega g)`` (``omega = park_gain``), saturated: stiffer than
+        the time-energy law near the goal, whose gain the gusts' accelerations overcome.
+        Rows of unparked robots (and everything when ``park_gain = 0``) are unchanged.
+        ``argument=True``: ``u`` is the argument of ``phi`` (team), return arguments."""
+        omega = self.config.park_gain
+        parked = np.array([r.parked for r in self.robots])
+        if omega == 0 or not np.any(parked):
+            return u
+        hold = -(omega**2 * z[:, :2] + 2 * omega * z[:, 2:]) / self.problem.input_gain
+        if not argument:
+            hold = saturation(hold, self.problem.input_bound)
+        return np.where(parked[:, None], hold, u)
 
     def _state_cost(self, robot: _RobotLearner, cost0: float, cost1: float,
                     states: np.ndarray, inputs: np.ndarray) -> float:
@@ -362,20 +428,23 @@ class IRLController:
         ok_all = True
         converged_all = True
         new = []
-        for robot in self.robots:
+        for i, robot in enumerate(self.robots):
+            if robot.parked:
+                new.append(robot.weights)
+                continue
             res = robot.fit()
             self.fits += 1
             self.iterations += res.iterations
             converged_all &= res.converged
-            near = robot.time_to_go_now < self.config.stability_horizon
-            ok = bool(np.all(np.isfinite(res.weights)) and res.residual <= self.config.max_residual
-                      and (not near or robot.locally_stable(res.weights)))
-            ok_all &= ok
-            new.append(res.weights)
-            if robot.weights is not None:
-                changes.append(np.linalg.norm(res.weights - robot.weights)
+            w, why = robot.vet(res, self._z_now[i])
+            robot.verdict = why
+            self._count(why)
+            ok_all &= w is not None
+            new.append(w)
+            if w is not None and robot.weights is not None:
+                changes.append(np.linalg.norm(w - robot.weights)
                                / max(np.linalg.norm(robot.weights), 1e-300))
-                policy_changes.append(robot.policy_change(robot.weights, res.weights))
+                policy_changes.append(robot.policy_change(robot.weights, w))
             else:
                 changes.append(np.inf)
                 policy_changes.append(np.inf)
@@ -383,8 +452,8 @@ class IRLController:
             for robot, w in zip(self.robots, new):
                 robot.weights = w
             self.accepted += 1
-            self.weight_change = float(max(changes))
-            self.policy_change = float(max(policy_changes))
+            self.weight_change = float(max(changes, default=np.nan))
+            self.policy_change = float(max(policy_changes, default=np.nan))
             settled = converged_all and self.policy_change < self.config.settle_change
             self._settle = self._settle + 1 if settled else 0
             self.reason = f"accepted fit at t={t:.2f} s"
@@ -406,8 +475,9 @@ class IRLController:
             self._settle = 0
             self.converged = False
             self.converged_at = None
-            worst = max(r.last.residual for r in self.robots if r.last)
-            self.reason = f"fit rejected at t={t:.2f} s (residual {worst:.3f})"
+            why = "; ".join(getattr(r, "verdict", "") for r in self.robots
+                            if getattr(r, "verdict", "accepted") != "accepted")
+            self.reason = f"fit rejected at t={t:.2f} s ({why})"
             self._log_fit(t, accepted=False)
         self.learning_wall += wallclock.perf_counter() - started
 
@@ -470,7 +540,7 @@ class IRLController:
 
     def _learn_episodic(self, simulator: Simulator) -> None:
         cfg = self.config
-        weights: list[np.ndarray | None] = [None] * len(self.robots)
+        weights: list[np.ndarray | None] = [r.weights for r in self.robots]  # the prior
         # The initial PD is admissible but slow; it is not checked: the first candidate only
         # has to arrive within check_duration, later ones must also lower the check cost.
         best = np.inf

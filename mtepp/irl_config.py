@@ -18,6 +18,7 @@ from mtepp.cost import TimeCost
 __all__ = ["IRLConfig", "IRLConfigError"]
 
 Mode = Literal["online", "episodic"]
+InitialPolicy = Literal["pd", "nominal"]
 
 
 class IRLConfigError(ValueError):
@@ -39,6 +40,16 @@ class IRLConfig:
         Seconds between actions.
     interval_steps : int
         Control periods per IRL interval (``T_s = interval_steps * control_period``).
+    initial_policy : {"pd", "nominal"}
+        The prior the learner starts from (and that ``learn=False`` deploys frozen). ``"pd"``:
+        the saturated PD on the ground frame with ``initial_gains`` (admissible, deliberately
+        poor). ``"nominal"``: eq. 20 with the basis's nominal weights
+        (:meth:`mtepp.basis.TimeToGoBasis.nominal_weights`), the unconstrained time-energy value
+        of the double integrator from the known ``B_s``, ``P`` (hence ``R``) and ``rho``; it does
+        not use the wind.
+    learn : bool
+        ``False`` never fits and never probes: the prior alone (a yardstick for what learning
+        adds).
     initial_gains : (float, float)
         ``(k_p, k_d)`` of the initial admissible PD on the ground frame.
     probing_amplitude : float
@@ -66,6 +77,33 @@ class IRLConfig:
         only ``B_s``, ``R`` and the weights). Fits on a few seconds of data can be consistent
         with the data and still drive the robot away; far from the goal the near-goal law does
         not act yet and later fits (with near-goal data) decide it. ``0`` disables the check.
+    prior_ridge : float
+        Ridge pulling every fit toward the prior's weights (``initial_policy="nominal"``; with
+        the PD prior there are no prior weights and the pull is off):
+        :class:`mtepp.learner.PolicyIterationConfig`. ``0`` disables it.
+    trust_region : float
+        Online: largest relative change of the policy (:meth:`_RobotLearner.policy_change`)
+        one fit may deploy; a larger step is shortened along the line between the deployed
+        and the fitted weights (the policy's argument is linear in the weights). ``0``
+        disables it.
+    cost_acceptance : bool
+        Online: deploy a fit only if the data predict it is not worse than the deployed
+        policy: both policies are evaluated off-policy (eq. 19) on the stored intervals and the
+        fit must not raise the predicted cost to go, averaged over the robot's current state
+        and its states of the last ``cost_window`` seconds, by more than ``cost_tolerance``
+        (relative). :meth:`mtepp.irl_robot._RobotLearner.predicted_costs`.
+    cost_window, cost_tolerance
+        See ``cost_acceptance``.
+    park_radius, park_hold : float
+        The sensed arrival rule (``parked``): a robot whose position has stayed within
+        ``park_radius`` metres of its goal for ``park_hold`` seconds is parked; its learning
+        and probing stop for the rest of the run (its policy is frozen). No speed condition:
+        under gusts the ground speed of a robot held at its goal jitters above any small
+        threshold, its position does not.
+    park_gain : float
+        rad/s: a parked robot holds its goal with the critically damped PD
+        ``B_s U = -(park_gain^2 e + 2 park_gain g)`` on the ground frame (saturated, from
+        ``B_s`` only), stiffer than the learned law near the goal. ``0`` keeps the learned law.
     ridge, tolerance, max_iterations
         Policy iteration (:class:`mtepp.learner.PolicyIterationConfig`); the paper's 1e-3.
     wind_time_constant : float
@@ -102,6 +140,8 @@ class IRLConfig:
     cross_coefficient: float = 20.0
     control_period: float = 0.05
     interval_steps: int = 3
+    initial_policy: InitialPolicy = "nominal"
+    learn: bool = True
     initial_gains: tuple[float, float] = (0.02, 0.4)
     probing_amplitude: float = 0.1
     warmup: float = 1.0
@@ -111,6 +151,14 @@ class IRLConfig:
     stop_when_settled: bool = False
     max_residual: float = 0.25
     stability_horizon: float = 10.0
+    prior_ridge: float = 1e-2
+    trust_region: float = 0.0
+    cost_acceptance: bool = True
+    cost_window: float = 5.0
+    cost_tolerance: float = 0.0
+    park_radius: float = 1.0
+    park_hold: float = 2.0
+    park_gain: float = 1.0
     ridge: float = 1e-6
     tolerance: float = 1e-3
     max_iterations: int = 30
@@ -135,7 +183,9 @@ class IRLConfig:
             if not (np.isfinite(value) and value > 0):
                 raise IRLConfigError(f"{name} must be a positive number; got {value}")
         for name in ("probing_amplitude", "warmup", "ridge", "wind_time_constant",
-                     "stability_horizon", "observer_time_constant"):
+                     "stability_horizon", "observer_time_constant", "prior_ridge",
+                     "trust_region", "cost_window", "cost_tolerance", "park_radius",
+                     "park_hold", "park_gain"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise IRLConfigError(f"{name} must be >= 0; got {value}")
@@ -143,6 +193,10 @@ class IRLConfig:
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise IRLConfigError(f"{name} must be a positive integer; got {value}")
+        if self.initial_policy not in ("pd", "nominal"):
+            raise IRLConfigError(
+                f"initial_policy must be 'pd' or 'nominal'; got {self.initial_policy!r}"
+            )
         kp, kd = self.initial_gains
         if not (kp > 0 and kd > 0):
             raise IRLConfigError(

@@ -23,6 +23,7 @@ from mtepp.learner import (
     PolicyIterationConfig,
     PolicyIterationResult,
     SaturatedPolicyMap,
+    evaluate_policy,
     policy_iteration,
 )
 from mtepp.observer import DisturbanceObserver
@@ -65,14 +66,22 @@ class _RobotLearner:
         self.input_matrix = np.vstack([np.zeros((2, 2)), np.diag(gain)])
         self.policy_map = SaturatedPolicyMap(self.bound, self.weight)
         self.pi_config = PolicyIterationConfig(
-            ridge=config.ridge, tolerance=config.tolerance, max_iterations=config.max_iterations
+            ridge=config.ridge, tolerance=config.tolerance, max_iterations=config.max_iterations,
+            prior_ridge=config.prior_ridge,
         )
+        self.parked = False
         self.weights: np.ndarray | None = None
+        self.prior: np.ndarray | None = None  # the prior's weights (None: the PD)
         self.time_to_go_now = np.inf
         self.states: list[np.ndarray] = []
         self.inputs: list[np.ndarray] = []
         self.costs: list[float] = []
         self.last: PolicyIterationResult | None = None
+
+    def set_prior(self, weights: np.ndarray | None) -> None:
+        """Start from (and deploy) the policy of eq. 20 with ``weights`` (``None``: the PD)."""
+        self.prior = None if weights is None else np.asarray(weights, dtype=float).copy()
+        self.weights = None if weights is None else self.prior.copy()
 
     # -- policies --------------------------------------------------------------------
     def pd_argument(self, z: np.ndarray) -> np.ndarray:
@@ -134,9 +143,65 @@ class _RobotLearner:
         self.last = policy_iteration(
             self.basis, self.input_matrix, self.policy_map, self.data(),
             initial_weights=self.weights, initial_policy=self.initial_policy,
-            config=self.pi_config,
+            config=self.pi_config, prior_weights=self.prior,
         )
         return self.last
+
+    def predicted_costs(self, old: np.ndarray | None, new: np.ndarray, states: np.ndarray
+                        ) -> tuple[float, float]:
+        """The cost to go each policy is predicted to have, from the data.
+
+        Each policy (eq. 20 from ``old``, or the initial PD for ``None``; eq. 20 from ``new``)
+        is evaluated off-policy on every stored interval (eq. 19 as policy evaluation,
+        :func:`mtepp.learner.evaluate_policy`, with the plain ``ridge`` only: a pull toward the
+        prior would bias both values toward the same weights and hide their difference), and
+        its value is averaged over ``states`` ``(N, 4)``. Returns ``(old, new)``.
+        """
+        data = self.data()
+        values = []
+        for weights in (old, new):
+            v, _ = evaluate_policy(
+                self.basis, self.input_matrix, self.policy_map, data, weights=weights,
+                initial_policy=self.initial_policy if weights is None else None,
+                ridge=self.config.ridge,
+            )
+            psi, _ = self.basis.evaluate(states)
+            values.append(float(np.mean(psi @ v)))
+        return values[0], values[1]
+
+    def vet(self, result: PolicyIterationResult, now: np.ndarray) -> tuple[np.ndarray | None, str]:
+        """The weights to deploy from a fit (``None``: keep the deployed policy) and why.
+
+        In order: finite; relative eq.-19 residual below ``max_residual``; locally stable
+        once the time to go is below ``stability_horizon``; shortened to the ``trust_region``;
+        not predicted to cost more than the deployed policy (``cost_acceptance``, over ``now``
+        ``(4,)`` and the states of the last ``cost_window`` seconds).
+        """
+        cfg = self.config
+        w = np.asarray(result.weights, dtype=float)
+        if not np.all(np.isfinite(w)):
+            return None, "non-finite weights"
+        if result.residual > cfg.max_residual:
+            return None, f"residual {result.residual:.3f} > {cfg.max_residual:g}"
+        near = self.time_to_go_now < cfg.stability_horizon
+        if near and not self.locally_stable(w):
+            return None, "not locally stable at the goal"
+        if cfg.trust_region > 0 and self.weights is not None:
+            change = self.policy_change(self.weights, w)
+            if change > cfg.trust_region:
+                w = self.weights + (cfg.trust_region / change) * (w - self.weights)
+                if near and not self.locally_stable(w):
+                    return None, "shortened step not locally stable at the goal"
+        if cfg.cost_acceptance:
+            keep = max(1, int(round(cfg.cost_window / cfg.interval)))
+            recent = np.array([s[0] for s in self.states[-keep:]])
+            states = np.vstack([recent, np.asarray(now, dtype=float)[None]])
+            old, new = self.predicted_costs(self.weights, w, states)
+            if not (np.isfinite(new) and new > 0):  # a cost to go is positive
+                return None, f"predicted cost {new:.3f} not positive (evaluation unreliable)"
+            if new > old + cfg.cost_tolerance * abs(old):
+                return None, f"predicted cost {new:.3f} > deployed {old:.3f}"
+        return w, "accepted"
 
 
 def _ground_frame(positions: np.ndarray, velocities: np.ndarray, wind: np.ndarray,

@@ -168,6 +168,11 @@ class PolicyIterationConfig:
         Halve the damping (down to 1/8) whenever the weight change fails to shrink by 10%
         (from the third iteration on): approximate policy iteration can cycle between two
         weight vectors, and the damped map converges to a point between them.
+    prior_ridge : float
+        Weight (on the same column-scaled scale as ``ridge``, times the number of intervals) of
+        a ridge pulling every evaluation toward ``prior_weights`` of :func:`policy_iteration`:
+        a Gaussian prior on the weights centred on the prior's value instead of zero. Ignored
+        without prior weights.
     """
 
     ridge: float = 1e-6
@@ -175,10 +180,13 @@ class PolicyIterationConfig:
     max_iterations: int = 30
     damping: float = 1.0
     adaptive_damping: bool = True
+    prior_ridge: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.ridge >= 0:
             raise LearnerError(f"ridge must be >= 0; got {self.ridge}")
+        if not (np.isfinite(self.prior_ridge) and self.prior_ridge >= 0):
+            raise LearnerError(f"prior_ridge must be >= 0; got {self.prior_ridge}")
         if not self.tolerance > 0:
             raise LearnerError(f"tolerance must be positive; got {self.tolerance}")
         if int(self.max_iterations) != self.max_iterations or self.max_iterations < 1:
@@ -262,12 +270,20 @@ def _rows(prep: _Prepared, data: IntervalData, policy_map, weights: np.ndarray |
     return a, b
 
 
-def _solve(a: np.ndarray, b: np.ndarray, ridge: float) -> tuple[np.ndarray, float]:
+def _solve(a: np.ndarray, b: np.ndarray, ridge: float, *, prior: np.ndarray | None = None,
+           prior_ridge: float = 0.0) -> tuple[np.ndarray, float]:
+    """Column-scaled ridge least squares ``min |A w - b|^2 + n (ridge |s w|^2
+    + prior_ridge |s (w - prior)|^2)``, ``s`` the column scales; and the relative residual."""
     scale = np.sqrt(np.mean(a**2, axis=0))
     scale = np.where(scale > 0, scale, 1.0)
     a_s = a / scale
-    gram = a_s.T @ a_s + ridge * a.shape[0] * np.eye(a.shape[1])
-    w = np.linalg.lstsq(gram, a_s.T @ b, rcond=None)[0] / scale
+    n = a.shape[0]
+    pull = prior_ridge if prior is not None else 0.0
+    gram = a_s.T @ a_s + (ridge + pull) * n * np.eye(a.shape[1])
+    rhs = a_s.T @ b
+    if pull:
+        rhs = rhs + pull * n * (np.asarray(prior, dtype=float) * scale)
+    w = np.linalg.lstsq(gram, rhs, rcond=None)[0] / scale
     residual = float(np.linalg.norm(a @ w - b) / max(np.linalg.norm(b), 1e-300))
     return w, residual
 
@@ -281,6 +297,8 @@ def evaluate_policy(
     weights: np.ndarray | None = None,
     initial_policy: Callable[[np.ndarray], np.ndarray] | None = None,
     ridge: float = 1e-6,
+    prior_weights: np.ndarray | None = None,
+    prior_ridge: float = 0.0,
 ) -> tuple[np.ndarray, float]:
     """Policy evaluation (eq. 17 via the off-policy eq. 19).
 
@@ -296,6 +314,9 @@ def evaluate_policy(
     initial_policy : callable, optional
         ... or this policy, ``(N, dim) states -> (N, n_u) inputs``.
     ridge : float
+    prior_weights : (n_features,) array, optional
+        Centre of the ``prior_ridge`` pull (see :class:`PolicyIterationConfig`).
+    prior_ridge : float
 
     Returns
     -------
@@ -305,7 +326,7 @@ def evaluate_policy(
     """
     prep = _prepare(basis, input_matrix, data)
     a, b = _rows(prep, data, policy_map, weights, initial_policy)
-    return _solve(a, b, ridge)
+    return _solve(a, b, ridge, prior=prior_weights, prior_ridge=prior_ridge)
 
 
 def policy_iteration(
@@ -317,12 +338,14 @@ def policy_iteration(
     initial_weights: np.ndarray | None = None,
     initial_policy: Callable[[np.ndarray], np.ndarray] | None = None,
     config: PolicyIterationConfig | None = None,
+    prior_weights: np.ndarray | None = None,
 ) -> PolicyIterationResult:
     """Policy iteration (eqs. 17-20) on one batch of interval data.
 
     Starts from ``initial_weights`` (the policy of eq. 20) or, if ``None``, from
     ``initial_policy`` (an admissible policy not derived from a value, e.g. a PD). Stops when
-    the relative weight change is below ``config.tolerance``.
+    the relative weight change is below ``config.tolerance``. With ``prior_weights`` and
+    ``config.prior_ridge > 0`` every evaluation is pulled toward the prior's weights.
 
     Returns
     -------
@@ -345,7 +368,8 @@ def policy_iteration(
     for it in range(1, config.max_iterations + 1):
         a, b = _rows(prep, data, policy_map, w, initial_policy)
         with np.errstate(all="ignore"):
-            w_new, residual = _solve(a, b, config.ridge)
+            w_new, residual = _solve(a, b, config.ridge, prior=prior_weights,
+                                     prior_ridge=config.prior_ridge)
         if not np.all(np.isfinite(w_new)):
             fallback = w if w is not None else np.zeros(basis.n_features)
             return PolicyIterationResult(fallback, False, it, change, residual,

@@ -213,6 +213,9 @@ class TeamIRLController(IRLController):
             return
         for robot, share in zip(self.robots, self.time_shares):
             robot.basis = replace(robot.basis, rho=float(self.problem.rho * share))
+            if robot.prior is not None and robot.weights is not None and np.array_equal(
+                    robot.weights, robot.prior):  # the nominal prior, not yet refitted
+                robot.set_prior(robot.basis.nominal_weights())
 
     def act(self, observation):  # noqa: D102 - see IRLController.act
         estimate = self.estimator.estimate
@@ -227,19 +230,6 @@ class TeamIRLController(IRLController):
                     inputs: np.ndarray) -> float:
         own = super()._state_cost(robot, cost0, cost1, states, inputs)
         return own * float(self.time_shares[robot.index]) if len(self.robots) > 1 else own
-
-    def _fit_passes(self, robot, result) -> bool:
-        """The base controller's online check for one robot's fit (mirrors
-        :meth:`mtepp.irl.IRLController._online_fit`): finite, eq.-19 residual below
-        ``max_residual``, and locally stable once the robot's time to go is below
-        ``stability_horizon``."""
-        cfg = self.config
-        ok = bool(np.all(np.isfinite(result.weights)) and result.residual <= cfg.max_residual)
-        horizon = getattr(cfg, "stability_horizon", None)
-        if ok and horizon is not None and hasattr(robot, "locally_stable"):
-            near = getattr(robot, "time_to_go_now", 0.0) < horizon
-            ok = not near or bool(robot.locally_stable(result.weights))
-        return ok
 
     def _online_fit(self, t: float) -> None:
         """Online refit with per-robot acceptance (``TeamConfig.per_robot_acceptance``).
@@ -257,19 +247,26 @@ class TeamIRLController(IRLController):
         started = wallclock.perf_counter()
         self._last_fit = t
         changes, passed = [], []
-        for robot in self.robots:
+        for i, robot in enumerate(self.robots):
+            if robot.parked:  # frozen: its policy brought it home
+                continue
             res = robot.fit()
             self.fits += 1
             self.iterations += res.iterations
-            ok = self._fit_passes(robot, res)
-            passed.append(ok)
-            if not ok:
+            w, why = robot.vet(res, self._z_now[i])
+            robot.verdict = why
+            self._count(why)
+            passed.append(w is not None)
+            if w is None:
                 changes.append(np.inf)
                 continue
             changes.append(np.inf if robot.weights is None else
-                           np.linalg.norm(res.weights - robot.weights)
+                           np.linalg.norm(w - robot.weights)
                            / max(np.linalg.norm(robot.weights), 1e-300))
-            robot.weights = res.weights
+            robot.weights = w
+        if not passed:
+            self.learning_wall += wallclock.perf_counter() - started
+            return
         n_ok = sum(passed)
         if n_ok:
             self.accepted += 1
@@ -362,14 +359,17 @@ class TeamIRLController(IRLController):
 
     def _inputs(self, z: np.ndarray, t: float, *, probing: bool,
                 weights: list[np.ndarray | None] | None = None) -> np.ndarray:
+        weights_given = weights
         weights = [r.weights for r in self.robots] if weights is None else weights
         own = self._own_arguments(z, weights)
         pair = self._pair_argument(z)
         if self.team.pair.detour_speed and np.any(pair):
             own = self._detour_speed(z, weights, own, -pair)
+        if weights_given is None:
+            own = self._station_keeping(z, own, argument=True)
         arg = own - pair
         if probing:
-            arg = arg + self.probe(t)
+            arg = arg + self._noise(t)
         bound = self.problem.input_bound
         u = saturation(arg, bound)
         if self.team.safety_filter is not None:

@@ -53,10 +53,17 @@ DEFAULT_CONTROLLERS = ("irl", "irl-nominal-frozen", "irl-nominal", "orca", "pd")
 
 
 def _irl(**config: object) -> Callable[[], object]:
-    def build() -> object:
-        from mtepp.team import TeamConfig, TeamIRLController
+    """The team learner with ``IRLConfig`` fields ``config`` (``"pair"``: ``PairTerm`` fields,
+    ``"time_accounting"``: the team's)."""
 
-        return TeamIRLController(team=TeamConfig(), **config)
+    def build() -> object:
+        from mtepp.team import PairTerm, TeamConfig, TeamIRLController
+
+        fields = dict(config)
+        pair = PairTerm(**fields.pop("pair", {}))
+        accounting = fields.pop("time_accounting", "per-robot")
+        return TeamIRLController(team=TeamConfig(pair=pair, time_accounting=accounting),
+                                 **fields)
 
     return build
 
@@ -185,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS),
                         help=f"comma-separated, of {', '.join(VARIANTS)}")
     parser.add_argument("--config", default=None,
-                        help="JSON of IRLConfig fields: adds a controller 'irl+CONFIG'")
+                        help="JSON of IRLConfig fields (and 'pair': PairTerm fields): adds a "
+                        "controller 'irl+CONFIG'")
     parser.add_argument("--optima", default=str(ROOT / "bench" / "random_scenarios_optima.json"),
                         help="cache of the optima (JSON, by layout file name)")
     parser.add_argument("--duration", type=float, default=DURATION)

@@ -140,6 +140,12 @@ class PairTerm:
         only turns the velocity, and the own value, unaware of the detour, otherwise brakes a
         robot held off its goal direction to ``|g_des| cos(theta)`` (a robot crawling around a
         parked neighbour). False restores the plain sum of the two arguments.
+    detour_heading : float
+        How far off its goal direction a robot may head and still keep its speed on a detour:
+        the rule acts in proportion to ``clip((cos(theta) + h) / (1 + h), 0, 1)``, ``theta``
+        the angle between the robot's ground velocity and its goal direction. ``0``: only
+        while heading towards the goal (``cos(theta) > 0``); ``0.5``: up to 120 degrees off,
+        which covers circling a parked neighbour whose tangent is across the goal direction.
     """
 
     price: float = 18.0
@@ -159,12 +165,13 @@ class PairTerm:
     reaction_time: float = 0.5
     speed_floor: float = 0.2
     detour_speed: bool = True
+    detour_heading: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
             raise PairTermError(f"PairTerm.bias must be in [0, 1); got {self.bias}")
         for name in ("price", "margin", "yield_gate", "near_price", "near_margin",
-                     "urgency_price", "urgency_margin"):
+                     "urgency_price", "urgency_margin", "detour_heading"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise PairTermError(f"PairTerm.{name} must be a number >= 0; got {value}")

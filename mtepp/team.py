@@ -348,7 +348,8 @@ class TeamIRLController(IRLController):
         op = np.sum(own * nh, axis=1)
         pp = np.sum(pair * nh, axis=1)
         w = np.clip(-2 * op * pp / np.maximum(op**2 + pp**2, 1e-12), 0.0, 1.0)
-        w = w * np.clip(-np.sum(gh * eh, axis=1), 0.0, 1.0) * ok
+        h = self.team.pair.detour_heading
+        w = w * np.clip((-np.sum(gh * eh, axis=1) + h) / (1 + h), 0.0, 1.0) * ok
         if not np.any(w > 0):
             return own
         zr = np.concatenate([e, -speed[:, None] * eh], axis=1)

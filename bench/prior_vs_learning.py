@@ -5,8 +5,8 @@ layout and each condition (:data:`CONDITIONS`: the drag-force coupling, gusts, a
 vortex wind), it runs the team learner three ways, seed 0, the wind hidden from all of them:
 
 - ``nominal frozen``: the nominal-weights prior, never learning (``learn=False``);
-- ``learn from nominal``: the shipped learner (``initial_policy="nominal"``);
-- ``learn from pd``: learning from the PD prior (``initial_policy="pd"``).
+- ``learn from nominal``: the shipped learner (``initial_policy="nominal"``, no probing);
+- ``learn from nominal, probing 0.1`` and ``learn from pd, probing 0.1``: with probing.
 
 Arrival here is the learner's own rule, measured from the trajectory: a robot has arrived at the
 first time it has stayed within 1 m of its goal for 2 s (the harness's stricter rule, ground
@@ -43,8 +43,9 @@ CONDITIONS: dict[str, tuple[str | None, str, float]] = {
 """name: (wind spec or ``None`` for the scenario's, coupling, duration in s)."""
 CONFIGS: dict[str, dict[str, object]] = {
     "nominal frozen": {"initial_policy": "nominal", "learn": False},
-    "learn from nominal": {"initial_policy": "nominal"},
-    "learn from pd": {"initial_policy": "pd"},
+    "learn from nominal": {"initial_policy": "nominal", "probing_amplitude": 0.0},
+    "learn from nominal, probing 0.1": {"initial_policy": "nominal", "probing_amplitude": 0.1},
+    "learn from pd, probing 0.1": {"initial_policy": "pd", "probing_amplitude": 0.1},
 }
 HOLD = 2.0
 RADIUS = 1.0
@@ -100,18 +101,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--layouts", default=",".join(LAYOUTS))
     parser.add_argument("--conditions", default=",".join(CONDITIONS))
+    parser.add_argument("--configs", default=",".join(CONFIGS))
     parser.add_argument("--json", default=None, help="write every run here")
     args = parser.parse_args(argv)
     layouts = args.layouts.split(",")
     conditions = args.conditions.split(",")
-    tasks = [(lay, c, k) for c in conditions for lay in layouts for k in CONFIGS]
+    names = args.configs.split(",")
+    tasks = [(lay, c, k) for c in conditions for lay in layouts for k in names]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(_run, tasks))
     if args.json:
         Path(args.json).write_text(json.dumps(runs, indent=1))
-    names = list(CONFIGS)
     print("| condition | layout | " + " | ".join(f"{n}: J (arrived, viol, away m)"
-                                                 for n in names) + " | learned / nominal frozen |")
+                                                 for n in names) + f" | {names[1]} / {names[0]} |")
     print("|---|---|" + "---|" * (len(names) + 1))
     by = {(r["layout"], r["condition"], r["config"]): r for r in runs}
     for c in conditions:
@@ -121,8 +123,8 @@ def main(argv: list[str] | None = None) -> int:
                 r = by[(lay, c, n)]
                 cells.append(f"{r['J']:.1f} ({r['arrived']}/{r['n']}, {r['violations']}, "
                              f"{r['away']:.2f})")
-            learned = by[(lay, c, "learn from nominal")]["J"]
-            prior = by[(lay, c, "nominal frozen")]["J"]
+            learned = by.get((lay, c, names[1]), {}).get("J", math.nan)
+            prior = by.get((lay, c, names[0]), {}).get("J", math.nan)
             ratio = learned / prior if math.isfinite(prior) and prior else math.nan
             print(f"| {c} | {lay} | " + " | ".join(cells) + f" | {ratio:.3f} |")
     return 0

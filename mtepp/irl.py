@@ -165,7 +165,8 @@ class IRLController:
         if cfg.initial_policy == "nominal":
             for robot in self.robots:
                 robot.set_prior(robot.basis.nominal_weights())
-        self.probe = _Probe(cfg.probing_amplitude, rng, n)
+        amplitude = cfg.probing_amplitude if cfg.mode == "online" else cfg.episode_probing_amplitude
+        self.probe = _Probe(amplitude, rng, n)
         self.learning = cfg.learn
         self.converged = False
         self.reason = "not started" if cfg.learn else f"prior '{cfg.initial_policy}', no learning"

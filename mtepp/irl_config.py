@@ -53,8 +53,13 @@ class IRLConfig:
     initial_gains : (float, float)
         ``(k_p, k_d)`` of the initial admissible PD on the ground frame.
     probing_amplitude : float
-        Amplitude of the probing signal inside ``phi`` (a sum of six sinusoids per axis,
-        0.3-3 Hz, random phases from ``rng``).
+        Online: amplitude of the probing signal inside ``phi`` (a sum of six sinusoids per
+        axis, 0.3-3 Hz, random phases from ``rng``). Default 0: on the generated scenarios
+        probing cost more than the excitation bought (learned within 1% of its prior on 19 of
+        24 layouts without it, 8 of 24 with 0.1; ``docs/results_random_scenarios.md``); the
+        ridge toward the prior keeps the weights the data do not excite at the prior's.
+    episode_probing_amplitude : float
+        Episodic mode: the probing amplitude of the learning rollouts.
     warmup, refit_every : float
         Seconds before the first fit and between fits (online).
     settle_fits, settle_change
@@ -143,7 +148,8 @@ class IRLConfig:
     initial_policy: InitialPolicy = "nominal"
     learn: bool = True
     initial_gains: tuple[float, float] = (0.02, 0.4)
-    probing_amplitude: float = 0.1
+    probing_amplitude: float = 0.0
+    episode_probing_amplitude: float = 0.1
     warmup: float = 1.0
     refit_every: float = 1.0
     settle_fits: int = 3
@@ -182,7 +188,8 @@ class IRLConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise IRLConfigError(f"{name} must be a positive number; got {value}")
-        for name in ("probing_amplitude", "warmup", "ridge", "wind_time_constant",
+        for name in ("probing_amplitude", "episode_probing_amplitude", "warmup", "ridge",
+                     "wind_time_constant",
                      "stability_horizon", "observer_time_constant", "prior_ridge",
                      "trust_region", "cost_window", "cost_tolerance", "park_radius",
                      "park_hold", "park_gain"):

@@ -146,3 +146,31 @@ def test_a_parked_robot_stays_home_under_gusts(seed: int) -> None:
     assert parked is not None and parked < 120.0
     distance = np.linalg.norm(roll.positions[:, 0] - ROBOT_1.goals[0], axis=1)
     assert np.max(distance[roll.times >= parked]) <= 2.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_robots, seed", [(2, 100), (2, 121)])
+def test_generated_layouts_learning_is_no_worse_than_its_prior_and_never_creeps(
+        tmp_path, n_robots: int, seed: int) -> None:
+    """Regression for the creeping robot (home at 86 s after being 30 m off at 20 s, learned
+    weights far from its teammates'): on generated layouts (`mtepp generate`) the learner is
+    within 1% of its nominal prior frozen, and every robot covers its last 30 m in under 15 s
+    (about 9 s measured; the creep took over 60 s)."""
+    from harness.generate import generate_scenario
+    from harness.runner import RunSettings, run_episode
+    from harness.scenario import load_scenario
+    from mtepp.team import TeamIRLController
+
+    path = tmp_path / "generated.xml"
+    path.write_text(generate_scenario(n_robots=n_robots, seed=seed))
+    scenario = load_scenario(str(path))
+    settings = RunSettings(duration=100.0)
+    learned = run_episode(scenario, TeamIRLController(), settings=settings, rng=0)
+    prior = run_episode(scenario, TeamIRLController(learn=False), settings=settings, rng=0)
+    assert learned.success and prior.success
+    assert learned.j_per_robot <= 1.01 * prior.j_per_robot
+    tr = learned.trajectory
+    distance = np.linalg.norm(tr.positions - scenario.problem.goals, axis=2)
+    for i, arrived in enumerate(learned.arrival_times):
+        entered = tr.times[np.argmax(distance[:, i] < 30.0)]
+        assert arrived - entered < 15.0

@@ -72,3 +72,13 @@ def test_settings_without_a_layout_are_one_clear_line(argv, message, capsys):
 def test_bad_counts_are_refused():
     with pytest.raises(GenerateError, match="n_robots must be a whole number >= 1"):
         generate_scenario(n_robots=0, seed=0)
+
+
+def test_mtepp_validate_accepts_a_generated_file(tmp_path, capsys):
+    from harness.cli import main
+
+    path = tmp_path / "generated.xml"
+    path.write_text(generate_scenario(n_robots=6, seed=11))
+    assert main(["validate", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.strip() == f"{path}: ok" and "Traceback" not in captured.err

@@ -161,7 +161,9 @@ def table(runs: list[dict], stars: dict[str, dict], controllers: list[str], *,
                 below += ratio <= _ratio(by[(p, "orca")], stars[p]["j_star"]) + 1e-12
         worst = int(np.argmax(ratios))
         stem = Path(paths[worst]).stem
-        command = (f"`mtepp run {stem}.xml --controller {name} --duration {duration:g} "
+        shown = Path(paths[worst])
+        shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown
+        command = (f"`mtepp run {shown} --controller {name} --duration {duration:g} "
                    f"--seed {SEED}`" if name in ("irl", "orca", "pd", "cbf") else
                    f"`python bench/random_scenarios.py --only {stem} --controllers {name}`")
         lines.append(

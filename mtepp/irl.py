@@ -14,16 +14,21 @@ Per robot, per control period:
    control periods, 0.15 s by default); a closed interval stores the states, the held inputs
    and ``int q dt`` = the harness's cost increment minus the known ``Phi`` of the held inputs;
 2. ``online`` mode: every ``refit_every`` seconds run off-policy policy iteration
-   (:func:`mtepp.learner.policy_iteration`) on all stored intervals (replay), warm-started;
-   deploy the result if it passes the online acceptance check (finite, relative eq.-19 residual
-   below ``max_residual``); after ``settle_fits`` accepted refits in a row that change the
-   weights by less than ``settle_change``, stop learning and probing (``converged``);
+   (:func:`mtepp.learner.policy_iteration`) on all stored intervals (replay), warm-started and
+   pulled toward the prior's weights (``prior_ridge``); deploy the result only if it passes the
+   online acceptance check (:meth:`mtepp.irl_robot._RobotLearner.vet`: finite, relative eq.-19
+   residual below ``max_residual``, locally stable near the goal, and not predicted by the data
+   to cost more than the deployed policy); a robot that is *parked* (within ``park_radius`` of
+   its goal for ``park_hold`` s) stops learning and probing and holds its goal; after
+   ``settle_fits`` accepted refits in a row that change the weights by less than
+   ``settle_change``, stop learning and probing (``converged``);
 3. act with eq. 15/20, ``U = -phi(1/2 R^-1 B^T dV/dX + n(t))``: the probing signal ``n`` is added
    *inside* ``phi``, so ``|U| <= U_M`` by construction.
 
-Before the first accepted fit it acts with the initial admissible policy, a saturated PD on the
-ground frame ``U = -phi(k_p e + k_d g)`` (admissible without knowing the wind because ``g``
-uses ``w_hat``).
+Before the first accepted fit it acts with its prior (``initial_policy``): by default eq. 20
+with the basis's nominal weights (from ``B_s``, ``P`` and ``rho``, not the wind), or the
+admissible saturated PD on the ground frame ``U = -phi(k_p e + k_d g)`` (admissible without
+knowing the wind because ``g`` uses ``w_hat``).
 
 ``episodic`` mode learns in :meth:`reset` from the harness's :class:`~mtepp.interface.Simulator`:
 each episode rolls the current policy plus probing noise out from the start, adds its intervals

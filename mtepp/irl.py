@@ -14,16 +14,21 @@ Per robot, per control period:
    control periods, 0.15 s by default); a closed interval stores the states, the held inputs
    and ``int q dt`` = the harness's cost increment minus the known ``Phi`` of the held inputs;
 2. ``online`` mode: every ``refit_every`` seconds run off-policy policy iteration
-   (:func:`mtepp.learner.policy_iteration`) on all stored intervals (replay), warm-started;
-   deploy the result if it passes the online acceptance check (finite, relative eq.-19 residual
-   below ``max_residual``); after ``settle_fits`` accepted refits in a row that change the
-   weights by less than ``settle_change``, stop learning and probing (``converged``);
+   (:func:`mtepp.learner.policy_iteration`) on all stored intervals (replay), warm-started and
+   pulled toward the prior's weights (``prior_ridge``); deploy the result only if it passes the
+   online acceptance check (:meth:`mtepp.irl_robot._RobotLearner.vet`: finite, relative eq.-19
+   residual below ``max_residual``, locally stable near the goal, and not predicted by the data
+   to cost more than the deployed policy); a robot that is *parked* (within ``park_radius`` of
+   its goal for ``park_hold`` s) stops learning and probing and holds its goal; after
+   ``settle_fits`` accepted refits in a row that change the weights by less than
+   ``settle_change``, stop learning and probing (``converged``);
 3. act with eq. 15/20, ``U = -phi(1/2 R^-1 B^T dV/dX + n(t))``: the probing signal ``n`` is added
    *inside* ``phi``, so ``|U| <= U_M`` by construction.
 
-Before the first accepted fit it acts with the initial admissible policy, a saturated PD on the
-ground frame ``U = -phi(k_p e + k_d g)`` (admissible without knowing the wind because ``g``
-uses ``w_hat``).
+Before the first accepted fit it acts with its prior (``initial_policy``): by default eq. 20
+with the basis's nominal weights (from ``B_s``, ``P`` and ``rho``, not the wind), or the
+admissible saturated PD on the ground frame ``U = -phi(k_p e + k_d g)`` (admissible without
+knowing the wind because ``g`` uses ``w_hat``).
 
 ``episodic`` mode learns in :meth:`reset` from the harness's :class:`~mtepp.interface.Simulator`:
 each episode rolls the current policy plus probing noise out from the start, adds its intervals
@@ -163,11 +168,16 @@ class IRLController:
         self.running_cost = RunningCost.from_problem(problem, time_cost=time_cost,
                                                      goal_width=cfg.goal_width)
         self.robots = [_RobotLearner(problem, i, cfg) for i in range(n)]
-        self.probe = _Probe(cfg.probing_amplitude, rng, n)
-        self.learning = True
+        if cfg.initial_policy == "nominal":
+            for robot in self.robots:
+                robot.set_prior(robot.basis.nominal_weights())
+        amplitude = cfg.probing_amplitude if cfg.mode == "online" else cfg.episode_probing_amplitude
+        self.probe = _Probe(amplitude, rng, n)
+        self.learning = cfg.learn
         self.converged = False
-        self.reason = "not started"
+        self.reason = "not started" if cfg.learn else f"prior '{cfg.initial_policy}', no learning"
         self.fits = self.accepted = self.rejected = self.iterations = 0
+        self.rejections: dict[str, int] = {}
         self.weight_change = float("nan")
         self.policy_change = float("nan")
         self.converged_at: float | None = None
@@ -180,7 +190,7 @@ class IRLController:
         if self._loaded_state is not None:
             self._apply_state(self._loaded_state)
             return
-        if cfg.mode == "episodic":
+        if cfg.mode == "episodic" and cfg.learn:
             if simulator is None:
                 raise IRLConfigError(
                     "mode='episodic' needs the harness's simulator: run with episodes "
@@ -220,6 +230,10 @@ class IRLController:
         self._prev_obs: Observation | None = None
         self._prev_wind: np.ndarray | None = None
         self._home_since: float | None = None
+        n = self.problem.n_robots
+        self._near_since = np.full(n, np.nan)
+        self.parked_at: list[float | None] = [None] * n
+        self._z_now: np.ndarray | None = None
         self._probing = self.learning
 
     def act(self, observation: Observation) -> np.ndarray:
@@ -245,6 +259,8 @@ class IRLController:
                 robot_open[1][-1] = robot_open[1][-1] + shift[i]
         self._prev_wind = wind.copy()
         z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
+        self._z_now = z
+        self._park(observation.time, z)
         if self.learning and cfg.mode == "online":
             home = ((np.linalg.norm(z[:, :2], axis=1) < 1.0)
                     & (np.linalg.norm(z[:, 2:], axis=1) < 0.1))
@@ -299,6 +315,10 @@ class IRLController:
             "weights": [None if r.weights is None else r.weights.tolist() for r in robots],
             "check_costs": list(self.check_costs),
             "history": list(getattr(self, "history", [])),
+            "initial_policy": self.config.initial_policy,
+            "learn": bool(self.config.learn),
+            "parked_at_s": list(getattr(self, "parked_at", [])),
+            "rejections": dict(getattr(self, "rejections", {})),
             "disturbance_observer": self._observer_summary(),
         }
 
@@ -312,17 +332,69 @@ class IRLController:
         }
 
     # -- internals ------------------------------------------------------------------------
+    def _park(self, t: float, z: np.ndarray) -> None:
+        """The sensed arrival rule: within ``park_radius`` of the goal for ``park_hold`` s.
+
+        A parked robot's learning and probing stop for the rest of the run (its policy is
+        frozen, whatever the wind does); when every robot is parked, learning stops.
+        """
+        cfg = self.config
+        inside = np.linalg.norm(z[:, :2], axis=1) < cfg.park_radius
+        since = self._near_since
+        since[~inside] = np.nan
+        since[inside & np.isnan(since)] = t
+        for i, robot in enumerate(self.robots):
+            if not robot.parked and inside[i] and t - since[i] >= cfg.park_hold - 1e-9:
+                robot.parked = True
+                self.parked_at[i] = float(t)
+        if self.learning and all(r.parked for r in self.robots):
+            self.learning = self._probing = False
+            self.reason = (f"every robot parked (within {cfg.park_radius:g} m for "
+                           f"{cfg.park_hold:g} s) by t={t:.2f} s, learning stopped; "
+                           f"last fit: {self.reason}")
+
+    def _count(self, verdict: str) -> None:
+        """Tally one fit's verdict by its kind (the words before any number)."""
+        kind = verdict.split(" ")[0] if verdict.startswith(("residual", "predicted")) else verdict
+        self.rejections[kind] = self.rejections.get(kind, 0) + 1
+
+    def _noise(self, t: float) -> np.ndarray:
+        """The probing signal, zero for parked robots, ``(n_robots, 2)``."""
+        noise = self.probe(t)
+        parked = np.array([r.parked for r in self.robots])
+        if np.any(parked):
+            noise = np.where(parked[:, None], 0.0, noise)
+        return noise
+
     def _inputs(self, z: np.ndarray, t: float, *, probing: bool,
                 weights: list[np.ndarray | None] | None = None) -> np.ndarray:
         u = np.zeros((len(self.robots), 2))
-        noise = self.probe(t) if probing else None
+        noise = self._noise(t) if probing else None
         for i, robot in enumerate(self.robots):
             w = robot.weights if weights is None else weights[i]
             arg = robot.argument(z[i:i + 1], w)[0]
             if noise is not None:
                 arg = arg + noise[i]
             u[i] = saturation(arg, robot.bound)
+        if weights is None:
+            u = self._station_keeping(z, u)
         return u
+
+    def _station_keeping(self, z: np.ndarray, u: np.ndarray, *,
+                         argument: bool = False) -> np.ndarray:
+        """Parked robots hold their goal with a critically damped PD on the ground frame,
+        ``B_s U = -(omega^2 e + 2 omega g)`` (``omega = park_gain``), saturated: stiffer than
+        the time-energy law near the goal, whose gain the gusts' accelerations overcome.
+        Rows of unparked robots (and everything when ``park_gain = 0``) are unchanged.
+        ``argument=True``: ``u`` is the argument of ``phi`` (team), return arguments."""
+        omega = self.config.park_gain
+        parked = np.array([r.parked for r in self.robots])
+        if omega == 0 or not np.any(parked):
+            return u
+        hold = -(omega**2 * z[:, :2] + 2 * omega * z[:, 2:]) / self.problem.input_gain
+        if not argument:
+            hold = saturation(hold, self.problem.input_bound)
+        return np.where(parked[:, None], hold, u)
 
     def _state_cost(self, robot: _RobotLearner, cost0: float, cost1: float,
                     states: np.ndarray, inputs: np.ndarray) -> float:
@@ -363,20 +435,23 @@ class IRLController:
         ok_all = True
         converged_all = True
         new = []
-        for robot in self.robots:
+        for i, robot in enumerate(self.robots):
+            if robot.parked:
+                new.append(robot.weights)
+                continue
             res = robot.fit()
             self.fits += 1
             self.iterations += res.iterations
             converged_all &= res.converged
-            near = robot.time_to_go_now < self.config.stability_horizon
-            ok = bool(np.all(np.isfinite(res.weights)) and res.residual <= self.config.max_residual
-                      and (not near or robot.locally_stable(res.weights)))
-            ok_all &= ok
-            new.append(res.weights)
-            if robot.weights is not None:
-                changes.append(np.linalg.norm(res.weights - robot.weights)
+            w, why = robot.vet(res, self._z_now[i])
+            robot.verdict = why
+            self._count(why)
+            ok_all &= w is not None
+            new.append(w)
+            if w is not None and robot.weights is not None:
+                changes.append(np.linalg.norm(w - robot.weights)
                                / max(np.linalg.norm(robot.weights), 1e-300))
-                policy_changes.append(robot.policy_change(robot.weights, res.weights))
+                policy_changes.append(robot.policy_change(robot.weights, w))
             else:
                 changes.append(np.inf)
                 policy_changes.append(np.inf)
@@ -384,8 +459,8 @@ class IRLController:
             for robot, w in zip(self.robots, new):
                 robot.weights = w
             self.accepted += 1
-            self.weight_change = float(max(changes))
-            self.policy_change = float(max(policy_changes))
+            self.weight_change = float(max(changes, default=np.nan))
+            self.policy_change = float(max(policy_changes, default=np.nan))
             settled = converged_all and self.policy_change < self.config.settle_change
             self._settle = self._settle + 1 if settled else 0
             self.reason = f"accepted fit at t={t:.2f} s"
@@ -407,8 +482,9 @@ class IRLController:
             self._settle = 0
             self.converged = False
             self.converged_at = None
-            worst = max(r.last.residual for r in self.robots if r.last)
-            self.reason = f"fit rejected at t={t:.2f} s (residual {worst:.3f})"
+            why = "; ".join(getattr(r, "verdict", "") for r in self.robots
+                            if getattr(r, "verdict", "accepted") != "accepted")
+            self.reason = f"fit rejected at t={t:.2f} s ({why})"
             self._log_fit(t, accepted=False)
         self.learning_wall += wallclock.perf_counter() - started
 
@@ -471,7 +547,7 @@ class IRLController:
 
     def _learn_episodic(self, simulator: Simulator) -> None:
         cfg = self.config
-        weights: list[np.ndarray | None] = [None] * len(self.robots)
+        weights: list[np.ndarray | None] = [r.weights for r in self.robots]  # the prior
         # The initial PD is admissible but slow; it is not checked: the first candidate only
         # has to arrive within check_duration, later ones must also lower the check cost.
         best = np.inf

@@ -2,13 +2,13 @@
 
 Run ``python bench/random_scenarios.py --jobs 2`` (about ten minutes on two free cores, most
 of it the optima the first time; they are cached). The layouts are
-``harness.generate.generate_scenario(n_robots=N, seed=S)`` for the fixed list :data:`LAYOUTS`
-(24 layouts, N = 2-8, constant winds up to 3 m/s written in each file). Each controller runs
-once per layout (``mtepp run FILE --controller C --duration 150 --seed 0``), the wind hidden
-from it; the optimum is ``mtepp reference FILE --accounting per-robot`` with the wind known
-(:func:`bench.compare.run_reference`, at most :data:`REFERENCE_STARTS` starts and
-:data:`REFERENCE_BUDGET` s of solver time per layout), cached in ``optima.json`` in ``--out``
-(delete it to re-solve).
+``harness.scenario.generate.generate_scenario(n_robots=N, seed=S)`` for the fixed list
+:data:`LAYOUTS` (24 layouts, N = 2-8, constant winds up to 3 m/s written in each file). Each
+controller runs once per layout (``mtepp run FILE --controller C --duration 150 --seed 0``),
+the wind hidden from it; the optimum is ``mtepp reference FILE --accounting per-robot`` with
+the wind known (:func:`bench.compare.run_reference`, at most :data:`REFERENCE_STARTS` starts
+and :data:`REFERENCE_BUDGET` s of solver time per layout), cached in ``optima.json`` in
+``--out`` (delete it to re-solve).
 
 The table: per controller, how many layouts had every robot home with 0 violations and
 ``|u| <= U_M``, the median and worst ``J_per_robot / J*`` (``inf`` if a robot never arrived),
@@ -37,9 +37,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from harness.generate import generate_scenario  # noqa: E402
 from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
+from harness.scenario.generate import generate_scenario  # noqa: E402
 
 LAYOUTS: tuple[tuple[int, int], ...] = tuple(
     (2 + i % 7, 100 + i) for i in range(24)

@@ -8,8 +8,9 @@ import argparse
 import numpy as np
 import pytest
 
-from harness.generate import GenerateError, GeneratorSettings, generate_scenario, register
+from harness.cli.generate import register
 from harness.scenario import check_scenario, load_scenario
+from harness.scenario.generate import GenerateError, GeneratorSettings, generate_scenario
 
 
 @pytest.mark.parametrize("n_robots", [1, 2, 5, 8])

@@ -156,9 +156,9 @@ def test_generated_layouts_learning_is_no_worse_than_its_prior_and_never_creeps(
     weights far from its teammates'): on generated layouts (`mtepp generate`) the learner is
     within 1% of its nominal prior frozen, and every robot covers its last 30 m in under 15 s
     (about 9 s measured; the creep took over 60 s)."""
-    from harness.generate import generate_scenario
     from harness.runner import RunSettings, run_episode
     from harness.scenario import load_scenario
+    from harness.scenario.generate import generate_scenario
     from mtepp.team import TeamIRLController
 
     path = tmp_path / "generated.xml"

@@ -76,6 +76,11 @@ COMMANDS: tuple[Command, ...] = (
         "harness.cli.montecarlo:register",
     ),
     Command("check", "gate CI on a Monte Carlo summary", "harness.cli.check:register"),
+    Command(
+        "generate",
+        "write a random, valid team scenario (MJCF) from a seed",
+        "harness.cli.generate:register",
+    ),
 )
 """Every ``mtepp`` subcommand, in the order ``mtepp --help`` lists them."""
 

@@ -1,9 +1,4 @@
-"""``mtepp generate``: a random, valid team scenario (MJCF text) from a seed.
-
-Usage::
-
-    mtepp generate --robots N --seed S [--box M] [--safety-distance R] [--margin M]
-                   [--min-trip M] [--max-trip M] [--max-wind V] [--out FILE]
+"""A random, valid team scenario (MJCF text) from a seed (the ``mtepp generate`` command).
 
 :func:`generate_scenario` draws ``n_robots`` starts and goals uniformly in a square of side
 ``box`` metres, by rejection: starts at least ``safety_distance + margin`` apart (the checker
@@ -13,33 +8,17 @@ direction and uniform speed in ``[0, max_wind]`` written into the file (``mtepp_
 robots are the conventions of ``models/README.md`` (unit masses, ``gear="1"``,
 ``ctrlrange="-1 1"``, RK4, 10 ms steps), so ``mtepp validate`` accepts every generated file.
 The same arguments give the same text, byte for byte.
-
-Register it with ``harness.cli`` by listing ``"harness.generate"`` in ``COMMAND_MODULES``
-(:func:`register`), or wire :func:`add_arguments` and :func:`run` yourself.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from harness.arguments import positive_number, whole_number
+__all__ = ["GenerateError", "GeneratorSettings", "generate_scenario"]
 
-__all__ = [
-    "GenerateError",
-    "GeneratorSettings",
-    "add_arguments",
-    "generate_scenario",
-    "register",
-    "run",
-]
-
-USAGE_ERROR = 2
 MAX_ATTEMPTS = 20_000
 """Rejection-sampling draws per layout before the generator gives up."""
 
@@ -216,60 +195,3 @@ def generate_scenario(
         "  </actuator>\n"
         "</mujoco>\n"
     )
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``mtepp generate``."""
-    defaults = GeneratorSettings()
-    parser.add_argument("--robots", type=whole_number(1), required=True,
-                        help="number of robots")
-    parser.add_argument("--seed", type=whole_number(0), default=0,
-                        help="random seed (default: %(default)s)")
-    parser.add_argument("--box", type=positive_number, default=defaults.box,
-                        help="side of the square of starts and goals, m (default: %(default)s)")
-    parser.add_argument("--safety-distance", type=positive_number,
-                        default=defaults.safety_distance, help="r_s, m (default: %(default)s)")
-    parser.add_argument("--margin", type=float, default=defaults.margin,
-                        help="starts are r_s + margin apart, m (default: %(default)s)")
-    parser.add_argument("--min-trip", type=positive_number, default=defaults.min_trip,
-                        help="shortest start-goal distance, m (default: %(default)s)")
-    parser.add_argument("--max-trip", type=positive_number, default=defaults.max_trip,
-                        help="longest start-goal distance, m (default: %(default)s)")
-    parser.add_argument("--max-wind", type=float, default=defaults.max_wind,
-                        help="largest constant wind speed, m/s (default: %(default)s)")
-    parser.add_argument("--out", default=None,
-                        help="write the MJCF here (default: standard output)")
-
-
-def run(args: argparse.Namespace) -> int:
-    """Generate one scenario; exit status 0, or 2 with one line on stderr for bad settings."""
-    try:
-        settings = GeneratorSettings(
-            box=args.box, safety_distance=args.safety_distance, margin=args.margin,
-            min_trip=args.min_trip, max_trip=args.max_trip, max_wind=args.max_wind,
-        )
-        text = generate_scenario(n_robots=args.robots, seed=args.seed, settings=settings)
-    except GenerateError as error:
-        print(f"mtepp generate: {error}", file=sys.stderr)
-        return USAGE_ERROR
-    if args.out is None:
-        sys.stdout.write(text)
-        return 0
-    try:
-        Path(args.out).write_text(text)
-    except OSError as error:
-        print(f"mtepp generate: cannot write --out {args.out!r}: {error.strerror}",
-              file=sys.stderr)
-        return USAGE_ERROR
-    print(f"wrote {args.out}")
-    return 0
-
-
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``mtepp generate`` to the CLI (``harness.cli.COMMAND_MODULES``)."""
-    parser = subparsers.add_parser(
-        "generate", help="write a random, valid team scenario (MJCF) from a seed",
-        description=__doc__.split("\n\n")[0],
-    )
-    add_arguments(parser)
-    parser.set_defaults(handler=run)

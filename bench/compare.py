@@ -5,8 +5,8 @@ Run ``python bench/compare.py`` (all of ``models/``), or e.g.
 
 Per scenario it runs, in this one process and one after the other, each controller of
 :data:`harness.controllers.CONTROLLERS` that is importable (``pd``, ``cbf``, ``orca``, and ``irl``,
-the team learner :class:`mtepp.team.TeamIRLController`), with the wind hidden from them, and
-then, when :mod:`mtepp.reference` and CasADi are importable and the wind is constant, the
+the team learner :class:`mtepp.irl.team.TeamIRLController`), with the wind hidden from them, and
+then, when :mod:`mtepp.optimum.reference` and CasADi are importable and the wind is constant, the
 offline optimum with the wind *known* in both accountings (a lower bound, not a competitor). It
 prints one table:
 
@@ -147,7 +147,8 @@ def available_controllers(names: Iterable[str]) -> tuple[list[str], list[str]]:
         if name == "reference":
             reason = _reference_missing()
         elif name == "irl":
-            reason = None if importlib.util.find_spec("mtepp.team") else "mtepp.team not present"
+            present = importlib.util.find_spec("mtepp.irl.team")
+            reason = None if present else "mtepp.irl.team not present"
         elif name not in CONTROLLERS and name not in VARIANTS:
             known = ", ".join([*sorted(CONTROLLERS), *VARIANTS, "reference"])
             reason = f"unknown (known: {known})"
@@ -161,16 +162,16 @@ def available_controllers(names: Iterable[str]) -> tuple[list[str], list[str]]:
 
 
 def _reference_missing() -> str | None:
-    if importlib.util.find_spec("mtepp.reference") is None:
-        return "mtepp.reference not present"
+    if importlib.util.find_spec("mtepp.optimum.reference") is None:
+        return "mtepp.optimum.reference not present"
     if importlib.util.find_spec("casadi") is None:
         return "casadi not installed (pip install 'mtepp[reference]')"
     try:
-        module = importlib.import_module("mtepp.reference")
+        module = importlib.import_module("mtepp.optimum.reference")
     except Exception as error:  # a colleague's module mid-edit must not stop the benchmark
-        return f"mtepp.reference failed to import ({type(error).__name__}: {error})"
+        return f"mtepp.optimum.reference failed to import ({type(error).__name__}: {error})"
     if not hasattr(module, "solve_reference"):
-        return "mtepp.reference has no solve_reference yet"
+        return "mtepp.optimum.reference has no solve_reference yet"
     return None
 
 
@@ -260,7 +261,7 @@ def run_reference(
     settings: ReferenceSettings | None = None,
 ) -> Row:
     """Solve the offline optimum in ``accounting`` and tabulate its plan."""
-    from mtepp.reference import solve_reference
+    from mtepp.optimum.reference import solve_reference
 
     settings = settings or ReferenceSettings()
     problem = scenario.problem

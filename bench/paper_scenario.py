@@ -4,7 +4,7 @@
 constant wind (2, 2) m/s in the ``current`` coupling, hidden from every controller. Rows:
 
 ==================== ==========================================================================
-IRL online           :class:`mtepp.team.TeamIRLController`, one run, no resets, learning while
+IRL online           :class:`mtepp.irl.team.TeamIRLController`, one run, no resets, learning while
                      moving (the paper's claim); per-robot time cost
 IRL episodic         the same learner after ``--episodes`` learning episodes in a resettable
                      copy of the world (wind still hidden), then one frozen run
@@ -14,8 +14,8 @@ PD+APF               the baseline of :mod:`mtepp.pd`
 ORCA / CBF           the peers of :mod:`harness.controllers`, when their packages are installed
 paper (printed)      J = 190.5, V = 196.4, T = 40 s, 315 s on a laptop (section V)
 optimum              the offline optimum with the wind known, solved by
-                     :func:`mtepp.reference.solve_reference` (CasADi; ``--no-reference`` or a
-                     missing CasADi shows DESIGN.md's numbers instead)
+                     :func:`mtepp.optimum.reference.solve_reference` (CasADi; ``--no-reference`` or
+                     a missing CasADi shows DESIGN.md's numbers instead)
 ==================== ==========================================================================
 
 Columns: arrived, T_i (s), J_team = rho max T_i + int U'PU (and / J*_team = 70.47), J_per_robot =
@@ -56,8 +56,8 @@ from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 from mtepp.cost import RunningCost, arrival_cost  # noqa: E402
 from mtepp.exact_world import ExactSimulator  # noqa: E402
+from mtepp.irl.team import PairTerm, SafetyFilter, TeamConfig, TeamIRLController  # noqa: E402
 from mtepp.pd import PDController  # noqa: E402
-from mtepp.team import PairTerm, SafetyFilter, TeamConfig, TeamIRLController  # noqa: E402
 
 PAPER = ROOT / "models" / "paper_three_robots.xml"
 WIND = "constant:2,2"
@@ -218,7 +218,7 @@ def _print(rows: list[Row], title: str, markdown: bool, *, ratios: bool = True) 
 def _reference_rows(solve: bool) -> list[Row]:
     if solve:
         try:
-            from mtepp.shooting import _import_casadi  # noqa: PLC0415
+            from mtepp.optimum.shooting import _import_casadi  # noqa: PLC0415
 
             _import_casadi()
         except Exception as error:  # noqa: BLE001 - CasADi is the optional extra 'reference'
@@ -230,7 +230,7 @@ def _reference_rows(solve: bool) -> list[Row]:
                     note="offline, wind known (DESIGN.md)"),
                 Row("optimum, team (DESIGN.md)", "3/3", "50.7 (team T)", 70.47, None,
                     note="offline, wind known")]
-    from mtepp.reference import solve_reference  # noqa: PLC0415
+    from mtepp.optimum.reference import solve_reference  # noqa: PLC0415
 
     problem = load_scenario(PAPER).problem
     rows = []
@@ -258,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"comma-separated subset of {','.join(ROWS)}")
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--pair", default="{}", help="JSON overrides of mtepp.team.PairTerm")
+    parser.add_argument("--pair", default="{}", help="JSON overrides of mtepp.irl.team.PairTerm")
     parser.add_argument("--time-accounting", choices=("per-robot", "team"), default="per-robot")
     parser.add_argument("--joint-acceptance", action="store_true",
                         help="accept online refits only when every robot's fit passes")

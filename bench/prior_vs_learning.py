@@ -74,7 +74,7 @@ def arrivals(times: np.ndarray, distance: np.ndarray) -> tuple[list[int | None],
 
 
 def _run(task: tuple[str, str, str]) -> dict:
-    from mtepp.team import TeamIRLController
+    from mtepp.irl.team import TeamIRLController
 
     layout, condition, config = task
     wind, coupling, duration = CONDITIONS[condition]

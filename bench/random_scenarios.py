@@ -57,7 +57,7 @@ def _irl(**config: object) -> Callable[[], object]:
     ``"time_accounting"``: the team's)."""
 
     def build() -> object:
-        from mtepp.team import PairTerm, TeamConfig, TeamIRLController
+        from mtepp.irl.team import PairTerm, TeamConfig, TeamIRLController
 
         fields = dict(config)
         pair = PairTerm(**fields.pop("pair", {}))

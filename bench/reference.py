@@ -1,8 +1,8 @@
 """Reproduce the offline optimum's reference numbers of ``DESIGN.md`` and print one table.
 
-Every row is one solve of :func:`mtepp.reference.solve_reference` (or the closed-form minimum
-time) with the ratio of the value to the number recorded in ``DESIGN.md`` / issue 5; rows within
-0.5 % are marked ``ok``.
+Every row is one solve of :func:`mtepp.optimum.reference.solve_reference` (or the closed-form
+minimum time) with the ratio of the value to the number recorded in ``DESIGN.md`` / issue 5; rows
+within 0.5 % are marked ``ok``.
 
 Examples
 --------
@@ -22,8 +22,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from mtepp.optimum.reference import minimum_time_closed_form, solve_reference  # noqa: E402
 from mtepp.problem import TeamProblem  # noqa: E402
-from mtepp.reference import minimum_time_closed_form, solve_reference  # noqa: E402
 
 STARTS = [(185.0, 160.0), (0.0, 160.0), (90.0, 150.0)]
 GOALS = [(0.0, 0.0), (185.0, 0.0), (0.0, 60.0)]

@@ -6,8 +6,8 @@
 
 Runs one suite (``harness.suite.run_suite``, IRL online, the wind drawn per run and hidden
 from the learner) for every scenario and every ``--pair`` setting (JSON fields of
-:class:`mtepp.team.PairTerm` changed from the shipped defaults; ``{}`` is the shipped learner) and
-prints one row each: runs that violate ``r_s``, runs where some robot did not arrive, the worst
+:class:`mtepp.irl.team.PairTerm` changed from the shipped defaults; ``{}`` is the shipped learner)
+and prints one row each: runs that violate ``r_s``, runs where some robot did not arrive, the worst
 and 1 % / 50 % margins, the mean ``J_per_robot`` over the runs where every robot arrived (``-``
 when none did) and the wall time. ``docs/learner.md`` quotes its tables. Suites stream to
 ``--out`` (default a temporary folder) and resume from it.
@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from harness.controllers import ControllerOptions  # noqa: E402
 from harness.suite import SuiteConfig, read_results, run_suite  # noqa: E402
 from mtepp.interface import Controller  # noqa: E402
-from mtepp.pair_term import PairTerm, PairTermError  # noqa: E402
+from mtepp.irl.pair_term import PairTerm, PairTermError  # noqa: E402
 
 PAIR_ENVIRONMENT = "MTEPP_BENCH_PAIR"
 SCENARIOS = ["paper_three_robots", "two_robot_head_on", "four_robot_crossing", "eight_robot_swap"]
@@ -39,7 +39,7 @@ SCENARIOS = ["paper_three_robots", "two_robot_head_on", "four_robot_crossing", "
 def irl(options: ControllerOptions) -> Controller:
     """The shipped IRL controller with the pair-term fields of ``$MTEPP_BENCH_PAIR`` changed
     (the suite's workers import this module by name: ``robustness:irl``)."""
-    from mtepp.team import TeamConfig, TeamIRLController
+    from mtepp.irl.team import TeamConfig, TeamIRLController
 
     pair = PairTerm(**json.loads(os.environ.get(PAIR_ENVIRONMENT, "{}")))
     return TeamIRLController(episodes=options.episodes, team=TeamConfig(pair=pair))
@@ -97,7 +97,7 @@ def main() -> None:
         try:  # check here, once, not in every run of every suite
             PairTerm(**fields)
         except (TypeError, PairTermError) as error:
-            parser.error(f"--pair {text!r}: {error} (fields: see mtepp.pair_term.PairTerm)")
+            parser.error(f"--pair {text!r}: {error} (fields: see mtepp.irl.pair_term.PairTerm)")
     # spawned workers import `robustness:irl` and read the setting from the environment
     os.environ["PYTHONPATH"] = os.pathsep.join(
         [str(Path(__file__).resolve().parent), str(ROOT), os.environ.get("PYTHONPATH", "")])

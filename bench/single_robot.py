@@ -34,7 +34,7 @@ from scipy.optimize import fsolve, minimize_scalar
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mtepp.irl import IRLConfig, IRLController, run_exact_episode  # noqa: E402
+from mtepp.irl.controller import IRLConfig, IRLController, run_exact_episode  # noqa: E402
 from mtepp.problem import TeamProblem  # noqa: E402
 
 PAPER_ROBOTS = {  # start, goal

@@ -35,7 +35,7 @@ class ExactSimulator:
     substeps : int
     acceleration : (2,) or (n_robots, 2) array, optional
         ``d``, m/s^2: an acceleration eq. 1 does not have, hidden from the controller like the
-        wind (the tests of :class:`mtepp.observer.DisturbanceObserver`). Default zero.
+        wind (the tests of :class:`mtepp.estimation.observer.DisturbanceObserver`). Default zero.
     """
 
     def __init__(self, problem: TeamProblem, wind, *, substeps: int = 10,

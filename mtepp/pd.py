@@ -3,7 +3,8 @@ the paper's initial admissible control (Theorem 1) comes from.
 
 A plain PD on the own velocity ``V`` has a steady offset ``(k_d / k_p) W`` under wind and an
 infinite cost; this one regulates the velocity over ground, estimated from sensed states
-only (:class:`WindEstimator`), so it is admissible without being told the wind.
+only (:class:`~mtepp.estimation.wind.WindEstimator`), so it is admissible without being told the
+wind.
 """
 
 from __future__ import annotations
@@ -13,50 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from mtepp.cost import RunningCost
+from mtepp.estimation.wind import WindEstimator
 from mtepp.interface import Observation, Simulator
 from mtepp.problem import ProblemError, TeamProblem
 from mtepp.shapes import saturation
 
-__all__ = ["PDController", "PDGains", "WindEstimator"]
-
-
-class WindEstimator:
-    """The medium's velocity from sensed states: ``w = dL/dt - V``.
-
-    Between two samples ``dt`` apart with the input held, eq. 1 gives exactly
-    ``(L_k - L_{k-1}) / dt = (V_k + V_{k-1}) / 2 + W`` for a constant wind; a first-order
-    low-pass with time constant ``time_constant`` smooths gusts.
-    """
-
-    def __init__(self, *, time_constant: float = 1.0) -> None:
-        if not time_constant >= 0:
-            raise ProblemError(f"time_constant must be >= 0; got {time_constant}")
-        self.time_constant = float(time_constant)
-        self._last: Observation | None = None
-        self.estimate: np.ndarray | None = None
-
-    def reset(self) -> None:
-        """Forget all samples."""
-        self._last = None
-        self.estimate = None
-
-    def update(self, observation: Observation) -> np.ndarray:
-        """Fold in one observation; return the estimate ``(n_robots, 2)`` (zero at first)."""
-        last, self._last = self._last, observation
-        if last is None or observation.time <= last.time:
-            if self.estimate is None:
-                self.estimate = np.zeros_like(observation.positions)
-            return self.estimate
-        dt = observation.time - last.time
-        sample = (observation.positions - last.positions) / dt - 0.5 * (
-            observation.velocities + last.velocities
-        )
-        if self.estimate is None or not np.any(self.estimate):
-            self.estimate = sample
-        else:
-            blend = dt / (dt + self.time_constant)
-            self.estimate = self.estimate + blend * (sample - self.estimate)
-        return self.estimate
+__all__ = ["PDController", "PDGains"]
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from mtepp.basis import BasisError, QuadraticBasis, TimeToGoBasis
+from mtepp.irl.basis import BasisError, QuadraticBasis, TimeToGoBasis
 
 FAMILIES = ("iso2", "iso4", "axis2")
 

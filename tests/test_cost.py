@@ -166,7 +166,7 @@ def test_collision_cost_of_overlapping_robots_with_radius_is_beta_times_weight()
 
 def test_learners_cost_integral_stays_finite_when_robots_overlap():
     from mtepp.exact_world import ExactSimulator
-    from mtepp.irl import IRLController
+    from mtepp.irl.controller import IRLController
 
     # two robots of radius 5 whose surfaces overlap from the start (centres 4 m apart)
     problem = TeamProblem(

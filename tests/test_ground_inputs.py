@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mtepp.irl import IRLController, run_exact_episode
+from mtepp.irl.controller import IRLController, run_exact_episode
 from mtepp.problem import TeamProblem
 
 ROBOT_1 = TeamProblem(starts=[[185.0, 160.0]], goals=[[0.0, 0.0]])

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
 
-from mtepp.basis import QuadraticBasis
-from mtepp.irl import IRLConfigError, IRLController, run_exact_episode
-from mtepp.learner import (
+from mtepp.irl.basis import QuadraticBasis
+from mtepp.irl.controller import IRLConfigError, IRLController, run_exact_episode
+from mtepp.irl.policy_iteration import (
     IntervalData,
     LearnerError,
     LinearPolicyMap,

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mtepp.irl import IRLConfigError, IRLController, run_exact_episode
-from mtepp.observer import (
+from mtepp.estimation.observer import (
     DisturbanceObserver,
     DisturbanceObserverConfig,
     DisturbanceObserverError,
 )
+from mtepp.irl.controller import IRLConfigError, IRLController, run_exact_episode
 from mtepp.problem import TeamProblem
 
 GAIN = np.array([[1.0, 1.0], [0.5, 2.0]])

@@ -1,4 +1,5 @@
-"""The offline optimum (``mtepp.reference``) against closed forms and the DESIGN.md numbers."""
+"""The offline optimum (``mtepp.optimum.reference``) against closed forms and the DESIGN.md
+numbers."""
 
 from __future__ import annotations
 
@@ -11,13 +12,13 @@ import numpy as np
 import pytest
 
 from mtepp.cost import arrival_cost
-from mtepp.problem import TeamProblem
-from mtepp.reference import (
+from mtepp.optimum.reference import (
     ReferenceError,
     ReferenceUnavailable,
     minimum_time_closed_form,
     solve_reference,
 )
+from mtepp.problem import TeamProblem
 
 needs_casadi = pytest.mark.skipif(
     importlib.util.find_spec("casadi") is None, reason="the reference extra (casadi) is missing"
@@ -259,7 +260,7 @@ def test_sampled_starts_are_reproducible() -> None:
 
 @needs_casadi
 def test_time_budget_stops_starting_new_starts(monkeypatch) -> None:
-    import mtepp.reference as reference
+    import mtepp.optimum.reference as reference
 
     class Clock:  # every reading is 100 s later: the 50 s budget is spent after the first start
         now = 0.0

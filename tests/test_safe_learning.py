@@ -8,9 +8,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mtepp.irl import IRLConfig, IRLConfigError, IRLController, run_exact_episode
-from mtepp.irl_robot import _RobotLearner
-from mtepp.learner import PolicyIterationResult, _solve
+from mtepp.irl.controller import IRLConfig, IRLConfigError, IRLController, run_exact_episode
+from mtepp.irl.policy_iteration import PolicyIterationResult, _solve
+from mtepp.irl.robot import _RobotLearner
 from mtepp.problem import TeamProblem
 
 ROBOT_1 = TeamProblem(starts=[[185.0, 160.0]], goals=[[0.0, 0.0]])
@@ -159,7 +159,7 @@ def test_generated_layouts_learning_is_no_worse_than_its_prior_and_never_creeps(
     from harness.runner import RunSettings, run_episode
     from harness.scenario import load_scenario
     from harness.scenario.generate import generate_scenario
-    from mtepp.team import TeamIRLController
+    from mtepp.irl.team import TeamIRLController
 
     path = tmp_path / "generated.xml"
     path.write_text(generate_scenario(n_robots=n_robots, seed=seed))

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mtepp.irl import run_exact_episode
-from mtepp.pair_term import conflict_geometry, pair_values, responsibility
+from mtepp.irl.controller import run_exact_episode
+from mtepp.irl.pair_term import conflict_geometry, pair_values, responsibility
+from mtepp.irl.team import PairTerm, PairTermError, SafetyFilter, TeamConfig, TeamIRLController
 from mtepp.problem import TeamProblem
-from mtepp.team import PairTerm, PairTermError, SafetyFilter, TeamConfig, TeamIRLController
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -212,7 +212,7 @@ def test_paper_scenario_arrives_without_violation_in_the_harness():
 
 
 def test_one_robot_is_the_single_robot_learner():
-    from mtepp.irl import IRLController
+    from mtepp.irl.controller import IRLController
 
     lone = TeamProblem(starts=[[185, 160]], goals=[[0, 0]])
     a = run_exact_episode(lone, IRLController(), (2.0, 2.0), rng=3, duration=20.0)

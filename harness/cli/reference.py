@@ -29,7 +29,7 @@ from harness.cli.outputs import STDOUT, Output, check_outputs
 from harness.cli.run import write_json
 from harness.scenario import load_scenario
 from harness.wind import DISTURBANCE_HELP, DisturbanceError, parse_disturbance
-from mtepp.reference import ReferenceError, ReferenceUnavailable, solve_reference
+from mtepp.optimum.reference import ReferenceError, ReferenceUnavailable, solve_reference
 
 __all__ = ["ReferenceCommandError", "register", "run_reference", "wind_from_spec"]
 

@@ -51,8 +51,9 @@ import numpy as np
 
 from harness.controllers.peers import PeerUnavailable, import_peer
 from mtepp.cost import RunningCost
+from mtepp.estimation.wind import WindEstimator
 from mtepp.interface import Controller, Observation, Simulator
-from mtepp.pd import PDController, PDGains, WindEstimator
+from mtepp.pd import PDController, PDGains
 from mtepp.problem import ProblemError, TeamProblem
 
 __all__ = ["CBFController", "CBFParameters", "NOMINAL_GAINS", "SOLVERS"]

@@ -36,8 +36,8 @@ import numpy as np
 
 from harness.controllers.peers import import_peer
 from mtepp.cost import RunningCost
+from mtepp.estimation.wind import WindEstimator
 from mtepp.interface import Observation, Simulator
-from mtepp.pd import WindEstimator
 from mtepp.problem import ProblemError, TeamProblem
 
 __all__ = ["ORCAController", "ORCAParameters"]

@@ -77,7 +77,7 @@ def _pd(options: ControllerOptions) -> Controller:
 
 
 def _irl(options: ControllerOptions) -> Controller:
-    from mtepp.team import SafetyFilter, TeamConfig, TeamIRLController
+    from mtepp.irl.team import SafetyFilter, TeamConfig, TeamIRLController
 
     team = TeamConfig(
         time_accounting=options.time_cost or "per-robot",

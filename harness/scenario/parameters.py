@@ -18,7 +18,7 @@ import numpy as np
 
 from harness.scenario.findings import Findings
 from harness.wind import DisturbanceError, parse_disturbance
-from mtepp.irl_config import IRLConfig
+from mtepp.irl.config import IRLConfig
 
 __all__ = [
     "CONTROL_PERIOD",

@@ -3,13 +3,13 @@
 Problem 1 is the paper's [Problem1]_; it is solved with CasADi and IPOPT [CasADi2019]_.
 
 :func:`solve_reference` transcribes the problem by direct multiple shooting with the exact
-discretisation of eq. 1 under held inputs (:mod:`mtepp.shooting`; CasADi + IPOPT, imported
+discretisation of eq. 1 under held inputs (:mod:`mtepp.optimum.shooting`; CasADi + IPOPT, imported
 lazily: the ``reference`` extra is optional), searches over arrival orders and passing sides from
-many starts (this module), and returns a :class:`~mtepp.reference_result.ReferenceResult` with
+many starts (this module), and returns a :class:`~mtepp.optimum.result.ReferenceResult` with
 the exact between-node separation. ``|U| <= U_M``, ``L(T) = L_f``, ``dL/dt(T) = 0`` and
 ``d_ij >= r_s + radius_i + radius_j`` (at every node and at ``collision_substeps`` points inside
 every interval) are constraints; the final time is free. The single robot's minimum time in
-closed form is :func:`~mtepp.minimum_time.minimum_time_closed_form`.
+closed form is :func:`~mtepp.optimum.minimum_time.minimum_time_closed_form`.
 
 Two accountings of time (see ``DESIGN.md``):
 
@@ -45,10 +45,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from mtepp.minimum_time import minimum_time_closed_form
-from mtepp.problem import TeamProblem
-from mtepp.reference_result import ReferenceError, ReferenceResult, _result
-from mtepp.shooting import (
+from mtepp.optimum.minimum_time import minimum_time_closed_form
+from mtepp.optimum.result import ReferenceError, ReferenceResult, _result
+from mtepp.optimum.shooting import (
     ReferenceUnavailable,
     _build_nlp,
     _guess,
@@ -60,6 +59,7 @@ from mtepp.shooting import (
     _Structure,
     _variable_bounds,
 )
+from mtepp.problem import TeamProblem
 
 __all__ = [
     "ReferenceError",

@@ -13,14 +13,14 @@ so the shooting is exact and only the input parametrisation is approximate. Prob
 decision variable through the phase durations), ``|U| <= U_M`` are box bounds,
 ``L(T) = L_f`` and ``dL/dt(T) = 0`` (``V(T) = -W``) are bounds on the last node, and
 ``d_ij >= r_s + radius_i + radius_j`` holds at every node and at ``collision_substeps`` points
-inside every interval (:mod:`mtepp.reference_result` evaluates the exact separation between
+inside every interval (:mod:`mtepp.optimum.result` evaluates the exact separation between
 those points afterwards).
 
 This module holds the decision vector's layout, the CasADi NLP shared by all starts on one grid
 (with the optional passing-side constraints), the box bounds, the initial guesses and the exact
 resampling of a coarse solution onto a finer grid. CasADi is imported lazily, only when a solve
 is asked for (:func:`_import_casadi`): the ``reference`` extra is optional. The multi-start search
-that drives it is :func:`mtepp.reference.solve_reference`.
+that drives it is :func:`mtepp.optimum.reference.solve_reference`.
 
 References
 ----------

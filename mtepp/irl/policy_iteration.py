@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mtepp.basis import Basis
+from mtepp.irl.basis import Basis
 from mtepp.shapes import input_cost, saturation
 
 __all__ = [

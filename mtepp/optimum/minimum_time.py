@@ -2,8 +2,8 @@
 
 Each axis is a double integrator in the ground frame with a bounded acceleration, so the
 minimum time is bang-bang with one switch (:func:`minimum_time_closed_form`). It is the lower
-bound on every robot's arrival time that :func:`mtepp.reference.solve_reference` uses for its
-initial guesses, and an analytic answer the tests hold the numerical optimum to.
+bound on every robot's arrival time that :func:`mtepp.optimum.reference.solve_reference` uses for
+its initial guesses, and an analytic answer the tests hold the numerical optimum to.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from mtepp.reference_result import ReferenceError
+from mtepp.optimum.result import ReferenceError
 
 __all__ = ["minimum_time_closed_form"]
 

@@ -1,10 +1,10 @@
 """What the offline optimum returns: :class:`ReferenceResult`, built from the best start.
 
-The result of :func:`mtepp.reference.solve_reference` (and the argument error of the reference
-solvers, :class:`ReferenceError`). Building it decodes the decision vector of the direct multiple
-shooting (:mod:`mtepp.shooting`), reports the energy and the grid, and evaluates the exact
-smallest separation of every pair: inside an interval the relative position is quadratic in
-time, so its minimum is found from the roots of a cubic, not only at the constrained points.
+The result of :func:`mtepp.optimum.reference.solve_reference` (and the argument error of the
+reference solvers, :class:`ReferenceError`). Building it decodes the decision vector of the direct
+multiple shooting (:mod:`mtepp.optimum.shooting`), reports the energy and the grid, and evaluates
+the exact smallest separation of every pair: inside an interval the relative position is quadratic
+in time, so its minimum is found from the roots of a cubic, not only at the constrained points.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from mtepp.optimum.shooting import _Layout, _Outcome, _Structure, _unpack
 from mtepp.problem import TeamProblem
-from mtepp.shooting import _Layout, _Outcome, _Structure, _unpack
 
 __all__ = ["ReferenceError", "ReferenceResult"]
 

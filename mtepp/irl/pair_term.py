@@ -1,16 +1,16 @@
 """The pairwise conflict value of the team learner (issue 4): ``V_ij`` and its gradient.
 
-The team value (:mod:`mtepp.team`) is decomposed as
+The team value (:mod:`mtepp.irl.team`) is decomposed as
 
 .. math::
 
     V(X) = \\sum_i w_i^T \\psi(z_i) + \\sum_{i<j} V_{ij}(X),
 
 with ``w_i^T psi(z_i)`` each robot's learned time-energy value in its ground frame
-``z_i = (L_i - L_if, V_i + w_hat_i)`` (:mod:`mtepp.irl`, eqs. 16-20) and ``V_ij`` a pairwise term
-that carries the collision part of eq. 4. The policy of eq. 15 reads only ``dV/dV_i``, so the pair
-term is built from the *relative ground velocity* ``q = g_i - g_j`` and the offset
-``p = L_i - L_j``. Under constant relative velocity the closest approach is at
+``z_i = (L_i - L_if, V_i + w_hat_i)`` (:mod:`mtepp.irl.controller`, eqs. 16-20) and ``V_ij`` a
+pairwise term that carries the collision part of eq. 4. The policy of eq. 15 reads only
+``dV/dV_i``, so the pair term is built from the *relative ground velocity* ``q = g_i - g_j`` and
+the offset ``p = L_i - L_j``. Under constant relative velocity the closest approach is at
 
 .. math::
 
@@ -136,7 +136,7 @@ class PairTerm:
         ``epsilon`` (m/s) regularising ``t*`` and ``s`` when the relative velocity vanishes.
     detour_speed : bool
         Read each robot's own speed preference on the heading the pair term holds
-        (:meth:`mtepp.team.TeamIRLController._detour_speed`): the barrier of the miss distance
+        (:meth:`mtepp.irl.team.TeamIRLController._detour_speed`): the barrier of the miss distance
         only turns the velocity, and the own value, unaware of the detour, otherwise brakes a
         robot held off its goal direction to ``|g_des| cos(theta)`` (a robot crawling around a
         parked neighbour). False restores the plain sum of the two arguments.

@@ -6,7 +6,7 @@ cost. What it senses: positions ``L``, own velocities ``V`` (relative to the med
 the harness's integral of the running cost. It never reads the wind or ``A X + E W``; it
 estimates the medium's velocity from its own samples, ``w_hat = dL/dt - V``
 (:class:`mtepp.pd.WindEstimator`), and learns in the ground frame ``z = (L - L_f, V + w_hat)``
-where eq. 1 is a wind-free double integrator (:mod:`mtepp.basis`).
+where eq. 1 is a wind-free double integrator (:mod:`mtepp.irl.basis`).
 
 Per robot, per control period:
 
@@ -14,13 +14,13 @@ Per robot, per control period:
    control periods, 0.15 s by default); a closed interval stores the states, the held inputs
    and ``int q dt`` = the harness's cost increment minus the known ``Phi`` of the held inputs;
 2. ``online`` mode: every ``refit_every`` seconds run off-policy policy iteration
-   (:func:`mtepp.learner.policy_iteration`) on all stored intervals (replay), warm-started and
-   pulled toward the prior's weights (``prior_ridge``); deploy the result only if it passes the
-   online acceptance check (:meth:`mtepp.irl_robot._RobotLearner.vet`: finite, relative eq.-19
-   residual below ``max_residual``, locally stable near the goal, and not predicted by the data
-   to cost more than the deployed policy); a robot that is *parked* (within ``park_radius`` of
-   its goal for ``park_hold`` s) stops learning and probing and holds its goal; after
-   ``settle_fits`` accepted refits in a row that change the weights by less than
+   (:func:`mtepp.irl.policy_iteration.policy_iteration`) on all stored intervals (replay),
+   warm-started and pulled toward the prior's weights (``prior_ridge``); deploy the result only if
+   it passes the online acceptance check (:meth:`mtepp.irl.robot._RobotLearner.vet`: finite,
+   relative eq.-19 residual below ``max_residual``, locally stable near the goal, and not predicted
+   by the data to cost more than the deployed policy); a robot that is *parked* (within
+   ``park_radius`` of its goal for ``park_hold`` s) stops learning and probing and holds its goal;
+   after ``settle_fits`` accepted refits in a row that change the weights by less than
    ``settle_change``, stop learning and probing (``converged``);
 3. act with eq. 15/20, ``U = -phi(1/2 R^-1 B^T dV/dX + n(t))``: the probing signal ``n`` is added
    *inside* ``phi``, so ``|U| <= U_M`` by construction.
@@ -38,8 +38,8 @@ current weights, else stops). ``converged`` means: the last accepted update is t
 policy iteration on its batch (weight change below ``tolerance``) and passed its check rollout.
 The run itself then uses the accepted policy, frozen, without probing.
 
-The controller is this module; its settings are :mod:`mtepp.irl_config`, each robot's learner
-and the probing signal :mod:`mtepp.irl_robot`, and the exact numpy world of eq. 1 that tests and
+The controller is this module; its settings are :mod:`mtepp.irl.config`, each robot's learner
+and the probing signal :mod:`mtepp.irl.robot`, and the exact numpy world of eq. 1 that tests and
 benchmarks run it in :mod:`mtepp.exact_world`.
 """
 
@@ -51,12 +51,12 @@ from dataclasses import replace
 import numpy as np
 
 from mtepp.cost import RunningCost
+from mtepp.estimation.observer import DisturbanceObserver, DisturbanceObserverConfig
+from mtepp.estimation.wind import WindEstimator
 from mtepp.exact_world import ExactSimulator, run_exact_episode
 from mtepp.interface import Observation, Rollout, Simulator
-from mtepp.irl_config import IRLConfig, IRLConfigError
-from mtepp.irl_robot import _disturbance_track, _ground_frame, _Probe, _RobotLearner, _wind_track
-from mtepp.observer import DisturbanceObserver, DisturbanceObserverConfig
-from mtepp.pd import WindEstimator
+from mtepp.irl.config import IRLConfig, IRLConfigError
+from mtepp.irl.robot import _disturbance_track, _ground_frame, _Probe, _RobotLearner, _wind_track
 from mtepp.problem import TeamProblem
 from mtepp.shapes import input_cost, saturation
 

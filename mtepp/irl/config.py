@@ -1,8 +1,8 @@
 """The settings of the IRL controller (:class:`IRLConfig`) and their validation.
 
-A frozen dataclass validated in ``__post_init__``; :class:`mtepp.irl.IRLController` and its
-subclass :class:`mtepp.team.TeamIRLController` take one (or keyword overrides of its fields).
-The defaults are the documented design (``docs/learner.md``).
+A frozen dataclass validated in ``__post_init__``; :class:`mtepp.irl.controller.IRLController` and
+its subclass :class:`mtepp.irl.team.TeamIRLController` take one (or keyword overrides of its
+fields). The defaults are the documented design (``docs/learner.md``).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from typing import Literal
 
 import numpy as np
 
-from mtepp.basis import Family
 from mtepp.cost import TimeCost
+from mtepp.irl.basis import Family
 
 __all__ = ["IRLConfig", "IRLConfigError"]
 
@@ -35,7 +35,7 @@ class IRLConfig:
         ``online``: one run, no resets, learns while moving. ``episodic``: learns over
         ``episodes`` simulated episodes first (needs the harness's simulator).
     family, tau_floor, cross_coefficient
-        The basis (:class:`mtepp.basis.TimeToGoBasis`).
+        The basis (:class:`mtepp.irl.basis.TimeToGoBasis`).
     control_period : float
         Seconds between actions.
     interval_steps : int
@@ -44,7 +44,7 @@ class IRLConfig:
         The prior the learner starts from (and that ``learn=False`` deploys frozen). ``"pd"``:
         the saturated PD on the ground frame with ``initial_gains`` (admissible, deliberately
         poor). ``"nominal"``: eq. 20 with the basis's nominal weights
-        (:meth:`mtepp.basis.TimeToGoBasis.nominal_weights`), the unconstrained time-energy value
+        (:meth:`mtepp.irl.basis.TimeToGoBasis.nominal_weights`), the unconstrained time-energy value
         of the double integrator from the known ``B_s``, ``P`` (hence ``R``) and ``rho``; it does
         not use the wind.
     learn : bool
@@ -66,7 +66,7 @@ class IRLConfig:
         Online convergence: that many accepted fits in a row whose policy iteration converged
         (weight change below ``tolerance``) and whose policy differs from the deployed one by a
         relative ``settle_change`` on every stored state
-        (:meth:`mtepp.irl_robot._RobotLearner.policy_change`; the weights themselves are poorly
+        (:meth:`mtepp.irl.robot._RobotLearner.policy_change`; the weights themselves are poorly
         identified along one trajectory).
     stop_when_settled : bool
         Online: stop learning and probing once converged. Off by default: on the first
@@ -78,14 +78,14 @@ class IRLConfig:
     stability_horizon : float
         Online acceptance: when the robot's time to go ``tau`` is below this many seconds, also
         require the improved policy (eq. 20) to stabilise the goal of the ground-frame double
-        integrator to first order (:meth:`mtepp.irl_robot._RobotLearner.locally_stable`; uses
+        integrator to first order (:meth:`mtepp.irl.robot._RobotLearner.locally_stable`; uses
         only ``B_s``, ``R`` and the weights). Fits on a few seconds of data can be consistent
         with the data and still drive the robot away; far from the goal the near-goal law does
         not act yet and later fits (with near-goal data) decide it. ``0`` disables the check.
     prior_ridge : float
         Ridge pulling every fit toward the prior's weights (``initial_policy="nominal"``; with
         the PD prior there are no prior weights and the pull is off):
-        :class:`mtepp.learner.PolicyIterationConfig`. ``0`` disables it.
+        :class:`mtepp.irl.policy_iteration.PolicyIterationConfig`. ``0`` disables it.
     trust_region : float
         Online: largest relative change of the policy (:meth:`_RobotLearner.policy_change`)
         one fit may deploy; a larger step is shortened along the line between the deployed
@@ -96,7 +96,7 @@ class IRLConfig:
         policy: both policies are evaluated off-policy (eq. 19) on the stored intervals and the
         fit must not raise the predicted cost to go, averaged over the robot's current state
         and its states of the last ``cost_window`` seconds, by more than ``cost_tolerance``
-        (relative). :meth:`mtepp.irl_robot._RobotLearner.predicted_costs`.
+        (relative). :meth:`mtepp.irl.robot._RobotLearner.predicted_costs`.
     cost_window, cost_tolerance
         See ``cost_acceptance``.
     park_radius, park_hold : float
@@ -110,13 +110,13 @@ class IRLConfig:
         ``B_s U = -(park_gain^2 e + 2 park_gain g)`` on the ground frame (saturated, from
         ``B_s`` only), stiffer than the learned law near the goal. ``0`` keeps the learned law.
     ridge, tolerance, max_iterations
-        Policy iteration (:class:`mtepp.learner.PolicyIterationConfig`); the paper's 1e-3.
-    wind_time_constant : float
+        Policy iteration (:class:`mtepp.irl.policy_iteration.PolicyIterationConfig`); the paper's
+    1e-3. wind_time_constant : float
         Low-pass of the wind estimate, seconds.
     disturbance_observer : bool
         Estimate the unmodelled acceleration ``d`` in ``dg/dt = B_s U + d`` from the sensed
-        velocities and the applied inputs (:class:`mtepp.observer.DisturbanceObserver`) and
-        cancel it in the input, ``U = clip(U_policy - d_hat / B_s, U_M)``; eq. 19 then records
+        velocities and the applied inputs (:class:`mtepp.estimation.observer.DisturbanceObserver`)
+        and cancel it in the input, ``U = clip(U_policy - d_hat / B_s, U_M)``; eq. 19 then records
         the input the double integrator needed for the velocity change it saw,
         ``(V_{k+1} - V_k) / (B_s dt)`` (``docs/observer.md``). On by default: under eq. 1
         (``current`` coupling) ``d_hat = 0`` to rounding and nothing changes.

@@ -1,23 +1,26 @@
 """One robot's share of the IRL controller: its learner, the probing signal, the ground frame.
 
-:class:`_RobotLearner` holds a robot's time-to-go basis (:mod:`mtepp.basis`), its policies (the
-initial admissible PD and eq. 15/20 from the weights), its replay buffer of IRL intervals and
-the off-policy policy iteration on them (:func:`mtepp.learner.policy_iteration`, eqs. 16-19),
-with the online acceptance tests (policy change, local stability of the goal). :class:`_Probe`
-is the probing signal ``n(t)`` added inside ``phi``; :func:`_ground_frame` and
-:func:`_wind_track` give the learner's coordinates ``z = (L - L_f, V + w_hat)`` from what it
-senses. These are the internals of :class:`mtepp.irl.IRLController` (and of its subclass
-:class:`mtepp.team.TeamIRLController`), not a public API.
+:class:`_RobotLearner` holds a robot's time-to-go basis (:mod:`mtepp.irl.basis`), its policies
+(the initial admissible PD and eq. 15/20 from the weights), its replay buffer of IRL intervals
+and the off-policy policy iteration on them
+(:func:`mtepp.irl.policy_iteration.policy_iteration`, eqs. 16-19), with the online acceptance tests
+(policy change, local stability of the goal). :class:`_Probe` is the probing signal ``n(t)`` added
+inside ``phi``; :func:`_ground_frame` and :func:`_wind_track` give the learner's coordinates ``z =
+(L - L_f, V + w_hat)`` from what it senses. These are the internals of
+:class:`mtepp.irl.controller.IRLController` (and of its subclass
+:class:`mtepp.irl.team.TeamIRLController`), not a public API.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mtepp.basis import TimeToGoBasis
+from mtepp.estimation.observer import DisturbanceObserver
+from mtepp.estimation.wind import WindEstimator
 from mtepp.interface import Observation, Rollout
-from mtepp.irl_config import IRLConfig
-from mtepp.learner import (
+from mtepp.irl.basis import TimeToGoBasis
+from mtepp.irl.config import IRLConfig
+from mtepp.irl.policy_iteration import (
     IntervalData,
     PolicyIterationConfig,
     PolicyIterationResult,
@@ -25,12 +28,10 @@ from mtepp.learner import (
     evaluate_policy,
     policy_iteration,
 )
-from mtepp.observer import DisturbanceObserver
-from mtepp.pd import WindEstimator
 from mtepp.problem import TeamProblem
 from mtepp.shapes import saturation
 
-__all__: list[str] = []  # package internals of mtepp.irl
+__all__: list[str] = []  # package internals of mtepp.irl.controller
 
 
 class _Probe:
@@ -115,7 +116,7 @@ class _RobotLearner:
         """Does eq. 20 with ``weights`` stabilise the goal of ``de/dt = g, dg/dt = B_s U``?
 
         Near the goal ``V ~ const + tau_0 v^T M v`` (``v = (e/tau_0^2, g/tau_0)``,
-        :meth:`~mtepp.basis.TimeToGoBasis.local_form`), so to first order
+        :meth:`~mtepp.irl.basis.TimeToGoBasis.local_form`), so to first order
         ``U = -R^-1 B_s (M_ge e / tau_0^2 + M_gg g / tau_0)``; the test is that the linear
         closed loop has all eigenvalues in the open left half plane.
         """
@@ -153,9 +154,9 @@ class _RobotLearner:
 
         Each policy (eq. 20 from ``old``, or the initial PD for ``None``; eq. 20 from ``new``)
         is evaluated off-policy on every stored interval (eq. 19 as policy evaluation,
-        :func:`mtepp.learner.evaluate_policy`, with the plain ``ridge`` only: a pull toward the
-        prior would bias both values toward the same weights and hide their difference), and
-        its value is averaged over ``states`` ``(N, 4)``. Returns ``(old, new)``.
+        :func:`mtepp.irl.policy_iteration.evaluate_policy`, with the plain ``ridge`` only: a pull
+        toward the prior would bias both values toward the same weights and hide their difference),
+        and its value is averaged over ``states`` ``(N, 4)``. Returns ``(old, new)``.
         """
         data = self.data()
         values = []
@@ -222,8 +223,10 @@ def _wind_track(rollout: Rollout, time_constant: float) -> np.ndarray:
 
 
 def _disturbance_track(rollout: Rollout, observer: DisturbanceObserver) -> np.ndarray:
-    """The inputs the double-integrator model saw along a rollout, ``(n_steps, n_robots, 2)``:
-    ``U_k + d_raw_{k+1} / B_s`` (:meth:`mtepp.observer.DisturbanceObserver.model_inputs`)."""
+    """The inputs the double-integrator model saw along a rollout, ``(n_steps, n_robots, 2)``.
+
+    ``U_k + d_raw_{k+1} / B_s``
+    (:meth:`mtepp.estimation.observer.DisturbanceObserver.model_inputs`)."""
     observer.reset()
     observer.update(float(rollout.times[0]), rollout.velocities[0], None)
     out = np.empty_like(rollout.inputs)

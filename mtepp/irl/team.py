@@ -7,10 +7,10 @@ The team value is decomposed as
     V(X) = \\sum_i w_i^T \\psi(z_i) + \\sum_{i<j} V_{ij}(X),
 
 with ``w_i^T psi(z_i)`` each robot's learned time-energy value in its ground frame
-``z_i = (L_i - L_if, V_i + w_hat_i)`` (:mod:`mtepp.irl`, eqs. 16-20) and ``V_ij`` the designed
-pairwise conflict value of :mod:`mtepp.pair_term` (the collision part of eq. 4: a keep-right soft
-barrier of the predicted miss distance plus an urgency term). The inputs of eq. 15 add the pair
-gradients ``dV_ij/dg_i``, shared by :func:`mtepp.pair_term.responsibility`.
+``z_i = (L_i - L_if, V_i + w_hat_i)`` (:mod:`mtepp.irl.controller`, eqs. 16-20) and ``V_ij`` the
+designed pairwise conflict value of :mod:`mtepp.irl.pair_term` (the collision part of eq. 4: a
+keep-right soft barrier of the predicted miss distance plus an urgency term). The inputs of eq. 15
+add the pair gradients ``dV_ij/dg_i``, shared by :func:`mtepp.irl.pair_term.responsibility`.
 
 The per-robot values keep learning off-policy (eq. 19 with the correction term), the pair
 term's deviation from each robot's own policy being part of the behaviour input. An optional,
@@ -27,8 +27,8 @@ from typing import Literal
 import numpy as np
 
 from mtepp.cost import RunningCost
-from mtepp.irl import IRLConfig, IRLController
-from mtepp.pair_term import PairTerm, PairTermError, pair_values, responsibility
+from mtepp.irl.controller import IRLConfig, IRLController
+from mtepp.irl.pair_term import PairTerm, PairTermError, pair_values, responsibility
 from mtepp.problem import TeamProblem
 from mtepp.shapes import saturation
 
@@ -131,9 +131,9 @@ class TeamIRLController(IRLController):
     """The IRL planner for a team: per-robot learned values plus pairwise conflict values.
 
     Implements :class:`mtepp.interface.Controller`. Everything the per-robot learner does
-    (online or episodic, :class:`mtepp.irl.IRLConfig`) is unchanged; the inputs of eq. 15 add the
-    pair-term gradients (:func:`pair_values`), and an optional :class:`SafetyFilter` (explicit,
-    counted in :meth:`summary`) filters them.
+    (online or episodic, :class:`mtepp.irl.controller.IRLConfig`) is unchanged; the inputs of eq.
+    15 add the pair-term gradients (:func:`pair_values`), and an optional :class:`SafetyFilter`
+    (explicit, counted in :meth:`summary`) filters them.
 
     Parameters
     ----------
@@ -184,7 +184,7 @@ class TeamIRLController(IRLController):
 
         For the team cost ``rho max_i T_i + sum_i E_i`` the optimum has every robot arrive at
         the common ``T`` and, by the envelope theorem, ``rho = sum_i lambda_i`` with
-        ``lambda_i = -dE_i/dT``. With the basis's time-to-go quartic (:mod:`mtepp.basis`) as
+        ``lambda_i = -dE_i/dT``. With the basis's time-to-go quartic (:mod:`mtepp.irl.basis`) as
         the model of each robot, ``lambda_i(T) = c_E (4|g_i|^2 T^2 + kappa e_i.g_i T +
         36|e_i|^2) / T^4``; ``T`` solves ``sum_i lambda_i(T) = rho`` (bisection). Each robot
         then learns with time weight ``lambda_i`` (``time_shares = lambda_i / rho``).

@@ -1,0 +1,2 @@
+"""Estimates from what the robots sense: the medium's velocity and the disturbance observer.
+"""

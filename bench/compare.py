@@ -357,9 +357,7 @@ def compare_scenario(
     if "reference" in controllers:
         vector = constant_wind(scenario, wind)
         if vector is not None:
-            rows += [
-                run_reference(scenario, vector, a, reference) for a in ("team", "per-robot")
-            ]
+            rows += [run_reference(scenario, vector, a, reference) for a in ("team", "per-robot")]
     optimum = {
         "team": next((r.j_team for r in rows if r.controller == "optimum (team)"), None),
         "per-robot": next(
@@ -613,8 +611,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=DEFAULT_REFERENCE_BUDGET,
         metavar="SECONDS",
         help=(
-            "solver wall time per optimum; no new start after it, 0 for none "
-            "(default: %(default)g)"
+            "solver wall time per optimum; no new start after it, 0 for none (default: %(default)g)"
         ),
     )
     parser.add_argument("--markdown", action="store_true", help="print Markdown tables")

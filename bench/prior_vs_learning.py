@@ -80,8 +80,13 @@ def _run(task: tuple[str, str, str]) -> dict:
     wind, coupling, duration = CONDITIONS[condition]
     scenario = load_scenario(str(ROOT / "models" / f"{layout}.xml"))
     problem = scenario.problem
-    result = run_episode(scenario, TeamIRLController(**CONFIGS[config]), disturbance=wind,
-                         settings=RunSettings(duration=duration, coupling=coupling), rng=0)
+    result = run_episode(
+        scenario,
+        TeamIRLController(**CONFIGS[config]),
+        disturbance=wind,
+        settings=RunSettings(duration=duration, coupling=coupling),
+        rng=0,
+    )
     tr = result.trajectory
     distance = np.linalg.norm(tr.positions - problem.goals, axis=2)
     index, away = arrivals(tr.times, distance)
@@ -90,10 +95,17 @@ def _run(task: tuple[str, str, str]) -> dict:
     j = 0.0
     for i, k in enumerate(index):
         j = math.inf if k is None else j + problem.rho * tr.times[k] + power[:k, i].sum()
-    return {"layout": layout, "condition": condition, "config": config, "J": j,
-            "arrived": sum(k is not None for k in index), "n": problem.n_robots,
-            "violations": len(result.safety.violations), "away": away,
-            "max_abs_u": result.max_abs_u}
+    return {
+        "layout": layout,
+        "condition": condition,
+        "config": config,
+        "J": j,
+        "arrived": sum(k is not None for k in index),
+        "n": problem.n_robots,
+        "violations": len(result.safety.violations),
+        "away": away,
+        "max_abs_u": result.max_abs_u,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,8 +124,11 @@ def main(argv: list[str] | None = None) -> int:
         runs = list(pool.map(_run, tasks))
     if args.json:
         Path(args.json).write_text(json.dumps(runs, indent=1))
-    print("| condition | layout | " + " | ".join(f"{n}: J (arrived, viol, away m)"
-                                                 for n in names) + f" | {names[1]} / {names[0]} |")
+    print(
+        "| condition | layout | "
+        + " | ".join(f"{n}: J (arrived, viol, away m)" for n in names)
+        + f" | {names[1]} / {names[0]} |"
+    )
     print("|---|---|" + "---|" * (len(names) + 1))
     by = {(r["layout"], r["condition"], r["config"]): r for r in runs}
     for c in conditions:
@@ -121,8 +136,9 @@ def main(argv: list[str] | None = None) -> int:
             cells = []
             for n in names:
                 r = by[(lay, c, n)]
-                cells.append(f"{r['J']:.1f} ({r['arrived']}/{r['n']}, {r['violations']}, "
-                             f"{r['away']:.2f})")
+                cells.append(
+                    f"{r['J']:.1f} ({r['arrived']}/{r['n']}, {r['violations']}, {r['away']:.2f})"
+                )
             learned = by.get((lay, c, names[1]), {}).get("J", math.nan)
             prior = by.get((lay, c, names[0]), {}).get("J", math.nan)
             ratio = learned / prior if math.isfinite(prior) and prior else math.nan

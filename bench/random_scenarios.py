@@ -41,9 +41,7 @@ from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 from harness.scenario.generate import generate_scenario  # noqa: E402
 
-LAYOUTS: tuple[tuple[int, int], ...] = tuple(
-    (2 + i % 7, 100 + i) for i in range(24)
-)
+LAYOUTS: tuple[tuple[int, int], ...] = tuple((2 + i % 7, 100 + i) for i in range(24))
 """``(n_robots, seed)`` of each generated layout: N cycles 2..8."""
 DURATION = 150.0
 SEED = 0
@@ -62,8 +60,7 @@ def _irl(**config: object) -> Callable[[], object]:
         fields = dict(config)
         pair = PairTerm(**fields.pop("pair", {}))
         accounting = fields.pop("time_accounting", "per-robot")
-        return TeamIRLController(team=TeamConfig(pair=pair, time_accounting=accounting),
-                                 **fields)
+        return TeamIRLController(team=TeamConfig(pair=pair, time_accounting=accounting), **fields)
 
     return build
 
@@ -105,10 +102,13 @@ def _run(task: tuple[str, str, float, dict]) -> dict:
     result = run_episode(scenario, controller, settings=RunSettings(duration=duration), rng=SEED)
     bound = float(np.max(scenario.problem.input_bound))
     return {
-        "path": path, "controller": name,
-        "all_arrived": all(result.arrived), "violations": len(result.safety.violations),
+        "path": path,
+        "controller": name,
+        "all_arrived": all(result.arrived),
+        "violations": len(result.safety.violations),
         "within_bound": result.max_abs_u <= bound + 1e-9,
-        "j_per_robot": result.j_per_robot, "arrival_times": list(result.arrival_times),
+        "j_per_robot": result.j_per_robot,
+        "arrival_times": list(result.arrival_times),
         "min_separation": result.safety.min_separation,
         "wall_s": time.perf_counter() - started,
     }
@@ -119,8 +119,12 @@ def _optimum(path: str) -> dict:
 
     scenario = load_scenario(path)
     wind = constant_wind(scenario, None)
-    row = run_reference(scenario, wind, "per-robot",
-                        ReferenceSettings(starts=REFERENCE_STARTS, time_budget=REFERENCE_BUDGET))
+    row = run_reference(
+        scenario,
+        wind,
+        "per-robot",
+        ReferenceSettings(starts=REFERENCE_STARTS, time_budget=REFERENCE_BUDGET),
+    )
     return {"j_star": row.j_per_robot, "notes": row.notes, "wall_s": row.wall_time_s}
 
 
@@ -142,14 +146,22 @@ def _ratio(run: dict, j_star: float | None) -> float:
     return run["j_per_robot"] / j_star
 
 
-def table(runs: list[dict], stars: dict[str, dict], controllers: list[str], *,
-          duration: float, per_layout: bool) -> str:
+def table(
+    runs: list[dict],
+    stars: dict[str, dict],
+    controllers: list[str],
+    *,
+    duration: float,
+    per_layout: bool,
+) -> str:
     """The markdown table (and the per-layout lines)."""
     by = {(r["path"], r["controller"]): r for r in runs}
     paths = sorted({r["path"] for r in runs}, key=lambda p: (len(p), p))
-    lines = ["| controller | every robot home, 0 violations, abs u <= U_M | median J/J* | worst "
-             "J/J* | at or below orca | worst layout | reproduce the worst |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| controller | every robot home, 0 violations, abs u <= U_M | median J/J* | worst "
+        "J/J* | at or below orca | worst layout | reproduce the worst |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name in controllers:
         ratios, ok, below = [], 0, 0
         for p in paths:
@@ -163,16 +175,21 @@ def table(runs: list[dict], stars: dict[str, dict], controllers: list[str], *,
         stem = Path(paths[worst]).stem
         shown = Path(paths[worst])
         shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown
-        command = (f"`mtepp run {shown} --controller {name} --duration {duration:g} "
-                   f"--seed {SEED}`" if name in ("irl", "orca", "pd", "cbf") else
-                   f"`python bench/random_scenarios.py --only {stem} --controllers {name}`")
+        command = (
+            f"`mtepp run {shown} --controller {name} --duration {duration:g} --seed {SEED}`"
+            if name in ("irl", "orca", "pd", "cbf")
+            else f"`python bench/random_scenarios.py --only {stem} --controllers {name}`"
+        )
         lines.append(
             f"| {name} | {ok}/{len(paths)} | {np.median(ratios):.3f} | {ratios[worst]:.3f} | "
             f"{below}/{len(paths)} | {stem} | {command} |"
         )
     if per_layout:
-        lines += ["", "| layout | J* | " + " | ".join(controllers) + " |",
-                  "|---|---|" + "---|" * len(controllers)]
+        lines += [
+            "",
+            "| layout | J* | " + " | ".join(controllers) + " |",
+            "|---|---|" + "---|" * len(controllers),
+        ]
         for p in paths:
             cells = []
             for name in controllers:
@@ -182,22 +199,37 @@ def table(runs: list[dict], stars: dict[str, dict], controllers: list[str], *,
                     cell += f" ({run['violations']} viol)"
                 cells.append(cell)
             j_star = stars[p]["j_star"]
-            lines.append(f"| {Path(p).stem} | {j_star:.1f} | " + " | ".join(cells) + " |"
-                         if j_star else f"| {Path(p).stem} | - | " + " | ".join(cells) + " |")
+            lines.append(
+                f"| {Path(p).stem} | {j_star:.1f} | " + " | ".join(cells) + " |"
+                if j_star
+                else f"| {Path(p).stem} | - | " + " | ".join(cells) + " |"
+            )
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", default=str(ROOT / "bench" / "out" / "random_scenarios"),
-                        help="folder for the layouts, optima.json and runs.json")
-    parser.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS),
-                        help=f"comma-separated, of {', '.join(VARIANTS)}")
-    parser.add_argument("--config", default=None,
-                        help="JSON of IRLConfig fields (and 'pair': PairTerm fields): adds a "
-                        "controller 'irl+CONFIG'")
-    parser.add_argument("--optima", default=str(ROOT / "bench" / "random_scenarios_optima.json"),
-                        help="cache of the optima (JSON, by layout file name)")
+    parser.add_argument(
+        "--out",
+        default=str(ROOT / "bench" / "out" / "random_scenarios"),
+        help="folder for the layouts, optima.json and runs.json",
+    )
+    parser.add_argument(
+        "--controllers",
+        default=",".join(DEFAULT_CONTROLLERS),
+        help=f"comma-separated, of {', '.join(VARIANTS)}",
+    )
+    parser.add_argument(
+        "--config",
+        default=None,
+        help="JSON of IRLConfig fields (and 'pair': PairTerm fields): adds a "
+        "controller 'irl+CONFIG'",
+    )
+    parser.add_argument(
+        "--optima",
+        default=str(ROOT / "bench" / "random_scenarios_optima.json"),
+        help="cache of the optima (JSON, by layout file name)",
+    )
     parser.add_argument("--duration", type=float, default=DURATION)
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--only", default=None, help="comma-separated layout stems")
@@ -208,8 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     controllers = [c for c in args.controllers.split(",") if c]
     unknown = [c for c in controllers if c not in VARIANTS]
     if unknown:
-        print(f"random_scenarios: unknown controllers {unknown} (known: {', '.join(VARIANTS)})",
-              file=sys.stderr)
+        print(
+            f"random_scenarios: unknown controllers {unknown} (known: {', '.join(VARIANTS)})",
+            file=sys.stderr,
+        )
         return 2
     paths = [str(layout_path(out, n, s)) for n, s in LAYOUTS]
     if args.only:
@@ -230,8 +264,10 @@ def main(argv: list[str] | None = None) -> int:
         runs = list(pool.map(_run, tasks))
     (out / "runs.json").write_text(json.dumps(runs, indent=1))
     print(table(runs, stars, controllers, duration=args.duration, per_layout=args.per_layout))
-    print(f"\n{len(paths)} layouts, {len(tasks)} runs, {time.perf_counter() - started:.0f} s "
-          f"of runs (optima cached in {args.optima})")
+    print(
+        f"\n{len(paths)} layouts, {len(tasks)} runs, {time.perf_counter() - started:.0f} s "
+        f"of runs (optima cached in {args.optima})"
+    )
     return 0
 
 

@@ -74,10 +74,17 @@ def _number(value: float | None) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", nargs="+",
-                        default=[str(ROOT / "models" / f"{name}.xml") for name in SCENARIOS])
-    parser.add_argument("--pair", nargs="+", default=["{}"],
-                        help="JSON PairTerm changes, one suite per value ('{}': shipped)")
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=[str(ROOT / "models" / f"{name}.xml") for name in SCENARIOS],
+    )
+    parser.add_argument(
+        "--pair",
+        nargs="+",
+        default=["{}"],
+        help="JSON PairTerm changes, one suite per value ('{}': shipped)",
+    )
     parser.add_argument("--runs", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--disturbance", default="random-constant:max_speed=2")
@@ -100,7 +107,8 @@ def main() -> None:
             parser.error(f"--pair {text!r}: {error} (fields: see mtepp.irl.pair_term.PairTerm)")
     # spawned workers import `robustness:irl` and read the setting from the environment
     os.environ["PYTHONPATH"] = os.pathsep.join(
-        [str(Path(__file__).resolve().parent), str(ROOT), os.environ.get("PYTHONPATH", "")])
+        [str(Path(__file__).resolve().parent), str(ROOT), os.environ.get("PYTHONPATH", "")]
+    )
     base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="mtepp-robustness-"))
     rows = []
     for scenario in args.scenarios:
@@ -108,25 +116,43 @@ def main() -> None:
             os.environ[PAIR_ENVIRONMENT] = text
             label = "".join(c if c.isalnum() else "_" for c in text).strip("_") or "shipped"
             out = base / f"{Path(scenario).stem}-{label}-seed{args.seed}"
-            config = SuiteConfig(scenario=scenario, runs=args.runs, disturbance=args.disturbance,
-                                 coupling=args.coupling, controller="robustness:irl",
-                                 seed=args.seed, duration=args.duration)
+            config = SuiteConfig(
+                scenario=scenario,
+                runs=args.runs,
+                disturbance=args.disturbance,
+                coupling=args.coupling,
+                controller="robustness:irl",
+                seed=args.seed,
+                duration=args.duration,
+            )
             started = time.perf_counter()
             run_suite(config, out=out, workers=args.workers, relearn=True)
-            rows.append(_row(Path(scenario).stem, text, read_results(out / "results.jsonl"),
-                             time.perf_counter() - started))
+            rows.append(
+                _row(
+                    Path(scenario).stem,
+                    text,
+                    read_results(out / "results.jsonl"),
+                    time.perf_counter() - started,
+                )
+            )
             print(json.dumps(rows[-1]), file=sys.stderr)
-    print(f"suites: {base}; {args.runs} runs each, seed {args.seed}, {args.disturbance}, "
-          f"{args.coupling}, {args.duration:g} s, IRL online")
+    print(
+        f"suites: {base}; {args.runs} runs each, seed {args.seed}, {args.disturbance}, "
+        f"{args.coupling}, {args.duration:g} s, IRL online"
+    )
     if args.markdown:
-        print("| scenario | pair term | runs violating r_s | runs not all arrived | worst margin "
-              "(m) | 1% / 50% margin (m) | mean J_per_robot | wall s |")
+        print(
+            "| scenario | pair term | runs violating r_s | runs not all arrived | worst margin "
+            "(m) | 1% / 50% margin (m) | mean J_per_robot | wall s |"
+        )
         print("|---|---|---|---|---|---|---|---|")
         for r in rows:
-            print(f"| {r['scenario']} | `{r['pair']}` | {r['violating']}/{r['runs']} | "
-                  f"{r['not_arrived']}/{r['runs']} | {_number(r['worst_margin'])} | "
-                  f"{_number(r['margin_1pct'])} / {_number(r['margin_median'])} | "
-                  f"{_number(r['mean_J_per_robot'])} | {r['wall_s']:.0f} |")
+            print(
+                f"| {r['scenario']} | `{r['pair']}` | {r['violating']}/{r['runs']} | "
+                f"{r['not_arrived']}/{r['runs']} | {_number(r['worst_margin'])} | "
+                f"{_number(r['margin_1pct'])} / {_number(r['margin_median'])} | "
+                f"{_number(r['mean_J_per_robot'])} | {r['wall_s']:.0f} |"
+            )
     else:
         for r in rows:
             print(json.dumps(r))

@@ -77,8 +77,12 @@ def optimum(start, goal, wind, bound: float = 1.0) -> tuple[float, float]:
     grid = np.linspace(5.0, 150.0, 30)
     values = [cost(h) for h in grid]
     k = int(np.argmin(values))
-    res = minimize_scalar(cost, bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
-                          method="bounded", options={"xatol": 1e-5})
+    res = minimize_scalar(
+        cost,
+        bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
+        method="bounded",
+        options={"xatol": 1e-5},
+    )
     return float(res.fun), float(res.x)
 
 
@@ -86,13 +90,19 @@ def _optimum_job(key: tuple) -> tuple[float, float]:
     return optimum(*key)
 
 
-
 # ---------------------------------------------------------------------------- cases
 PROBES = [  # start, goal (0, 0), wind: short and long trips, head / tail / cross winds
-    ((10.0, 5.0), (2.0, 2.0)), ((10.0, 5.0), (-3.0, 0.0)), ((-40.0, 60.0), (2.0, 2.0)),
-    ((-40.0, 60.0), (-3.0, 0.0)), ((300.0, -250.0), (2.0, 2.0)), ((90.0, 90.0), (0.0, 3.0)),
-    ((0.0, 160.0), (3.0, 0.0)), ((185.0, 160.0), (-2.0, -2.0)),
+    ((10.0, 5.0), (2.0, 2.0)),
+    ((10.0, 5.0), (-3.0, 0.0)),
+    ((-40.0, 60.0), (2.0, 2.0)),
+    ((-40.0, 60.0), (-3.0, 0.0)),
+    ((300.0, -250.0), (2.0, 2.0)),
+    ((90.0, 90.0), (0.0, 3.0)),
+    ((0.0, 160.0), (3.0, 0.0)),
+    ((185.0, 160.0), (-2.0, -2.0)),
 ]
+
+
 def random_winds(n: int, seed: int = 2024, max_speed: float = 3.0) -> list[tuple[float, float]]:
     """``n`` constant winds, uniform over the disc of radius ``max_speed``."""
     rng = np.random.default_rng(seed)
@@ -104,9 +114,10 @@ def random_winds(n: int, seed: int = 2024, max_speed: float = 3.0) -> list[tuple
 def _scenario_xml(start, goal, wind, directory: Path) -> Path:
     template = (ROOT / "models" / "single_robot.xml").read_text()
     text = template.replace('pos="185 160 0"', f'pos="{start[0]:g} {start[1]:g} 0"')
-    text = text.replace('name="goal_1" type="cylinder" size="1.5 0.05" pos="0 0 0"',
-                        f'name="goal_1" type="cylinder" size="1.5 0.05" '
-                        f'pos="{goal[0]:g} {goal[1]:g} 0"')
+    text = text.replace(
+        'name="goal_1" type="cylinder" size="1.5 0.05" pos="0 0 0"',
+        f'name="goal_1" type="cylinder" size="1.5 0.05" pos="{goal[0]:g} {goal[1]:g} 0"',
+    )
     text = text.replace('data="constant:2,2"', f'data="constant:{wind[0]:.6g},{wind[1]:.6g}"')
     path = directory / f"single_{start[0]:g}_{start[1]:g}_{goal[0]:g}_{goal[1]:g}.xml"
     path.write_text(text)
@@ -132,8 +143,9 @@ def one_run(job: dict) -> dict:
     episodic = cfg.mode == "episodic"
     if job["world"] == "exact":
         problem = TeamProblem(starts=[start], goals=[goal])
-        out = run_exact_episode(problem, controller, wind, duration=job["duration"],
-                                rng=job["seed"], episodic=episodic)
+        out = run_exact_episode(
+            problem, controller, wind, duration=job["duration"], rng=job["seed"], episodic=episodic
+        )
         arrival = float(out["arrival_times"][0])
         j = float(out["J"][0])
         max_u, wall, summary = out["max_abs_u"], out["wall_time_s"], out["learner"]
@@ -143,19 +155,32 @@ def one_run(job: dict) -> dict:
 
         with tempfile.TemporaryDirectory() as tmp:
             scenario = load_scenario(_scenario_xml(start, goal, wind, Path(tmp)))
-        result = run_episode(scenario, controller, rng=job["seed"], episodic=episodic,
-                             settings=RunSettings(duration=job["duration"]))
+        result = run_episode(
+            scenario,
+            controller,
+            rng=job["seed"],
+            episodic=episodic,
+            settings=RunSettings(duration=job["duration"]),
+        )
         arrival = result.arrival_times[0]
         arrival = np.nan if arrival is None else float(arrival)
         j = np.nan if result.j_per_robot is None else float(result.j_per_robot)
         max_u, wall, summary = result.max_abs_u, result.wall_time_s, result.learner
-    return {**{k: job[k] for k in ("case", "seed", "wind")}, "mode": cfg.mode,
-            "arrival": arrival, "J": j, "J_star": job["J_star"], "T_star": job["T_star"],
-            "ratio": j / job["J_star"] if np.isfinite(j) else np.inf,
-            "max_abs_u": float(max_u), "wall_time_s": float(wall),
-            "cpu_time_s": time.process_time() - cpu_started,
-            "converged": bool(summary["converged"]), "reason": summary["reason"],
-            "iterations": summary["iterations"]}
+    return {
+        **{k: job[k] for k in ("case", "seed", "wind")},
+        "mode": cfg.mode,
+        "arrival": arrival,
+        "J": j,
+        "J_star": job["J_star"],
+        "T_star": job["T_star"],
+        "ratio": j / job["J_star"] if np.isfinite(j) else np.inf,
+        "max_abs_u": float(max_u),
+        "wall_time_s": float(wall),
+        "cpu_time_s": time.process_time() - cpu_started,
+        "converged": bool(summary["converged"]),
+        "reason": summary["reason"],
+        "iterations": summary["iterations"],
+    }
 
 
 def _boolean(text: str) -> bool:
@@ -170,14 +195,21 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--world", choices=("mujoco", "exact"), default="mujoco")
     p.add_argument("--mode", choices=("online", "episodic", "both"), default="both")
-    p.add_argument("--cases", default="r1,r2,r3,winds",
-                   help="comma list of r1, r2, r3 (W = (2, 2)), winds (robot 1, random winds) "
-                        "and probes (other trips and winds, one seed each)")
+    p.add_argument(
+        "--cases",
+        default="r1,r2,r3,winds",
+        help="comma list of r1, r2, r3 (W = (2, 2)), winds (robot 1, random winds) "
+        "and probes (other trips and winds, one seed each)",
+    )
     p.add_argument("--seeds", type=int, default=10, help="learner seeds per paper robot")
     p.add_argument("--winds", type=int, default=20, help="random winds (one seed each)")
     p.add_argument("--duration", type=float, default=80.0)
-    p.add_argument("--variant", choices=("learn", "nominal"), default="learn",
-                   help="'nominal': the basis's nominal weights frozen (yardstick, no learning)")
+    p.add_argument(
+        "--variant",
+        choices=("learn", "nominal"),
+        default="learn",
+        help="'nominal': the basis's nominal weights frozen (yardstick, no learning)",
+    )
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--json", help="write every run to this file")
     p.add_argument("--verbose", action="store_true", help="print every run")
@@ -193,9 +225,11 @@ def main(argv: list[str] | None = None) -> int:
         else:
             p.add_argument(flag, type=type(default), default=None)
     args = p.parse_args(argv)
-    overrides = {f: (tuple(v) if isinstance(v, list) else v)
-                 for f in IRLConfig.__dataclass_fields__
-                 if f != "mode" and (v := getattr(args, f)) is not None}
+    overrides = {
+        f: (tuple(v) if isinstance(v, list) else v)
+        for f in IRLConfig.__dataclass_fields__
+        if f != "mode" and (v := getattr(args, f)) is not None
+    }
     modes = ("online", "episodic") if args.mode == "both" else (args.mode,)
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     plan = []
@@ -218,10 +252,21 @@ def main(argv: list[str] | None = None) -> int:
         j_star, t_star = optima[(start, goal, wind)]
         for mode in modes:
             config = replace(IRLConfig(), mode=mode, **overrides)
-            jobs.append({"case": case, "seed": seed, "start": start, "goal": goal,
-                         "wind": wind, "J_star": j_star, "T_star": t_star,
-                         "world": args.world, "duration": max(args.duration, 2 * t_star),
-                         "variant": args.variant, "config": config.__dict__})
+            jobs.append(
+                {
+                    "case": case,
+                    "seed": seed,
+                    "start": start,
+                    "goal": goal,
+                    "wind": wind,
+                    "J_star": j_star,
+                    "T_star": t_star,
+                    "world": args.world,
+                    "duration": max(args.duration, 2 * t_star),
+                    "variant": args.variant,
+                    "config": config.__dict__,
+                }
+            )
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
             rows = list(pool.map(one_run, jobs))
@@ -229,14 +274,18 @@ def main(argv: list[str] | None = None) -> int:
         rows = [one_run(j) for j in jobs]
     if args.verbose:
         for r in rows:
-            print(f"{r['mode']:8s} {r['case']:5s} seed {r['seed']:2d} W=({r['wind'][0]:+.2f},"
-                  f"{r['wind'][1]:+.2f}) J={r['J']:.2f} J*={r['J_star']:.2f} "
-                  f"ratio={r['ratio']:.3f} T={r['arrival']:.2f} (T*={r['T_star']:.1f}) "
-                  f"wall={r['wall_time_s']:.2f}s {r['reason']}")
+            print(
+                f"{r['mode']:8s} {r['case']:5s} seed {r['seed']:2d} W=({r['wind'][0]:+.2f},"
+                f"{r['wind'][1]:+.2f}) J={r['J']:.2f} J*={r['J_star']:.2f} "
+                f"ratio={r['ratio']:.3f} T={r['arrival']:.2f} (T*={r['T_star']:.1f}) "
+                f"wall={r['wall_time_s']:.2f}s {r['reason']}"
+            )
     print(f"world={args.world} variant={args.variant} overrides={overrides or 'none'}")
-    header = (f"{'mode':8s} {'case':6s} {'runs':>4s} {'arrived':>7s} {'med J/J*':>8s} "
-              f"{'worst':>7s} {'med T':>6s} {'max|u|':>6s} {'conv':>5s} {'med wall':>8s} "
-              f"{'max wall':>8s} {'med cpu':>7s}")
+    header = (
+        f"{'mode':8s} {'case':6s} {'runs':>4s} {'arrived':>7s} {'med J/J*':>8s} "
+        f"{'worst':>7s} {'med T':>6s} {'max|u|':>6s} {'conv':>5s} {'med wall':>8s} "
+        f"{'max wall':>8s} {'med cpu':>7s}"
+    )
     print(header)
     print("-" * len(header))
     for mode in modes:
@@ -245,16 +294,20 @@ def main(argv: list[str] | None = None) -> int:
             ratio = np.array([r["ratio"] for r in sel])
             arrived = int(np.sum(np.isfinite(ratio)))
             walls = np.array([r["wall_time_s"] for r in sel])
-            print(f"{mode:8s} {case:6s} {len(sel):4d} {arrived:4d}/{len(sel):<2d} "
-                  f"{np.median(ratio):8.3f} {np.max(ratio):7.3f} "
-                  f"{np.nanmedian([r['arrival'] for r in sel]):6.1f} "
-                  f"{max(r['max_abs_u'] for r in sel):6.3f} "
-                  f"{sum(r['converged'] for r in sel):5d} {np.median(walls):7.2f}s "
-                  f"{np.max(walls):7.2f}s "
-                  f"{np.median([r['cpu_time_s'] for r in sel]):6.2f}s")
-    print(f"(J* closed form per wind; wall = learning + the {args.duration:g} s run as the "
-          f"harness measures it, cpu = process time of the same run incl. scenario loading; "
-          f"total bench wall {time.perf_counter() - started:.1f} s)")
+            print(
+                f"{mode:8s} {case:6s} {len(sel):4d} {arrived:4d}/{len(sel):<2d} "
+                f"{np.median(ratio):8.3f} {np.max(ratio):7.3f} "
+                f"{np.nanmedian([r['arrival'] for r in sel]):6.1f} "
+                f"{max(r['max_abs_u'] for r in sel):6.3f} "
+                f"{sum(r['converged'] for r in sel):5d} {np.median(walls):7.2f}s "
+                f"{np.max(walls):7.2f}s "
+                f"{np.median([r['cpu_time_s'] for r in sel]):6.2f}s"
+            )
+    print(
+        f"(J* closed form per wind; wall = learning + the {args.duration:g} s run as the "
+        f"harness measures it, cpu = process time of the same run incl. scenario loading; "
+        f"total bench wall {time.perf_counter() - started:.1f} s)"
+    )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1, default=float))
     return 0

@@ -10,8 +10,9 @@ __all__ = ["jsonable"]
 
 
 def jsonable(value: object) -> object:
-    """numpy to Python, non-finite floats to ``None``, anything else unknown to ``str``, so that
-    ``json.dumps(jsonable(x), allow_nan=False)`` is standard JSON."""
+    """Numpy to Python, non-finite floats to ``None``, anything else unknown to ``str``, so that
+    ``json.dumps(jsonable(x), allow_nan=False)`` is standard JSON.
+    """
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -54,6 +54,7 @@ class SuiteOutcome:
 
     @property
     def collision_rate(self) -> float | None:
+        """Observed collision rate over completed runs (``None`` without one)."""
         return self.summary["collision_rate"]
 
     @property
@@ -73,6 +74,7 @@ class SuiteOutcome:
 
     @property
     def errors(self) -> int:
+        """Runs that raised."""
         return int(self.summary["errors"])
 
     @property
@@ -92,7 +94,8 @@ def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Suite
     duration=80.0, coupling="current", episodes=None, workers=None, out=None, render=None,
     render_limit=5)`` returning a :class:`SuiteOutcome`; the default controller is the CLI's,
     :data:`harness.suite.DEFAULT_CONTROLLER`. ``render="worst"|"failures"|"all"`` does as
-    ``mtepp montecarlo --render`` (videos, plots and logs in ``out/runs/``, ``out/report.md``)."""
+    ``mtepp montecarlo --render`` (videos, plots and logs in ``out/runs/``, ``out/report.md``).
+    """
 
     def run(
         scenario: str,

@@ -148,6 +148,7 @@ class EpisodeResult:
 
     @property
     def arrived(self) -> tuple[bool, ...]:
+        """Per robot, whether it arrived (and stayed) by the harness's rule."""
         return tuple(t is not None for t in self.arrival_times)
 
     @property
@@ -161,7 +162,8 @@ class EpisodeResult:
     @property
     def success(self) -> bool:
         """Every robot arrived, the safety distance was never crossed and every cost is finite
-        (a NaN or infinite ``J`` or ``V`` is never a success)."""
+        (a NaN or infinite ``J`` or ``V`` is never a success).
+        """
         return all(self.arrived) and not self.safety.violations and self.finite_costs
 
     def to_dict(self) -> dict[str, object]:
@@ -214,11 +216,10 @@ def _substeps(controller_period: float, timestep: float, name: str) -> int:
     return steps
 
 
-def _checked_inputs(
-    inputs: object, bound: np.ndarray, name: str, time: float
-) -> np.ndarray:
+def _checked_inputs(inputs: object, bound: np.ndarray, name: str, time: float) -> np.ndarray:
     """The controller's inputs as ``(n_robots, 2)`` floats, or a :class:`ControllerError`: the
-    shape, finiteness and ``|u| <= U_M`` (eq. 3) are the controller's part of the contract."""
+    shape, finiteness and ``|u| <= U_M`` (eq. 3) are the controller's part of the contract.
+    """
     array = np.asarray(inputs, dtype=float)
     if array.shape != bound.shape:
         raise ControllerError(
@@ -297,6 +298,7 @@ class PeriodStepper:
         return times, positions[1:], ground
 
     def observation(self) -> Observation:
+        """What the robots sense now, with the declared cost integrated so far."""
         world = self.world
         return Observation(
             time=world.time,
@@ -306,6 +308,7 @@ class PeriodStepper:
         )
 
     def separations(self, positions: np.ndarray) -> np.ndarray:
+        """Surface distance of each pair, ``(n_pairs,)``, at ``positions`` ``(n_robots, 2)``."""
         i, j = self._pair_i, self._pair_j
         offsets = positions[i] - positions[j]  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
         return np.sqrt(np.add.reduce(offsets * offsets, axis=1)) - self.radius[i] - self.radius[j]
@@ -313,7 +316,8 @@ class PeriodStepper:
 
 class HarnessSimulator:
     """Episodes on demand in a copy of the world (the :class:`mtepp.interface.Simulator`
-    that episodic learners get); the wind stays hidden inside the world."""
+    that episodic learners get); the wind stays hidden inside the world.
+    """
 
     def __init__(self, scenario: Scenario, wind: Wind, *, coupling: str) -> None:
         self.world = World(scenario, wind, coupling=coupling)

@@ -38,8 +38,14 @@ class ExactSimulator:
         wind (the tests of :class:`mtepp.estimation.observer.DisturbanceObserver`). Default zero.
     """
 
-    def __init__(self, problem: TeamProblem, wind, *, substeps: int = 10,
-                 acceleration: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        problem: TeamProblem,
+        wind,
+        *,
+        substeps: int = 10,
+        acceleration: np.ndarray | None = None,
+    ) -> None:
         self.problem = problem
         if callable(wind):
             self.wind = wind
@@ -49,11 +55,19 @@ class ExactSimulator:
         self.substeps = int(substeps)
         self.acceleration = np.broadcast_to(
             np.zeros(2) if acceleration is None else np.asarray(acceleration, dtype=float),
-            problem.starts.shape)
+            problem.starts.shape,
+        )
 
-    def rollout(self, policy, *, duration: float, control_period: float,
-                running_cost: RunningCost, positions: np.ndarray | None = None,
-                velocities: np.ndarray | None = None) -> Rollout:
+    def rollout(
+        self,
+        policy,
+        *,
+        duration: float,
+        control_period: float,
+        running_cost: RunningCost,
+        positions: np.ndarray | None = None,
+        velocities: np.ndarray | None = None,
+    ) -> Rollout:
         """Run ``policy`` (``Observation -> (n, 2)``) for ``duration`` seconds."""
         p = self.problem
         n_steps = int(round(duration / control_period))
@@ -85,10 +99,17 @@ class ExactSimulator:
         return Rollout(times, pos, vel, inputs, costs)
 
 
-def run_exact_episode(problem: TeamProblem, controller, wind, *, duration: float = 80.0,
-                      rng: int | np.random.Generator | None = None, episodic: bool = False,
-                      substeps: int = 10, acceleration: np.ndarray | None = None
-                      ) -> dict[str, object]:
+def run_exact_episode(
+    problem: TeamProblem,
+    controller,
+    wind,
+    *,
+    duration: float = 80.0,
+    rng: int | np.random.Generator | None = None,
+    episodic: bool = False,
+    substeps: int = 10,
+    acceleration: np.ndarray | None = None,
+) -> dict[str, object]:
     """Run ``controller`` in :class:`ExactSimulator` like the harness's ``run_episode``.
 
     Returns a dict with ``arrival_times`` (held within 1 m and below 0.1 m/s over ground to the
@@ -98,11 +119,18 @@ def run_exact_episode(problem: TeamProblem, controller, wind, *, duration: float
     """
     started = wallclock.perf_counter()
     sim = ExactSimulator(problem, wind, substeps=substeps, acceleration=acceleration)
-    learning_world = (ExactSimulator(problem, wind, substeps=substeps, acceleration=acceleration)
-                      if episodic else None)
+    learning_world = (
+        ExactSimulator(problem, wind, substeps=substeps, acceleration=acceleration)
+        if episodic
+        else None
+    )
     controller.reset(problem, rng=np.random.default_rng(rng), simulator=learning_world)
-    roll = sim.rollout(controller.act, duration=duration, control_period=controller.control_period,
-                       running_cost=controller.running_cost)
+    roll = sim.rollout(
+        controller.act,
+        duration=duration,
+        control_period=controller.control_period,
+        running_cost=controller.running_cost,
+    )
     wall = wallclock.perf_counter() - started
     h = controller.control_period
     wind_path = np.array([np.asarray(sim.wind(t), float) for t in roll.times[:-1]])
@@ -118,6 +146,12 @@ def run_exact_episode(problem: TeamProblem, controller, wind, *, duration: float
             bad = np.nonzero(~ok[:, i])[0]
             k = -1 if len(bad) == 0 else bad[-1]  # ok[k] is the state at times[k + 1]
             arrival[i] = roll.times[k + 1]
-            J[i] = problem.rho * arrival[i] + power[:k + 1, i].sum() * h
-    return {"arrival_times": arrival, "J": J, "max_abs_u": float(np.abs(roll.inputs).max()),
-            "wall_time_s": wall, "learner": controller.summary(), "rollout": roll}
+            J[i] = problem.rho * arrival[i] + power[: k + 1, i].sum() * h
+    return {
+        "arrival_times": arrival,
+        "J": J,
+        "max_abs_u": float(np.abs(roll.inputs).max()),
+        "wall_time_s": wall,
+        "learner": controller.summary(),
+        "rollout": roll,
+    }

@@ -15,8 +15,9 @@ def _states(rng: np.random.Generator, n: int = 60) -> np.ndarray:
     """Far-field, mid-field and near-goal ground-frame states (never exactly at the goal)."""
     scale_e = np.exp(rng.uniform(np.log(0.05), np.log(250), size=(n, 1)))
     scale_g = np.exp(rng.uniform(np.log(0.01), np.log(10), size=(n, 1)))
-    return np.concatenate([rng.normal(size=(n, 2)) * scale_e, rng.normal(size=(n, 2)) * scale_g],
-                          axis=1)
+    return np.concatenate(
+        [rng.normal(size=(n, 2)) * scale_e, rng.normal(size=(n, 2)) * scale_g], axis=1
+    )
 
 
 @pytest.mark.parametrize("family", FAMILIES)
@@ -56,13 +57,16 @@ def test_time_to_go_is_the_unique_positive_root() -> None:
     c = basis.energy_weight / basis.rho
     for k in range(len(z)):
         e, g = z[k, :2], z[k, 2:]
-        roots = np.roots([1, 0, -4 * c * g @ g, -basis.cross_coefficient * c * e @ g,
-                          -36 * c * e @ e])
+        roots = np.roots(
+            [1, 0, -4 * c * g @ g, -basis.cross_coefficient * c * e @ g, -36 * c * e @ e]
+        )
         positive = roots[(np.abs(roots.imag) < 1e-7 * np.abs(roots)) & (roots.real > 0)].real
         assert len(positive) == 1
         assert abs(positive[0] - tau[k]) < 1e-9 * positive[0]
     # the batch path and the per-state path agree
-    single = np.array([basis.time_to_go(z[k:k + 1, :2], z[k:k + 1, 2:])[0][0] for k in range(20)])
+    single = np.array(
+        [basis.time_to_go(z[k : k + 1, :2], z[k : k + 1, 2:])[0][0] for k in range(20)]
+    )
     np.testing.assert_allclose(single, tau[:20], rtol=1e-12)
 
 
@@ -94,15 +98,15 @@ def test_nominal_weights_span_the_unconstrained_optimum() -> None:
         def total(t: float, e=e, g=g) -> float:
             return t + c * (12 * e @ e / t**3 + 12 * e @ g / t**2 + 4 * g @ g / t)
 
-        best = minimize_scalar(total, bounds=(0.1, 500), method="bounded",
-                               options={"xatol": 1e-10}).fun
+        best = minimize_scalar(
+            total, bounds=(0.1, 500), method="bounded", options={"xatol": 1e-10}
+        ).fun
         assert abs(value - best) < 1e-6 * best, k
 
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"family": "cubic"}, {"tau_floor": 0.0}, {"cross_coefficient": 24.0},
-     {"energy_weight": -1.0}],
+    [{"family": "cubic"}, {"tau_floor": 0.0}, {"cross_coefficient": 24.0}, {"energy_weight": -1.0}],
 )
 def test_invalid_settings_raise_basis_error(kwargs: dict) -> None:
     with pytest.raises(BasisError):
@@ -119,8 +123,9 @@ def test_local_form_of_the_nominal_value() -> None:
     w = basis.nominal_weights()
     form = basis.local_form(w)
     c = basis.energy_weight
-    expected = np.block([[12 * c * np.eye(2), 6 * c * np.eye(2)],
-                         [6 * c * np.eye(2), 4 * c * np.eye(2)]])
+    expected = np.block(
+        [[12 * c * np.eye(2), 6 * c * np.eye(2)], [6 * c * np.eye(2), 4 * c * np.eye(2)]]
+    )
     np.testing.assert_allclose(form, expected)
 
 

@@ -295,7 +295,7 @@ def test_an_unwritable_folder_is_refused_before_the_run(
     locked = tmp_path / "locked"
     locked.mkdir()
 
-    def temporary_file(*, dir):  # noqa: A002  (tempfile's name)
+    def temporary_file(*, dir):
         if Path(dir) == locked:
             raise PermissionError(13, "Permission denied")
         return real(dir=dir)

@@ -111,17 +111,39 @@ def test_a_controller_registered_by_an_installed_package_runs_by_name(tmp_path):
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: my-controllers\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text("[mtepp.controllers]\nmine = my_controllers:make\n")
     done = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "run", "models/paper_three_robots.xml",
-         "--controller", "mine", "--duration", "2"],
-        cwd=ROOT, capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "run",
+            "models/paper_three_robots.xml",
+            "--controller",
+            "mine",
+            "--duration",
+            "2",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
         env={**os.environ, "PYTHONPATH": str(tmp_path)},
     )
     assert done.returncode == 0, done.stderr
     assert "controller registered-pd" in done.stdout
     unknown = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "run", "models/paper_three_robots.xml",
-         "--controller", "nosuch"],
-        cwd=ROOT, capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "run",
+            "models/paper_three_robots.xml",
+            "--controller",
+            "nosuch",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
         env={**os.environ, "PYTHONPATH": str(tmp_path)},
     )
     assert unknown.returncode == 2 and "known: cbf, irl, orca, pd, mine" in unknown.stderr

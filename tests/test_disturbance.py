@@ -143,7 +143,7 @@ def test_help_and_docs_list_every_kind_with_its_defaults() -> None:
 
 
 def test_draw_needs_a_generator() -> None:
-    with pytest.raises(DisturbanceError, match="pass numpy.random.default_rng"):
+    with pytest.raises(DisturbanceError, match=re.escape("pass numpy.random.default_rng")):
         parse_disturbance("constant:2,2").draw(42)  # type: ignore[arg-type]
 
 
@@ -317,9 +317,10 @@ def test_gust_exact_step() -> None:
 def test_gust_refuses_to_skip_or_repeat_time() -> None:
     wind = GustWind(sigma=0.5, tau=2.0, wx=0.0, wy=0.0, seed=0)
     wind.advance(0.0, 0.1)
-    with pytest.raises(DisturbanceError, match="time 0.0 does not continue the process at 0.1"):
+    message = "time 0.0 does not continue the process at 0.1"
+    with pytest.raises(DisturbanceError, match=re.escape(message)):
         wind.advance(0.0, 0.1)
-    with pytest.raises(DisturbanceError, match="dt must be finite and >= 0; got -0.1"):
+    with pytest.raises(DisturbanceError, match=re.escape("dt must be finite and >= 0; got -0.1")):
         wind.advance(0.1, -0.1)
 
 

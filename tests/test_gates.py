@@ -354,10 +354,14 @@ def test_junit_and_markdown_reports_mark_exactly_the_failed_gates(clean: Path, t
     markdown.write_text("earlier step\n")
     status = check(
         str(clean),
-        "--min-margin", "2.5",
-        "--max-collision-rate", "0.01",
-        "--junit", str(junit),
-        "--summary-markdown", str(markdown),
+        "--min-margin",
+        "2.5",
+        "--max-collision-rate",
+        "0.01",
+        "--junit",
+        str(junit),
+        "--summary-markdown",
+        str(markdown),
     )
     assert status == 1
     suite = ElementTree.parse(junit).getroot().find("testsuite")

@@ -55,7 +55,7 @@ def test_the_command_writes_a_file(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "argv, message",
+    ("argv", "message"),
     [
         (["--robots", "30", "--box", "100"], "could not place 30 robots in a 100 m box"),
         (["--robots", "2", "--min-trip", "200", "--max-trip", "100"], "min_trip 200 m is above"),

@@ -25,8 +25,7 @@ def _mismatch(controller: IRLController) -> tuple[float, float]:
     gain = np.diag(robot.input_matrix[2:])
     predicted = gain * inputs.sum(axis=1) * controller.config.control_period
     seen = states[:, -1, 2:] - states[:, 0, 2:]
-    return (float(np.sqrt(np.mean((seen - predicted) ** 2))),
-            float(np.sqrt(np.mean(predicted**2))))
+    return (float(np.sqrt(np.mean((seen - predicted) ** 2))), float(np.sqrt(np.mean(predicted**2))))
 
 
 @pytest.mark.parametrize("mode", ["online", "episodic"])
@@ -38,12 +37,21 @@ def test_the_ground_frame_model_holds_on_the_data_under_gusts(mode: str) -> None
     scenario = load_scenario("models/single_robot.xml")
     wind = "gust:sigma=0.2,tau=5,wx=2,wy=2"
     settings = RunSettings(duration=10.0)
-    extra = dict(mode="episodic", episodes=1, episode_duration=10.0, check_duration=10.0) \
-        if mode == "episodic" else {}
+    extra = (
+        dict(mode="episodic", episodes=1, episode_duration=10.0, check_duration=10.0)
+        if mode == "episodic"
+        else {}
+    )
     fixed, off = IRLController(**extra), IRLController(ground_inputs=False, **extra)
     for controller in (fixed, off):
-        run_episode(scenario, controller, disturbance=wind, settings=settings, rng=3,
-                    episodic=mode == "episodic")
+        run_episode(
+            scenario,
+            controller,
+            disturbance=wind,
+            settings=settings,
+            rng=3,
+            episodic=mode == "episodic",
+        )
     error, scale = _mismatch(fixed)
     assert error < 1e-9 * max(scale, 1.0)
     error_off, scale_off = _mismatch(off)

@@ -29,8 +29,16 @@ K0 = np.array([[3.0, 3.0]])  # stabilising: eig(A - B K0) in the left half plane
 J_STAR_ROBOT_1 = 57.12  # issue 3 / DESIGN.md: offline optimum, wind (2, 2) known
 
 
-def _lq_data(step: float, *, m: int = 10, n_traj: int = 12, length: int = 25,
-             gain: np.ndarray = K0, noise: float = 0.5, seed: int = 0) -> IntervalData:
+def _lq_data(
+    step: float,
+    *,
+    m: int = 10,
+    n_traj: int = 12,
+    length: int = 25,
+    gain: np.ndarray = K0,
+    noise: float = 0.5,
+    seed: int = 0,
+) -> IntervalData:
     """Exact ZOH data of dx/dt = A x + B u with behaviour u = -gain x + noise.
 
     The state cost over each sub-step is exact (Van Loan): with xi = (x, u) and
@@ -43,8 +51,8 @@ def _lq_data(step: float, *, m: int = 10, n_traj: int = 12, length: int = 25,
     q_aug = np.zeros((n + k, n + k))
     q_aug[:n, :n] = Q
     van_loan = expm(np.block([[-f.T, q_aug], [np.zeros_like(f), f]]) * step)
-    phi = van_loan[n + k:, n + k:]  # e^{F step}
-    cost_matrix = phi.T @ van_loan[:n + k, n + k:]
+    phi = van_loan[n + k :, n + k :]  # e^{F step}
+    cost_matrix = phi.T @ van_loan[: n + k, n + k :]
     states, inputs, costs = [], [], []
     for _ in range(n_traj):
         x = rng.normal(size=n) * 2
@@ -66,9 +74,14 @@ def _lq_data(step: float, *, m: int = 10, n_traj: int = 12, length: int = 25,
 def test_lq_policy_iteration_converges_to_the_riccati_solution() -> None:
     data = _lq_data(0.005)
     basis = QuadraticBasis(2)
-    result = policy_iteration(basis, B, LinearPolicyMap(R), data,
-                              initial_policy=lambda x: -x @ K0.T,
-                              config=PolicyIterationConfig(ridge=0.0, tolerance=1e-9))
+    result = policy_iteration(
+        basis,
+        B,
+        LinearPolicyMap(R),
+        data,
+        initial_policy=lambda x: -x @ K0.T,
+        config=PolicyIterationConfig(ridge=0.0, tolerance=1e-9),
+    )
     assert result.converged, result.reason
     p_learned = basis.to_matrix(result.weights)
     p_care = solve_continuous_are(A, B, Q, R)
@@ -84,8 +97,9 @@ def test_off_policy_equation_holds_to_quadrature_accuracy() -> None:
     errors = []
     for step in (0.02, 0.01):
         data = _lq_data(step, m=int(round(0.1 / step)))
-        w, residual = evaluate_policy(basis, B, LinearPolicyMap(R), data,
-                                      initial_policy=lambda x: -x @ K0.T, ridge=0.0)
+        w, residual = evaluate_policy(
+            basis, B, LinearPolicyMap(R), data, initial_policy=lambda x: -x @ K0.T, ridge=0.0
+        )
         errors.append(np.linalg.norm(w - w_true) / np.linalg.norm(w_true))
         assert residual < 1e-3
     assert errors[1] < 1e-4
@@ -103,9 +117,14 @@ def test_saturated_policy_is_eq_15_and_bounded() -> None:
 
 def test_non_convergence_is_a_result() -> None:
     data = _lq_data(0.01, n_traj=2, length=5)
-    result = policy_iteration(QuadraticBasis(2), B, LinearPolicyMap(R), data,
-                              initial_policy=lambda x: -x @ K0.T,
-                              config=PolicyIterationConfig(max_iterations=1))
+    result = policy_iteration(
+        QuadraticBasis(2),
+        B,
+        LinearPolicyMap(R),
+        data,
+        initial_policy=lambda x: -x @ K0.T,
+        config=PolicyIterationConfig(max_iterations=1),
+    )
     assert not result.converged
     assert "no convergence" in result.reason
     assert np.all(np.isfinite(result.weights))
@@ -141,8 +160,9 @@ def test_same_seed_same_run() -> None:
 
 
 def test_episodic_single_robot_arrives() -> None:
-    out = run_exact_episode(ROBOT_1, IRLController(mode="episodic"), (2.0, 2.0), rng=0,
-                            episodic=True)
+    out = run_exact_episode(
+        ROBOT_1, IRLController(mode="episodic"), (2.0, 2.0), rng=0, episodic=True
+    )
     assert np.isfinite(out["arrival_times"][0])
     assert out["J"][0] <= 1.10 * J_STAR_ROBOT_1
     assert out["learner"]["mode"] == "episodic"
@@ -150,8 +170,9 @@ def test_episodic_single_robot_arrives() -> None:
 
 
 def test_rejected_fits_are_reported_not_raised() -> None:
-    out = run_exact_episode(ROBOT_1, IRLController(max_residual=1e-12), (2.0, 2.0), rng=0,
-                            duration=10.0)
+    out = run_exact_episode(
+        ROBOT_1, IRLController(max_residual=1e-12), (2.0, 2.0), rng=0, duration=10.0
+    )
     summary = out["learner"]
     assert not summary["converged"]
     assert summary["rejected"] > 0 and "rejected" in summary["reason"]
@@ -210,8 +231,9 @@ def test_policy_iteration_damps_a_two_cycle() -> None:
     """Adaptive damping turns an oscillating approximate PI into a converging one."""
     data = _lq_data(0.01, n_traj=4, length=10)
     basis = QuadraticBasis(2)
-    damped = policy_iteration(basis, B, LinearPolicyMap(R), data,
-                              initial_policy=lambda x: -x @ K0.T)
+    damped = policy_iteration(
+        basis, B, LinearPolicyMap(R), data, initial_policy=lambda x: -x @ K0.T
+    )
     assert damped.converged, damped.reason
 
 

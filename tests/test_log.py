@@ -82,7 +82,7 @@ def test_messages_carry_the_result(logged):
 
 
 def test_metadata_and_attachments(logged):
-    path, _, result = logged
+    path, _, _result = logged
     with path.open("rb") as stream:
         reader = make_reader(stream)
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
@@ -103,7 +103,7 @@ def test_interrupted_run_leaves_a_readable_file(tmp_path):
             raise KeyboardInterrupt
 
     result = None
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt):  # noqa: PT012 - the finally that closes the log is under test
         try:
             result = run_episode(
                 scenario,
@@ -221,7 +221,7 @@ def test_sigterm_stops_the_run_and_the_log_closes_cleanly(tmp_path):
             os.kill(os.getpid(), signal.SIGTERM)
 
     result = None
-    with pytest.raises(Terminated):
+    with pytest.raises(Terminated):  # noqa: PT012 - the finally that closes the log is under test
         try:
             result = run_episode(
                 scenario,
@@ -282,7 +282,7 @@ def _replay(path, plots):
 def test_a_run_killed_with_sigkill_replays_up_to_its_last_flushed_second(tmp_path):
     import signal
 
-    from mcap.exceptions import RecordLengthLimitExceeded
+    from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
     from mcap.stream_reader import StreamReader
 
     path = tmp_path / "killed.mcap"
@@ -297,10 +297,11 @@ def test_a_run_killed_with_sigkill_replays_up_to_its_last_flushed_second(tmp_pat
     assert f"truncated at t = {run.truncated_at:.2f} s" in done.stdout
     assert "Traceback" not in done.stdout + done.stderr
     assert (tmp_path / "plots" / "trajectories.png").stat().st_size > 0
-    # mcap's own linear reader reads every record up to the chunk that was being written
+    # mcap's own linear reader reads every record up to the cut: the chunk that was being
+    # written (its length a placeholder) or, if the kill fell between two chunks, the file's end
     with path.open("rb") as stream:
         records = StreamReader(stream, record_size_limit=path.stat().st_size).records
-        with pytest.raises(RecordLengthLimitExceeded):
+        with pytest.raises((RecordLengthLimitExceeded, EndOfFile)):
             for _ in records:
                 pass
 

@@ -944,9 +944,7 @@ def test_the_source_holds_asset_files_relative_to_the_compiler_folders(tmp_path:
     assert montecarlo_source.read_scenario_source(scenario).sha256 != before
 
 
-def test_progress_lines_come_every_30_seconds_too(
-    monkeypatch: pytest.MonkeyPatch, capsys
-) -> None:
+def test_progress_lines_come_every_30_seconds_too(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
     from harness.suite import progress as montecarlo_progress
 
     clock = iter([0.0, 10.0, 31.0, 31.0, 62.0, 62.0])  # one per update, one per printed line
@@ -990,8 +988,17 @@ def test_a_wind_the_world_refuses_is_refused_before_any_run(tmp_path: Path, caps
     """A gust time constant below the scenario's timestep: one line, no record written."""
     out = tmp_path / "suite"
     status = cli(
-        "montecarlo", PAPER, "--runs", "3", "--disturbance", "gust:sigma=0.5,tau=0.001",
-        "--controller", "pd", "--out", str(out), "--quiet",
+        "montecarlo",
+        PAPER,
+        "--runs",
+        "3",
+        "--disturbance",
+        "gust:sigma=0.5,tau=0.001",
+        "--controller",
+        "pd",
+        "--out",
+        str(out),
+        "--quiet",
     )
     captured = capsys.readouterr()
     assert status == 2

@@ -19,9 +19,9 @@ BOUND = np.ones((2, 2))
 ROBOT_1 = TeamProblem(starts=[[185.0, 160.0]], goals=[[0.0, 0.0]])
 
 
-def _double_integrator(acceleration: np.ndarray, *, steps: int = 40, h: float = 0.05,
-                       seed: int = 0) -> tuple[DisturbanceObserver, list[np.ndarray],
-                                               list[np.ndarray], np.ndarray]:
+def _double_integrator(
+    acceleration: np.ndarray, *, steps: int = 40, h: float = 0.05, seed: int = 0
+) -> tuple[DisturbanceObserver, list[np.ndarray], list[np.ndarray], np.ndarray]:
     """Feed the observer ``dV/dt = B U + d`` in closed form under random held inputs."""
     rng = np.random.default_rng(seed)
     observer = DisturbanceObserver(GAIN)
@@ -69,8 +69,9 @@ def test_compensation_cancels_d_and_stays_in_the_box() -> None:
 
 
 def test_the_low_pass_follows_a_step() -> None:
-    observer = DisturbanceObserver(np.ones((1, 2)),
-                                   config=DisturbanceObserverConfig(time_constant=0.2))
+    observer = DisturbanceObserver(
+        np.ones((1, 2)), config=DisturbanceObserverConfig(time_constant=0.2)
+    )
     zero = np.zeros((1, 2))
     observer.update(0.0, zero, None)
     observer.update(0.05, zero, zero)  # first sample: d = 0
@@ -86,8 +87,10 @@ def test_the_low_pass_follows_a_step() -> None:
         (lambda: DisturbanceObserverConfig(max_acceleration=0.0), "max_acceleration"),
         (lambda: DisturbanceObserver(np.ones(2)), "input_gain"),
         (lambda: DisturbanceObserver(-np.ones((1, 2))), "input_gain"),
-        (lambda: DisturbanceObserver(np.ones((1, 2))).update(0.0, np.zeros((2, 2)), None),
-         "velocities"),
+        (
+            lambda: DisturbanceObserver(np.ones((1, 2))).update(0.0, np.zeros((2, 2)), None),
+            "velocities",
+        ),
     ],
 )
 def test_validation_names_the_field(make, field: str) -> None:
@@ -116,7 +119,11 @@ def test_without_a_disturbance_the_observer_changes_nothing_measurable() -> None
     assert on["J"][0] == pytest.approx(off["J"][0], abs=1e-6)
     assert on["learner"]["disturbance_observer"]["mean_abs_d_hat"] < 1e-12
     assert off["learner"]["disturbance_observer"] == {
-        "on": False, "time_constant_s": 0.2, "mean_abs_d_hat": None, "samples": 0}
+        "on": False,
+        "time_constant_s": 0.2,
+        "mean_abs_d_hat": None,
+        "samples": 0,
+    }
 
 
 def test_single_robot_arrives_under_force_coupling_and_wind() -> None:
@@ -125,8 +132,13 @@ def test_single_robot_arrives_under_force_coupling_and_wind() -> None:
     from harness.scenario import load_scenario
 
     scenario = load_scenario("models/single_robot.xml")
-    result = run_episode(scenario, IRLController(), disturbance="constant:2,2",
-                         settings=RunSettings(coupling="force"), rng=0)
+    result = run_episode(
+        scenario,
+        IRLController(),
+        disturbance="constant:2,2",
+        settings=RunSettings(coupling="force"),
+        rng=0,
+    )
     assert result.arrival_times[0] is not None
     assert result.max_abs_u <= 1.0
     assert result.learner["disturbance_observer"]["mean_abs_d_hat"] > 0.1

@@ -40,6 +40,6 @@ def test_parameters_broadcast_and_freeze():
     assert problem.input_bound[1].tolist() == [1.0, 2.0]
     assert problem.robot_names == ("robot_1", "robot_2")
     assert problem.pairs.tolist() == [[0, 1]]
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         problem.starts[0, 0] = 5.0
     assert isinstance(problem.input_weight, np.ndarray)

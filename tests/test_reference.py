@@ -6,6 +6,7 @@ from __future__ import annotations
 import builtins
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -245,7 +246,8 @@ def test_bad_arguments_are_rejected(kwargs, match) -> None:
 
 def test_infeasible_geometry_is_explained() -> None:
     problem = TeamProblem(starts=[(0, 0), (10, 0)], goals=[(100, 0), (0, 100)])
-    with pytest.raises(ReferenceError, match="starts of robot_1 and robot_2 are 10.000 m apart"):
+    message = "starts of robot_1 and robot_2 are 10.000 m apart"
+    with pytest.raises(ReferenceError, match=re.escape(message)):
         solve_reference(problem, wind=WIND)
 
 

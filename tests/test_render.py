@@ -5,6 +5,7 @@ test that skips everywhere guards nothing.
 """
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -67,9 +68,9 @@ def test_the_map_fills_the_frame_upright_at_its_scale(backend, run):
         image = frames.frame(0.0).astype(int)
         goals = frames.world_to_pixel(problem.goals)
         starts = frames.world_to_pixel(result.trajectory.positions[0])
-        scale = frames.world_to_pixel(np.array([1.0, 0.0]))[0] - frames.world_to_pixel(
-            np.zeros(2)
-        )[0]
+        scale = (
+            frames.world_to_pixel(np.array([1.0, 0.0]))[0] - frames.world_to_pixel(np.zeros(2))[0]
+        )
     below_caption = image[HEIGHT // 8 :]
     assert (below_caption.max(axis=2) < 40).mean() < 0.01, "black borders around the map"
     background = np.median(below_caption.reshape(-1, 3), axis=0)
@@ -121,13 +122,13 @@ def test_mp4(backend, run, tmp_path):
 
 def test_bad_outputs_are_clear_errors(run, tmp_path):
     scenario, result = run
-    with pytest.raises(RenderError, match="unknown extension '.avi'"):
+    with pytest.raises(RenderError, match=re.escape("unknown extension '.avi'")):
         render_run(scenario, result, video=str(tmp_path / "x.avi"), frames_dir=None)
     with pytest.raises(RenderError, match="even width and height"):
         render_run(
             scenario, result, video=str(tmp_path / "x.mp4"), frames_dir=None, width=161, height=120
         )
-    with pytest.raises(RenderError, match="video=OUT.mp4"):
+    with pytest.raises(RenderError, match=re.escape("video=OUT.mp4")):
         render_run(scenario, result, video=None, frames_dir=None)
 
 

@@ -15,15 +15,39 @@ from harness.suite import read_results
 from harness.view.render import RenderError, gl_backend
 
 RECORDS = [
-    {"run": 0, "status": "ok", "worst_margin": 5.0, "J_per_robot": 150.0, "violations": 0,
-     "all_arrived": True},
-    {"run": 1, "status": "ok", "worst_margin": -2.0, "J_per_robot": 140.0, "violations": 1,
-     "all_arrived": True},
-    {"run": 2, "status": "ok", "worst_margin": 9.0, "J_per_robot": 170.0, "violations": 0,
-     "all_arrived": False},
+    {
+        "run": 0,
+        "status": "ok",
+        "worst_margin": 5.0,
+        "J_per_robot": 150.0,
+        "violations": 0,
+        "all_arrived": True,
+    },
+    {
+        "run": 1,
+        "status": "ok",
+        "worst_margin": -2.0,
+        "J_per_robot": 140.0,
+        "violations": 1,
+        "all_arrived": True,
+    },
+    {
+        "run": 2,
+        "status": "ok",
+        "worst_margin": 9.0,
+        "J_per_robot": 170.0,
+        "violations": 0,
+        "all_arrived": False,
+    },
     {"run": 3, "status": "error", "error_type": "SimulationError"},
-    {"run": 4, "status": "ok", "worst_margin": 3.0, "J_per_robot": 155.0, "violations": 0,
-     "all_arrived": True},
+    {
+        "run": 4,
+        "status": "ok",
+        "worst_margin": 3.0,
+        "J_per_robot": 155.0,
+        "violations": 0,
+        "all_arrived": True,
+    },
 ]
 
 
@@ -56,9 +80,22 @@ def rendered_suite(tmp_path_factory):
         pytest.skip(f"no headless OpenGL backend: {exc}")
     out = tmp_path_factory.mktemp("suite")
     argv = [
-        "montecarlo", "models/paper_three_robots.xml", "--runs", "2",
-        "--disturbance", "random-constant:max_speed=2", "--controller", "pd",
-        "--duration", "6", "--out", str(out), "--render", "failures", "--render-limit", "1",
+        "montecarlo",
+        "models/paper_three_robots.xml",
+        "--runs",
+        "2",
+        "--disturbance",
+        "random-constant:max_speed=2",
+        "--controller",
+        "pd",
+        "--duration",
+        "6",
+        "--out",
+        str(out),
+        "--render",
+        "failures",
+        "--render-limit",
+        "1",
         "--quiet",
     ]
     assert main(argv) == 0
@@ -91,10 +128,19 @@ def test_a_failing_run_is_rendered_with_video_plots_and_log_and_the_same_record(
 def test_check_marks_exactly_the_failed_gates_and_adds_them_to_the_report(rendered_suite):
     out, argv = rendered_suite
     junit = out / "gates.xml"
-    status = main([
-        "check", str(out / "summary.json"), "--min-margin", "0", "--min-success-rate", "0.5",
-        "--junit", str(junit), "--report",
-    ])
+    status = main(
+        [
+            "check",
+            str(out / "summary.json"),
+            "--min-margin",
+            "0",
+            "--min-success-rate",
+            "0.5",
+            "--junit",
+            str(junit),
+            "--report",
+        ]
+    )
     assert status == 1
     suite = ElementTree.parse(junit).getroot().find("testsuite")
     failed = [c.get("name") for c in suite.findall("testcase") if c.find("failure") is not None]
@@ -111,11 +157,25 @@ def test_check_marks_exactly_the_failed_gates_and_adds_them_to_the_report(render
 def test_render_without_a_gl_backend_is_refused_before_the_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("MUJOCO_GL", "glfw")
     out = tmp_path / "suite"
-    status = main([
-        "montecarlo", "models/paper_three_robots.xml", "--runs", "1", "--disturbance", "none",
-        "--controller", "pd", "--duration", "1", "--out", str(out), "--render", "worst",
-        "--quiet",
-    ])
+    status = main(
+        [
+            "montecarlo",
+            "models/paper_three_robots.xml",
+            "--runs",
+            "1",
+            "--disturbance",
+            "none",
+            "--controller",
+            "pd",
+            "--duration",
+            "1",
+            "--out",
+            str(out),
+            "--render",
+            "worst",
+            "--quiet",
+        ]
+    )
     captured = capsys.readouterr()
     assert status == 2 and "MUJOCO_GL=egl or MUJOCO_GL=osmesa" in captured.err
     assert not (out / "results.jsonl").exists() and "Traceback" not in captured.err

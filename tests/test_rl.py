@@ -2,20 +2,22 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 pytest.importorskip("pettingzoo")
 pytest.importorskip("gymnasium")
 
-from gymnasium.utils.env_checker import check_env  # noqa: E402
-from pettingzoo.test import parallel_api_test  # noqa: E402
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test
 
-from harness.controllers import ControllerOptions, make_controller  # noqa: E402
-from harness.rl.parallel import TeamParallelEnv  # noqa: E402
-from harness.rl.single import TeamEnv  # noqa: E402
-from harness.runner import RunSettings, run_episode  # noqa: E402
-from harness.scenario import load_scenario  # noqa: E402
+from harness.controllers import ControllerOptions, make_controller
+from harness.rl.parallel import TeamParallelEnv
+from harness.rl.single import TeamEnv
+from harness.runner import RunSettings, run_episode
+from harness.scenario import load_scenario
 
 PAPER = "models/paper_three_robots.xml"
 
@@ -86,7 +88,7 @@ def test_rewards_are_shared_actions_clipped_and_a_seed_repeats_the_episode():
 def test_a_bad_control_period_is_refused_with_the_fix():
     from harness.scenario import ScenarioError
 
-    with pytest.raises(ScenarioError, match="does not divide the control period 0.015"):
+    with pytest.raises(ScenarioError, match=re.escape("does not divide the control period 0.015")):
         TeamParallelEnv(PAPER, control_period=0.015)
 
 

@@ -149,9 +149,10 @@ def test_a_parked_robot_stays_home_under_gusts(seed: int) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n_robots, seed", [(2, 100), (2, 121)])
+@pytest.mark.parametrize(("n_robots", "seed"), [(2, 100), (2, 121)])
 def test_generated_layouts_learning_is_no_worse_than_its_prior_and_never_creeps(
-        tmp_path, n_robots: int, seed: int) -> None:
+    tmp_path, n_robots: int, seed: int
+) -> None:
     """Regression for the creeping robot (home at 86 s after being 30 m off at 20 s, learned
     weights far from its teammates'): on generated layouts (`mtepp generate`) the learner is
     within 1% of its nominal prior frozen, and every robot covers its last 30 m in under 15 s

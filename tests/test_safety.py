@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -219,7 +220,7 @@ def test_time_must_not_go_backwards() -> None:
     monitor = SafetyMonitor(["a", "b"], np.zeros(2), 30.0)
     monitor.update(1.0, np.zeros((2, 2)))
     monitor.update(1.0, np.zeros((2, 2)))  # repeated time is fine
-    with pytest.raises(SafetyError, match="time must not decrease; got 0.5 after 1.0"):
+    with pytest.raises(SafetyError, match=re.escape("time must not decrease; got 0.5 after 1.0")):
         monitor.update(0.5, np.zeros((2, 2)))
     with pytest.raises(SafetyError, match="end_time must be finite and not before"):
         monitor.report(0.5)

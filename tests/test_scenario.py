@@ -167,8 +167,11 @@ def test_mujoco_errors_become_findings(validate):
 
 
 def test_unknown_mujoco_attribute_is_reported(validate):
-    assert_error(validate(edit(("<geom name=\"robot_1\"/>", '<geom name="robot_1" junk="1"/>'))),
-                 "mujoco:", "junk")
+    assert_error(
+        validate(edit(('<geom name="robot_1"/>', '<geom name="robot_1" junk="1"/>'))),
+        "mujoco:",
+        "junk",
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -184,8 +187,11 @@ def test_no_robots(validate):
 
 
 def test_robot_without_goal_site(validate):
-    line = assert_error(validate(edit(('<site name="goal_2" pos="100 100 0"/>', ""))),
-                        "robot_2", "no goal site 'goal_2'")
+    line = assert_error(
+        validate(edit(('<site name="goal_2" pos="100 100 0"/>', ""))),
+        "robot_2",
+        "no goal site 'goal_2'",
+    )
     assert '<site name="goal_2" pos="x y 0"/>' in line
 
 
@@ -200,17 +206,23 @@ def test_goal_site_on_a_moving_body(validate):
 @pytest.mark.parametrize("axis", ["x", "y"])
 def test_robot_without_joint(validate, axis):
     axis_text = "1 0 0" if axis == "x" else "0 1 0"
-    text = edit((f'<joint name="robot_2_{axis}" axis="{axis_text}"/>', ""),
-                (f'<motor name="robot_2_u{axis}" joint="robot_2_{axis}"/>', ""))
+    text = edit(
+        (f'<joint name="robot_2_{axis}" axis="{axis_text}"/>', ""),
+        (f'<motor name="robot_2_u{axis}" joint="robot_2_{axis}"/>', ""),
+    )
     line = assert_error(validate(text), "robot_2:", f"no joint 'robot_2_{axis}'")
     assert 'type="slide"' in line
-    status, _, err = validate(text)
+    _status, _, err = validate(text)
     assert "extra joints" not in err
 
 
 def test_a_bad_joint_is_not_also_an_extra_joint(validate):
-    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
-                 '<joint name="robot_1_x" type="hinge" axis="1 0 0"/>'))
+    text = edit(
+        (
+            '<joint name="robot_1_x" axis="1 0 0"/>',
+            '<joint name="robot_1_x" type="hinge" axis="1 0 0"/>',
+        )
+    )
     status, _, err = validate(text)
     assert status == 2 and "extra joints" not in err
 
@@ -222,44 +234,57 @@ def test_robot_without_actuator(validate):
 
 
 def test_joint_must_be_slide(validate):
-    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
-                 '<joint name="robot_1_x" type="hinge" axis="1 0 0"/>'))
+    text = edit(
+        (
+            '<joint name="robot_1_x" axis="1 0 0"/>',
+            '<joint name="robot_1_x" type="hinge" axis="1 0 0"/>',
+        )
+    )
     assert_error(validate(text), "joint 'robot_1_x'", 'type="slide"')
 
 
 @pytest.mark.parametrize("axis", ["0 1 0", "-1 0 0", "1 1 0"])
 def test_joint_on_the_wrong_axis(validate, axis):
-    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
-                 f'<joint name="robot_1_x" axis="{axis}"/>'))
+    text = edit(
+        ('<joint name="robot_1_x" axis="1 0 0"/>', f'<joint name="robot_1_x" axis="{axis}"/>')
+    )
     assert_error(validate(text), "joint 'robot_1_x'", "expected the world x axis", 'axis="1 0 0"')
 
 
 def test_joint_axis_is_checked_in_the_world_frame(validate):
     # a body turned by 90 degrees about z: its local x axis is the world y axis
-    text = edit(('<body name="robot_1" pos="0 0 0">',
-                 '<body name="robot_1" pos="0 0 0" euler="0 0 90">'))
+    text = edit(
+        ('<body name="robot_1" pos="0 0 0">', '<body name="robot_1" pos="0 0 0" euler="0 0 90">')
+    )
     assert_error(validate(text), "joint 'robot_1_x'", "in the world", "x axis")
 
 
 def test_joint_with_a_ref_is_an_error(validate):
-    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
-                 '<joint name="robot_1_x" axis="1 0 0" ref="5"/>'))
+    text = edit(
+        ('<joint name="robot_1_x" axis="1 0 0"/>', '<joint name="robot_1_x" axis="1 0 0" ref="5"/>')
+    )
     assert_error(validate(text), "joint 'robot_1_x'", "ref", "remove ref")
 
 
 def test_joint_not_in_the_robot_body(validate):
     text = edit(
         ('<joint name="robot_1_y" axis="0 1 0"/>', ""),
-        ("  </worldbody>",
-         '    <body name="cart" pos="0 -50 0"><joint name="robot_1_y" axis="0 1 0"/>'
-         "<geom/></body>\n  </worldbody>"),
+        (
+            "  </worldbody>",
+            '    <body name="cart" pos="0 -50 0"><joint name="robot_1_y" axis="0 1 0"/>'
+            "<geom/></body>\n  </worldbody>",
+        ),
     )
     assert_error(validate(text), "joint 'robot_1_y'", "not in body 'robot_1'", "move it there")
 
 
 def test_extra_joint(validate):
-    text = edit(('<joint name="robot_1_y" axis="0 1 0"/>',
-                 '<joint name="robot_1_y" axis="0 1 0"/><joint name="robot_1_z" axis="0 0 1"/>'))
+    text = edit(
+        (
+            '<joint name="robot_1_y" axis="0 1 0"/>',
+            '<joint name="robot_1_y" axis="0 1 0"/><joint name="robot_1_z" axis="0 0 1"/>',
+        )
+    )
     assert_error(validate(text), "robot_1:", "extra joints ['robot_1_z']", "exactly the two")
 
 
@@ -272,10 +297,18 @@ def test_nested_robot_body(validate):
 
 
 def test_actuator_on_the_wrong_joint(validate):
-    text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
-                 '<motor name="robot_1_ux" joint="robot_1_y"/>'))
-    assert_error(validate(text), "actuator 'robot_1_ux'", "must act on joint 'robot_1_x'",
-                 'joint="robot_1_x"')
+    text = edit(
+        (
+            '<motor name="robot_1_ux" joint="robot_1_x"/>',
+            '<motor name="robot_1_ux" joint="robot_1_y"/>',
+        )
+    )
+    assert_error(
+        validate(text),
+        "actuator 'robot_1_ux'",
+        "must act on joint 'robot_1_x'",
+        'joint="robot_1_x"',
+    )
 
 
 def test_foreign_actuator_on_a_robot_joint(validate):
@@ -285,9 +318,11 @@ def test_foreign_actuator_on_a_robot_joint(validate):
 
 @pytest.mark.parametrize(
     "element",
-    ['<position name="robot_1_ux" joint="robot_1_x" kp="10" ctrlrange="-1 1"/>',
-     '<velocity name="robot_1_ux" joint="robot_1_x" kv="10" ctrlrange="-1 1"/>',
-     '<general name="robot_1_ux" joint="robot_1_x" gainprm="2" ctrlrange="-1 1"/>'],
+    [
+        '<position name="robot_1_ux" joint="robot_1_x" kp="10" ctrlrange="-1 1"/>',
+        '<velocity name="robot_1_ux" joint="robot_1_x" kv="10" ctrlrange="-1 1"/>',
+        '<general name="robot_1_ux" joint="robot_1_x" gainprm="2" ctrlrange="-1 1"/>',
+    ],
 )
 def test_actuator_must_be_a_plain_motor(validate, element):
     text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>', element))
@@ -296,14 +331,22 @@ def test_actuator_must_be_a_plain_motor(validate, element):
 
 @pytest.mark.parametrize("ctrlrange", ['ctrlrange="0 0"', 'ctrllimited="false"'])
 def test_missing_ctrlrange(validate, ctrlrange):
-    text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
-                 f'<motor name="robot_1_ux" joint="robot_1_x" {ctrlrange}/>'))
+    text = edit(
+        (
+            '<motor name="robot_1_ux" joint="robot_1_x"/>',
+            f'<motor name="robot_1_ux" joint="robot_1_x" {ctrlrange}/>',
+        )
+    )
     assert_error(validate(text), "actuator 'robot_1_ux'", "no valid ctrlrange", 'ctrlrange="-1 1"')
 
 
 def test_reversed_ctrlrange_is_not_silently_ignored(validate):
-    text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
-                 '<motor name="robot_1_ux" joint="robot_1_x" ctrlrange="1 -1"/>'))
+    text = edit(
+        (
+            '<motor name="robot_1_ux" joint="robot_1_x"/>',
+            '<motor name="robot_1_ux" joint="robot_1_x" ctrlrange="1 -1"/>',
+        )
+    )
     assert_error(validate(text), "actuator 'robot_1_ux'", 'MuJoCo ignores ctrlrange="1 -1"')
 
 
@@ -311,8 +354,12 @@ def test_reversed_ctrlrange_is_not_silently_ignored(validate):
     ("ctrlrange", "fix"), [("-1 2", "-2 2"), ("0 1", "-1 1"), ("-1 0", "-1 1")]
 )
 def test_asymmetric_ctrlrange(validate, ctrlrange, fix):
-    text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
-                 f'<motor name="robot_1_ux" joint="robot_1_x" ctrlrange="{ctrlrange}"/>'))
+    text = edit(
+        (
+            '<motor name="robot_1_ux" joint="robot_1_x"/>',
+            f'<motor name="robot_1_ux" joint="robot_1_x" ctrlrange="{ctrlrange}"/>',
+        )
+    )
     assert_error(validate(text), "actuator 'robot_1_ux'", "not symmetric", f'ctrlrange="{fix}"')
 
 
@@ -325,10 +372,14 @@ def test_non_positive_gear(validate, gear):
 def test_input_bound_and_gain_come_from_ctrlrange_gear_and_mass(tmp_path):
     """U_M is the ctrlrange, B_s = gear / (mass + armature), per robot and axis."""
     text = edit(
-        ('<motor name="robot_1_ux" joint="robot_1_x"/>',
-         '<motor name="robot_1_ux" joint="robot_1_x" ctrlrange="-2.5 2.5" gear="3"/>'),
-        ('<joint name="robot_2_y" axis="0 1 0"/>',
-         '<joint name="robot_2_y" axis="0 1 0" armature="1"/>'),
+        (
+            '<motor name="robot_1_ux" joint="robot_1_x"/>',
+            '<motor name="robot_1_ux" joint="robot_1_x" ctrlrange="-2.5 2.5" gear="3"/>',
+        ),
+        (
+            '<joint name="robot_2_y" axis="0 1 0"/>',
+            '<joint name="robot_2_y" axis="0 1 0" armature="1"/>',
+        ),
     )
     path = tmp_path / "bounds.xml"
     path.write_text(text)
@@ -338,15 +389,24 @@ def test_input_bound_and_gain_come_from_ctrlrange_gear_and_mass(tmp_path):
 
 
 def test_forcerange_that_clips_the_input_is_an_error(validate):
-    text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
-                 '<motor name="robot_1_ux" joint="robot_1_x" forcerange="-0.5 0.5"/>'))
-    assert_error(validate(text), "actuator 'robot_1_ux'", "forcerange", "clips",
-                 "remove forcerange")
+    text = edit(
+        (
+            '<motor name="robot_1_ux" joint="robot_1_x"/>',
+            '<motor name="robot_1_ux" joint="robot_1_x" forcerange="-0.5 0.5"/>',
+        )
+    )
+    assert_error(
+        validate(text), "actuator 'robot_1_ux'", "forcerange", "clips", "remove forcerange"
+    )
 
 
 def test_forcerange_that_does_not_clip_is_fine(validate):
-    text = edit(('<motor name="robot_1_ux" joint="robot_1_x"/>',
-                 '<motor name="robot_1_ux" joint="robot_1_x" forcerange="-2 2"/>'))
+    text = edit(
+        (
+            '<motor name="robot_1_ux" joint="robot_1_x"/>',
+            '<motor name="robot_1_ux" joint="robot_1_x" forcerange="-2 2"/>',
+        )
+    )
     status, out, err = validate(text)
     assert status == 0 and err == "" and "warning" not in out
 
@@ -361,14 +421,20 @@ def test_zero_mass_is_reported_by_mujoco(validate):
 
 
 def test_unknown_mtepp_numeric_suggests_the_closest_name(validate):
-    line = assert_error(validate(edit(custom('<numeric name="mtepp_rh0" data="1"/>'))),
-                        "numeric 'mtepp_rh0'", "unknown mtepp parameter")
+    line = assert_error(
+        validate(edit(custom('<numeric name="mtepp_rh0" data="1"/>'))),
+        "numeric 'mtepp_rh0'",
+        "unknown mtepp parameter",
+    )
     assert "did you mean 'mtepp_rho'?" in line
 
 
 def test_unknown_mtepp_numeric_lists_the_known_names(validate):
-    line = assert_error(validate(edit(custom('<numeric name="mtepp_speed" data="1"/>'))),
-                        "numeric 'mtepp_speed'", "unknown mtepp parameter")
+    line = assert_error(
+        validate(edit(custom('<numeric name="mtepp_speed" data="1"/>'))),
+        "numeric 'mtepp_speed'",
+        "unknown mtepp parameter",
+    )
     for name in NUMERICS:
         assert name in line
 
@@ -384,11 +450,23 @@ def test_other_numerics_are_left_alone(validate):
 
 
 def test_parameter_of_the_wrong_element_type(validate):
-    assert_error(validate(edit(custom('<text name="mtepp_rho" data="1"/>'))),
-                 "text 'mtepp_rho'", '<numeric name="mtepp_rho"')
-    assert_error(validate(edit(('<text name="mtepp_wind" data="constant:1,0"/>',
-                                '<numeric name="mtepp_wind" data="1 0"/>'))),
-                 "numeric 'mtepp_wind'", '<text name="mtepp_wind"')
+    assert_error(
+        validate(edit(custom('<text name="mtepp_rho" data="1"/>'))),
+        "text 'mtepp_rho'",
+        '<numeric name="mtepp_rho"',
+    )
+    assert_error(
+        validate(
+            edit(
+                (
+                    '<text name="mtepp_wind" data="constant:1,0"/>',
+                    '<numeric name="mtepp_wind" data="1 0"/>',
+                )
+            )
+        ),
+        "numeric 'mtepp_wind'",
+        '<text name="mtepp_wind"',
+    )
 
 
 @pytest.mark.parametrize(
@@ -402,14 +480,21 @@ def test_parameter_of_the_wrong_element_type(validate):
     ],
 )
 def test_wrong_value_counts(validate, name, data, expected):
-    line = assert_error(validate(edit(custom(f'<numeric name="{name}" data="{data}"/>'))),
-                        f"numeric '{name}'", expected)
+    line = assert_error(
+        validate(edit(custom(f'<numeric name="{name}" data="{data}"/>'))),
+        f"numeric '{name}'",
+        expected,
+    )
     assert 'data="..."' in line
 
 
 def test_per_robot_values_are_accepted(tmp_path):
-    text = edit(custom('<numeric name="mtepp_energy_weight" data="1 2 3 4"/>',
-                       '<numeric name="mtepp_robot_radius" data="1 2"/>'))
+    text = edit(
+        custom(
+            '<numeric name="mtepp_energy_weight" data="1 2 3 4"/>',
+            '<numeric name="mtepp_robot_radius" data="1 2"/>',
+        )
+    )
     path = tmp_path / "per_robot.xml"
     path.write_text(text)
     problem = load_scenario(path).problem
@@ -419,24 +504,39 @@ def test_per_robot_values_are_accepted(tmp_path):
 
 @pytest.mark.parametrize("value", ["nan", "inf", "-inf", "Infinity", "NaN"])
 def test_non_finite_numeric(validate, value):
-    line = assert_error(validate(edit(custom(f'<numeric name="mtepp_rho" data="{value}"/>'))),
-                        '<numeric name="mtepp_rho">', "non-finite", "write a finite number")
+    line = assert_error(
+        validate(edit(custom(f'<numeric name="mtepp_rho" data="{value}"/>'))),
+        '<numeric name="mtepp_rho">',
+        "non-finite",
+        "write a finite number",
+    )
     assert "MuJoCo would accept it silently" in line
 
 
 @pytest.mark.parametrize(
     ("old", "new", "element"),
     [
-        ('<body name="robot_1" pos="0 0 0">', '<body name="robot_1" pos="nan 0 0">',
-         '<body name="robot_1">'),
-        ('<body name="robot_1" pos="0 0 0">', '<body name="robot_1" pos="0 inf 0">',
-         '<body name="robot_1">'),
-        ('<site name="goal_2" pos="100 100 0"/>', '<site name="goal_2" pos="100 -inf 0"/>',
-         '<site name="goal_2">'),
-        ('<motor ctrlrange="-1 1" gear="1"/>', '<motor ctrlrange="-inf inf" gear="1"/>',
-         "<motor>"),
-        ('<geom type="sphere" size="1" mass="1"', '<geom type="sphere" size="1" mass="nan"',
-         "<geom>"),
+        (
+            '<body name="robot_1" pos="0 0 0">',
+            '<body name="robot_1" pos="nan 0 0">',
+            '<body name="robot_1">',
+        ),
+        (
+            '<body name="robot_1" pos="0 0 0">',
+            '<body name="robot_1" pos="0 inf 0">',
+            '<body name="robot_1">',
+        ),
+        (
+            '<site name="goal_2" pos="100 100 0"/>',
+            '<site name="goal_2" pos="100 -inf 0"/>',
+            '<site name="goal_2">',
+        ),
+        ('<motor ctrlrange="-1 1" gear="1"/>', '<motor ctrlrange="-inf inf" gear="1"/>', "<motor>"),
+        (
+            '<geom type="sphere" size="1" mass="1"',
+            '<geom type="sphere" size="1" mass="nan"',
+            "<geom>",
+        ),
         ('timestep="0.01"', 'timestep="nan"', "<option>"),
     ],
 )
@@ -457,27 +557,35 @@ def test_a_joint_named_inf_is_not_a_number(validate):
 def test_kappa_out_of_order(validate, kappa):
     line = assert_error(
         validate(edit(custom(f'<numeric name="mtepp_repulsor_kappa" data="{kappa}"/>'))),
-        "numeric 'mtepp_repulsor_kappa'", "0 < kappa_2 < kappa_1 < 1",
+        "numeric 'mtepp_repulsor_kappa'",
+        "0 < kappa_2 < kappa_1 < 1",
     )
     assert 'data="0.95 0.2"' in line
 
 
 @pytest.mark.parametrize(
     ("name", "data"),
-    [("mtepp_rho", "0"), ("mtepp_beta", "-1"), ("mtepp_safety_distance", "0"),
-     ("mtepp_repulsor_delta", "-1"), ("mtepp_energy_weight", "1 0")],
+    [
+        ("mtepp_rho", "0"),
+        ("mtepp_beta", "-1"),
+        ("mtepp_safety_distance", "0"),
+        ("mtepp_repulsor_delta", "-1"),
+        ("mtepp_energy_weight", "1 0"),
+    ],
 )
 def test_non_positive_parameters(validate, name, data):
     line = f'<numeric name="{name}" data="{data}"/>'
     given = '<numeric name="mtepp_safety_distance" data="30"/>'
     text = edit((given, line) if name == "mtepp_safety_distance" else custom(line))
-    assert_error(validate(text),
-                 f"numeric '{name}'", "must be positive")
+    assert_error(validate(text), f"numeric '{name}'", "must be positive")
 
 
 def test_negative_robot_radius(validate):
-    assert_error(validate(edit(custom('<numeric name="mtepp_robot_radius" data="-1"/>'))),
-                 "numeric 'mtepp_robot_radius'", ">= 0")
+    assert_error(
+        validate(edit(custom('<numeric name="mtepp_robot_radius" data="-1"/>'))),
+        "numeric 'mtepp_robot_radius'",
+        ">= 0",
+    )
 
 
 @pytest.mark.parametrize(
@@ -488,8 +596,15 @@ def test_bad_wind_spec(validate, spec):
     assert_error(validate(text), "text 'mtepp_wind'")
 
 
-@pytest.mark.parametrize("spec", ["none", "constant:wx=2,wy=-1", "random-constant:max_speed=3",
-                                  "gust:sigma=0.5,tau=5,wx=2,wy=2"])
+@pytest.mark.parametrize(
+    "spec",
+    [
+        "none",
+        "constant:wx=2,wy=-1",
+        "random-constant:max_speed=3",
+        "gust:sigma=0.5,tau=5,wx=2,wy=2",
+    ],
+)
 def test_good_wind_specs(validate, spec):
     status, _, err = validate(edit(('data="constant:1,0"', f'data="{spec}"')))
     assert status == 0, err
@@ -501,8 +616,9 @@ def test_good_wind_specs(validate, spec):
 
 def test_starts_closer_than_the_safety_distance(validate):
     text = edit(('<body name="robot_2" pos="0 100 0">', '<body name="robot_2" pos="0 29 0">'))
-    line = assert_error(validate(text), "robot_1, robot_2", "start 29.00 m apart",
-                        "safety distance 30 m")
+    line = assert_error(
+        validate(text), "robot_1, robot_2", "start 29.00 m apart", "safety distance 30 m"
+    )
     assert "centres" in line and "mtepp_safety_distance" in line
 
 
@@ -514,8 +630,9 @@ def test_start_separation_is_between_surfaces_when_robots_have_a_radius(validate
 
 def test_goals_closer_than_twice_the_safety_distance_warn(validate):
     text = edit(('<site name="goal_2" pos="100 100 0"/>', '<site name="goal_2" pos="100 50 0"/>'))
-    line = assert_warning(validate(text), "goal of robot_1, goal of robot_2", "50.00 m apart",
-                          "2 r_s = 60 m")
+    line = assert_warning(
+        validate(text), "goal of robot_1, goal of robot_2", "50.00 m apart", "2 r_s = 60 m"
+    )
     assert "well-separated goals" in line
 
 
@@ -528,16 +645,22 @@ def test_include_inside_the_folder_works(validate, tmp_path):
     (tmp_path / "parts" / "goals.xml").write_text(
         '<mujoco><worldbody><site name="goal_2" pos="100 100 0"/></worldbody></mujoco>'
     )
-    text = edit(('<site name="goal_2" pos="100 100 0"/>', ""),
-                ("  <worldbody>", '  <include file="parts/goals.xml"/>\n  <worldbody>'))
+    text = edit(
+        ('<site name="goal_2" pos="100 100 0"/>', ""),
+        ("  <worldbody>", '  <include file="parts/goals.xml"/>\n  <worldbody>'),
+    )
     status, _, err = validate(text)
     assert status == 0, err
 
 
 def test_include_leaving_the_folder(validate, tmp_path):
     text = edit(("  <worldbody>", '  <include file="../elsewhere.xml"/>\n  <worldbody>'))
-    assert_error(validate(text), "include '../elsewhere.xml'", "leaves the scenario's folder",
-                 "keep included files beside the scenario")
+    assert_error(
+        validate(text),
+        "include '../elsewhere.xml'",
+        "leaves the scenario's folder",
+        "keep included files beside the scenario",
+    )
 
 
 def test_absolute_include_leaves_the_folder(validate):
@@ -565,8 +688,10 @@ def test_non_finite_number_in_an_included_file(validate, tmp_path):
     (tmp_path / "goals.xml").write_text(
         '<mujoco><worldbody><site name="goal_2" pos="nan 100 0"/></worldbody></mujoco>'
     )
-    text = edit(('<site name="goal_2" pos="100 100 0"/>', ""),
-                ("  <worldbody>", '  <include file="goals.xml"/>\n  <worldbody>'))
+    text = edit(
+        ('<site name="goal_2" pos="100 100 0"/>', ""),
+        ("  <worldbody>", '  <include file="goals.xml"/>\n  <worldbody>'),
+    )
     assert_error(validate(text), '<site name="goal_2"> (goals.xml line 1)', "non-finite")
 
 
@@ -607,14 +732,22 @@ def test_colliding_geoms_warn(validate):
 
 @pytest.mark.parametrize("attribute", ["damping", "stiffness", "frictionloss"])
 def test_passive_joint_forces_are_errors(validate, attribute):
-    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
-                 f'<joint name="robot_1_x" axis="1 0 0" {attribute}="0.5"/>'))
+    text = edit(
+        (
+            '<joint name="robot_1_x" axis="1 0 0"/>',
+            f'<joint name="robot_1_x" axis="1 0 0" {attribute}="0.5"/>',
+        )
+    )
     assert_error(validate(text), "robot_1:", f"joint {attribute} is not zero", f'{attribute}="0"')
 
 
 def test_limited_joint_is_an_error(validate):
-    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
-                 '<joint name="robot_1_x" axis="1 0 0" limited="true" range="-10 10"/>'))
+    text = edit(
+        (
+            '<joint name="robot_1_x" axis="1 0 0"/>',
+            '<joint name="robot_1_x" axis="1 0 0" limited="true" range="-10 10"/>',
+        )
+    )
     assert_error(validate(text), "robot_1:", "limited", 'limited="false"')
 
 
@@ -636,8 +769,9 @@ def test_mujoco_warnings_are_collected_not_logged(tmp_path, monkeypatch):
 
 def test_mujoco_compile_warnings_become_findings(validate):
     """An axis of 1e300 overflows when MuJoCo normalises it: MuJoCo warns, the checker reports."""
-    text = edit(('<joint name="robot_1_x" axis="1 0 0"/>',
-                 '<joint name="robot_1_x" axis="1e300 0 0"/>'))
+    text = edit(
+        ('<joint name="robot_1_x" axis="1 0 0"/>', '<joint name="robot_1_x" axis="1e300 0 0"/>')
+    )
     status, out, err = validate(text)
     assert status == 2
     assert "warning: mujoco: MuJoCo warns:" in out
@@ -663,8 +797,10 @@ def test_a_bug_in_the_checker_is_not_swallowed(tmp_path, monkeypatch):
 
 
 def test_load_scenario_raises_with_every_error(tmp_path):
-    text = edit(('<site name="goal_2" pos="100 100 0"/>', ""),
-                ('<motor name="robot_1_uy" joint="robot_1_y"/>', ""))
+    text = edit(
+        ('<site name="goal_2" pos="100 100 0"/>', ""),
+        ('<motor name="robot_1_uy" joint="robot_1_y"/>', ""),
+    )
     path = tmp_path / "bad.xml"
     path.write_text(text)
     with pytest.raises(ScenarioError) as info:
@@ -777,7 +913,7 @@ def test_readme_wind_examples_parse_and_cover_every_kind():
     from harness.wind import DISTURBANCE_HELP, parse_disturbance
 
     text = (ROOT / "models" / "README.md").read_text()
-    section = text[text.index("### The wind"):text.index("## Options")]
+    section = text[text.index("### The wind") : text.index("## Options")]
     rows = [
         [c.strip() for c in line.strip().strip("|").split("|")]
         for line in section.splitlines()

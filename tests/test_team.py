@@ -43,16 +43,24 @@ ACCELERATION = 2.0  # m/s^2, two robots with |u| <= 1 and unit gain
 
 
 def _values(positions, velocities, goals, pairs, outer, term):
-    return pair_values(positions, velocities, goals, pairs, outer, term,
-                       acceleration=np.full(len(pairs), ACCELERATION))
+    return pair_values(
+        positions,
+        velocities,
+        goals,
+        pairs,
+        outer,
+        term,
+        acceleration=np.full(len(pairs), ACCELERATION),
+    )
 
 
 @pytest.mark.parametrize("seed", range(4))
-@pytest.mark.parametrize("near_price, urgency_price", [(0.0, 0.0), (5.0, 0.0), (0.0, 150.0)])
+@pytest.mark.parametrize(("near_price", "urgency_price"), [(0.0, 0.0), (5.0, 0.0), (0.0, 150.0)])
 def test_pair_gradient_matches_finite_differences(seed, near_price, urgency_price):
     positions, velocities, goals, pairs = _random_pairs(seed)
-    term = PairTerm(range=120.0, range_fade=40.0, near_price=near_price,
-                    urgency_price=urgency_price)
+    term = PairTerm(
+        range=120.0, range_fade=40.0, near_price=near_price, urgency_price=urgency_price
+    )
     outer = np.full(len(pairs), 48.0)
     values, dv = _values(positions, velocities, goals, pairs, outer, term)
     assert np.any(values > 0)
@@ -61,13 +69,14 @@ def test_pair_gradient_matches_finite_differences(seed, near_price, urgency_pric
         for axis in range(2):
             numeric = np.zeros(len(pairs))
             for k in range(len(pairs)):
-                one = pairs[k:k + 1]
+                one = pairs[k : k + 1]
                 up, down = velocities.copy(), velocities.copy()
                 up[one[0, robot], axis] += h
                 down[one[0, robot], axis] -= h
-                numeric[k] = (_values(positions, up, goals, one, outer[k:k + 1], term)[0][0]
-                              - _values(positions, down, goals, one, outer[k:k + 1],
-                                        term)[0][0]) / (2 * h)
+                numeric[k] = (
+                    _values(positions, up, goals, one, outer[k : k + 1], term)[0][0]
+                    - _values(positions, down, goals, one, outer[k : k + 1], term)[0][0]
+                ) / (2 * h)
             np.testing.assert_allclose(sign * dv[:, axis], numeric, rtol=1e-5, atol=1e-7)
 
 
@@ -90,8 +99,9 @@ def test_pair_term_vanishes_at_goals_and_out_of_range():
     values, dv = _values(goals, still, goals, pairs, np.array([48.0]), PairTerm())
     assert values[0] == 0 and np.all(dv == 0)
     far = np.array([[0.0, 0.0], [400.0, 0.0]])
-    values, _ = _values(far, np.array([[5.0, 0], [-5.0, 0]]), goals + 500, pairs,
-                        np.array([48.0]), PairTerm())
+    values, _ = _values(
+        far, np.array([[5.0, 0], [-5.0, 0]]), goals + 500, pairs, np.array([48.0]), PairTerm()
+    )
     assert values[0] == 0
 
 
@@ -146,8 +156,9 @@ def test_responsibility_shares():
     assert np.all(ones[0] == 1) and np.all(ones[1] == 1)
 
 
-@pytest.mark.parametrize("field, value", [("price", -1.0), ("bias", 1.0), ("range", 0.0),
-                                          ("margin", np.nan)])
+@pytest.mark.parametrize(
+    ("field", "value"), [("price", -1.0), ("bias", 1.0), ("range", 0.0), ("margin", np.nan)]
+)
 def test_pair_term_validation(field, value):
     with pytest.raises(PairTermError, match=field):
         PairTerm(**{field: value})
@@ -201,8 +212,13 @@ def test_paper_scenario_arrives_without_violation_in_the_harness():
     from harness.scenario import load_scenario
 
     scenario = load_scenario(ROOT / "models" / "paper_three_robots.xml")
-    result = run_episode(scenario, TeamIRLController(), disturbance="constant:2,2",
-                         settings=RunSettings(duration=80.0), rng=0)
+    result = run_episode(
+        scenario,
+        TeamIRLController(),
+        disturbance="constant:2,2",
+        settings=RunSettings(duration=80.0),
+        rng=0,
+    )
     d = result.to_dict()
     assert d["all_arrived"], d["arrival_times"]
     assert d["violations"] == 0 and d["min_separation"] >= 30.0
@@ -221,8 +237,9 @@ def test_one_robot_is_the_single_robot_learner():
 
 
 def test_team_accounting_is_reported_with_its_shares():
-    problem = TeamProblem(starts=[[185, 160], [0, 160], [90, 150]],
-                          goals=[[0, 0], [185, 0], [0, 60]])
+    problem = TeamProblem(
+        starts=[[185, 160], [0, 160], [90, 150]], goals=[[0, 0], [185, 0], [0, 60]]
+    )
     controller = TeamIRLController(team=TeamConfig(time_accounting="team"))
     out = run_exact_episode(problem, controller, (2.0, 2.0), rng=0, duration=3.0)
     summary = out["learner"]
@@ -254,8 +271,13 @@ def test_a_robot_detouring_around_a_parked_neighbour_keeps_its_speed():
     from harness.scenario import load_scenario
 
     scenario = load_scenario(ROOT / "models" / "paper_three_robots.xml")
-    result = run_episode(scenario, TeamIRLController(), disturbance="constant:-2.378,1.669",
-                         rng=882857810608604287, settings=RunSettings(duration=80.0))
+    result = run_episode(
+        scenario,
+        TeamIRLController(),
+        disturbance="constant:-2.378,1.669",
+        rng=882857810608604287,
+        settings=RunSettings(duration=80.0),
+    )
     d = result.to_dict()
     assert d["all_arrived"], d["arrival_times"]
     assert max(d["arrival_times"]) < 70.0

@@ -27,12 +27,18 @@ GATES = [
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, runs", GATES)
+@pytest.mark.parametrize(("name", "runs"), GATES)
 def test_every_run_of_a_random_wind_suite_arrives_without_violation(mtepp_suite, name, runs):
-    suite = mtepp_suite(ROOT / "models" / f"{name}.xml", runs=runs,
-                        disturbance="random-constant:max_speed=2", controller="irl", seed=0)
+    suite = mtepp_suite(
+        ROOT / "models" / f"{name}.xml",
+        runs=runs,
+        disturbance="random-constant:max_speed=2",
+        controller="irl",
+        seed=0,
+    )
     assert suite.errors == 0
-    failed = [(r["run"], r["worst_margin"], r["arrived"]) for r in suite.records
-              if not r["success"]]
+    failed = [
+        (r["run"], r["worst_margin"], r["arrived"]) for r in suite.records if not r["success"]
+    ]
     assert not failed, f"{name}: runs failing (run, worst margin m, arrived): {failed}"
     assert suite.worst_margin >= 3.0  # the urgency disc keeps about 4 m beyond r_s

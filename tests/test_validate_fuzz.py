@@ -27,27 +27,136 @@ SOURCES = [path.read_text() for path in sorted((ROOT / "models").glob("*.xml"))]
 SECONDS_PER_EXAMPLE = 10  # a hard stop; the deadline below is the real bound
 
 NUMBERS = [
-    "nan", "NaN", "inf", "-inf", "Infinity", "1e999", "-1e999", "1e300", "-1e300", "1e-300",
-    "0", "-0", "-1", "-30", "1e6", "0.5", "2", "3", "abc", "", "1 2 3 4 5 6 7", "0x10", "1,2",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "Infinity",
+    "1e999",
+    "-1e999",
+    "1e300",
+    "-1e300",
+    "1e-300",
+    "0",
+    "-0",
+    "-1",
+    "-30",
+    "1e6",
+    "0.5",
+    "2",
+    "3",
+    "abc",
+    "",
+    "1 2 3 4 5 6 7",
+    "0x10",
+    "1,2",
 ]
 TAGS = [
-    "body", "geom", "joint", "site", "motor", "position", "general", "numeric", "text",
-    "include", "option", "default", "custom", "worldbody", "actuator", "freejoint", "frame",
-    "inertial", "junk", "mujoco", "equality", "weld", "connect", "tendon", "fixed", "spatial",
-    "contact", "pair", "flag", "asset", "model", "attach", "replicate", "cylinder",
+    "body",
+    "geom",
+    "joint",
+    "site",
+    "motor",
+    "position",
+    "general",
+    "numeric",
+    "text",
+    "include",
+    "option",
+    "default",
+    "custom",
+    "worldbody",
+    "actuator",
+    "freejoint",
+    "frame",
+    "inertial",
+    "junk",
+    "mujoco",
+    "equality",
+    "weld",
+    "connect",
+    "tendon",
+    "fixed",
+    "spatial",
+    "contact",
+    "pair",
+    "flag",
+    "asset",
+    "model",
+    "attach",
+    "replicate",
+    "cylinder",
 ]
 ATTRIBUTES = [
-    "name", "pos", "size", "mass", "axis", "type", "joint", "ctrlrange", "gear", "data",
-    "class", "file", "integrator", "timestep", "damping", "contype", "ref", "euler", "quat",
-    "forcerange", "armature", "junk", "ctrllimited", "limited", "range", "childclass",
-    "wind", "density", "viscosity", "actuation", "clampctrl", "sleep", "stiffness", "body1",
-    "geom1", "tendon", "site", "delay", "nsample", "count", "actuatorgroupdisable", "group",
+    "name",
+    "pos",
+    "size",
+    "mass",
+    "axis",
+    "type",
+    "joint",
+    "ctrlrange",
+    "gear",
+    "data",
+    "class",
+    "file",
+    "integrator",
+    "timestep",
+    "damping",
+    "contype",
+    "ref",
+    "euler",
+    "quat",
+    "forcerange",
+    "armature",
+    "junk",
+    "ctrllimited",
+    "limited",
+    "range",
+    "childclass",
+    "wind",
+    "density",
+    "viscosity",
+    "actuation",
+    "clampctrl",
+    "sleep",
+    "stiffness",
+    "body1",
+    "geom1",
+    "tendon",
+    "site",
+    "delay",
+    "nsample",
+    "count",
+    "actuatorgroupdisable",
+    "group",
 ]
 NAMES = [
-    "robot_1", "robot_2", "robot_3", "robot_9", "robot_", "goal_1", "goal_2", "goal_3", "robt_1",
-    "Robot_2", "disable", "enable",
-    "robot_1_x", "robot_1_y", "robot_1_ux", "robot_1_uy", "mtepp_rho", "mtepp_rh0", "mtepp_wind",
-    "mtepp_robot_radius", "mtepp_energy_weight", "mtepp_repulsor_kappa", "ground", "inf", "",
+    "robot_1",
+    "robot_2",
+    "robot_3",
+    "robot_9",
+    "robot_",
+    "goal_1",
+    "goal_2",
+    "goal_3",
+    "robt_1",
+    "Robot_2",
+    "disable",
+    "enable",
+    "robot_1_x",
+    "robot_1_y",
+    "robot_1_ux",
+    "robot_1_uy",
+    "mtepp_rho",
+    "mtepp_rh0",
+    "mtepp_wind",
+    "mtepp_robot_radius",
+    "mtepp_energy_weight",
+    "mtepp_repulsor_kappa",
+    "ground",
+    "inf",
+    "",
 ]
 TEXTS = ["constant:2,2", "constant:nan,1", "breeze", "gust:sigma=-1,tau=0", "none", "", ":::"]
 INCLUDES = ["../outside.xml", "/etc/hostname", "missing.xml", "self.xml", ".", "sub/../x.xml"]
@@ -63,10 +172,23 @@ def _mutation(draw: st.DrawFn, root: ET.Element) -> None:
     """Apply one random mutation to ``root`` in place."""
     pairs = _elements(root)
     everything = list(root.iter())
-    kind = draw(st.sampled_from([
-        "delete_element", "delete_attribute", "perturb_number", "swap_values", "junk_attribute",
-        "junk_element", "duplicate_element", "duplicate_name", "rename", "include", "text_data",
-    ]))
+    kind = draw(
+        st.sampled_from(
+            [
+                "delete_element",
+                "delete_attribute",
+                "perturb_number",
+                "swap_values",
+                "junk_attribute",
+                "junk_element",
+                "duplicate_element",
+                "duplicate_name",
+                "rename",
+                "include",
+                "text_data",
+            ]
+        )
+    )
     if kind == "delete_element" and pairs:
         parent, child = draw(st.sampled_from(pairs))
         parent.remove(child)
@@ -81,28 +203,32 @@ def _mutation(draw: st.DrawFn, root: ET.Element) -> None:
             element, attribute = draw(st.sampled_from(candidates))
             tokens = element.attrib[attribute].split()
             index = draw(st.integers(0, len(tokens) - 1))
-            tokens[index] = draw(st.one_of(
-                st.sampled_from(NUMBERS),
-                st.floats(allow_nan=True, allow_infinity=True).map(repr),
-                st.integers(-10**6, 10**6).map(str),
-            ))
+            tokens[index] = draw(
+                st.one_of(
+                    st.sampled_from(NUMBERS),
+                    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                    st.integers(-(10**6), 10**6).map(str),
+                )
+            )
             element.attrib[attribute] = " ".join(tokens)
     elif kind == "swap_values":
         candidates = [(e, a) for e in everything for a in e.attrib]
         if len(candidates) >= 2:
-            (e1, a1), (e2, a2) = draw(st.lists(st.sampled_from(candidates), min_size=2,
-                                               max_size=2))
+            (e1, a1), (e2, a2) = draw(st.lists(st.sampled_from(candidates), min_size=2, max_size=2))
             e1.attrib[a1], e2.attrib[a2] = e2.attrib[a2], e1.attrib[a1]
     elif kind == "junk_attribute":
         element = draw(st.sampled_from(everything))
-        element.set(draw(st.sampled_from(ATTRIBUTES)),
-                    draw(st.one_of(st.sampled_from(NUMBERS + NAMES), st.text(max_size=8))))
+        element.set(
+            draw(st.sampled_from(ATTRIBUTES)),
+            draw(st.one_of(st.sampled_from(NUMBERS + NAMES), st.text(max_size=8))),
+        )
     elif kind == "junk_element":
         parent = draw(st.sampled_from(everything))
         child = ET.SubElement(parent, draw(st.sampled_from(TAGS)))
         for _ in range(draw(st.integers(0, 3))):
-            child.set(draw(st.sampled_from(ATTRIBUTES)),
-                      draw(st.sampled_from(NUMBERS + NAMES + TEXTS)))
+            child.set(
+                draw(st.sampled_from(ATTRIBUTES)), draw(st.sampled_from(NUMBERS + NAMES + TEXTS))
+            )
     elif kind == "duplicate_element" and pairs:
         parent, child = draw(st.sampled_from(pairs))
         parent.append(copy.deepcopy(child))
@@ -172,8 +298,11 @@ def folder(tmp_path_factory) -> Path:
 
 def _validate(path: Path) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
-    with _time_limit(SECONDS_PER_EXAMPLE), contextlib.redirect_stdout(out), \
-            contextlib.redirect_stderr(err):
+    with (
+        _time_limit(SECONDS_PER_EXAMPLE),
+        contextlib.redirect_stdout(out),
+        contextlib.redirect_stderr(err),
+    ):
         status = main(["validate", str(path)])
     return status, out.getvalue(), err.getvalue()
 

@@ -1,5 +1,7 @@
 """The MuJoCo world realises eq. 1: closed forms and an ODE reference."""
 
+import re
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -146,5 +148,5 @@ def test_a_non_finite_wind_is_refused_not_run(single):
     world = World(single, Runaway())
     for _ in range(4):
         world.step(np.zeros((1, 2)))
-    with pytest.raises(DisturbanceError, match="wind is not finite at t = 0.04 s"):
+    with pytest.raises(DisturbanceError, match=re.escape("wind is not finite at t = 0.04 s")):
         world.step(np.zeros((1, 2)))

@@ -25,32 +25,59 @@ USAGE_ERROR = 2
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``mtepp generate``."""
     defaults = GeneratorSettings()
-    parser.add_argument("--robots", type=whole_number(1), required=True,
-                        help="number of robots")
-    parser.add_argument("--seed", type=seed, default=0,
-                        help="random seed (default: %(default)s)")
-    parser.add_argument("--box", type=positive_number, default=defaults.box,
-                        help="side of the square of starts and goals, m (default: %(default)s)")
-    parser.add_argument("--safety-distance", type=positive_number,
-                        default=defaults.safety_distance, help="r_s, m (default: %(default)s)")
-    parser.add_argument("--margin", type=float, default=defaults.margin,
-                        help="starts are r_s + margin apart, m (default: %(default)s)")
-    parser.add_argument("--min-trip", type=positive_number, default=defaults.min_trip,
-                        help="shortest start-goal distance, m (default: %(default)s)")
-    parser.add_argument("--max-trip", type=positive_number, default=defaults.max_trip,
-                        help="longest start-goal distance, m (default: %(default)s)")
-    parser.add_argument("--max-wind", type=float, default=defaults.max_wind,
-                        help="largest constant wind speed, m/s (default: %(default)s)")
-    parser.add_argument("--out", default=None,
-                        help="write the MJCF here (default: standard output)")
+    parser.add_argument("--robots", type=whole_number(1), required=True, help="number of robots")
+    parser.add_argument("--seed", type=seed, default=0, help="random seed (default: %(default)s)")
+    parser.add_argument(
+        "--box",
+        type=positive_number,
+        default=defaults.box,
+        help="side of the square of starts and goals, m (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--safety-distance",
+        type=positive_number,
+        default=defaults.safety_distance,
+        help="r_s, m (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--margin",
+        type=float,
+        default=defaults.margin,
+        help="starts are r_s + margin apart, m (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--min-trip",
+        type=positive_number,
+        default=defaults.min_trip,
+        help="shortest start-goal distance, m (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--max-trip",
+        type=positive_number,
+        default=defaults.max_trip,
+        help="longest start-goal distance, m (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--max-wind",
+        type=float,
+        default=defaults.max_wind,
+        help="largest constant wind speed, m/s (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--out", default=None, help="write the MJCF here (default: standard output)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     """Generate one scenario; exit status 0, or 2 with one line on stderr for bad settings."""
     try:
         settings = GeneratorSettings(
-            box=args.box, safety_distance=args.safety_distance, margin=args.margin,
-            min_trip=args.min_trip, max_trip=args.max_trip, max_wind=args.max_wind,
+            box=args.box,
+            safety_distance=args.safety_distance,
+            margin=args.margin,
+            min_trip=args.min_trip,
+            max_trip=args.max_trip,
+            max_wind=args.max_wind,
         )
         text = generate_scenario(n_robots=args.robots, seed=args.seed, settings=settings)
     except GenerateError as error:
@@ -62,8 +89,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         Path(args.out).write_text(text)
     except OSError as error:
-        print(f"mtepp generate: cannot write --out {args.out!r}: {error.strerror}",
-              file=sys.stderr)
+        print(f"mtepp generate: cannot write --out {args.out!r}: {error.strerror}", file=sys.stderr)
         return USAGE_ERROR
     print(f"wrote {args.out}")
     return 0

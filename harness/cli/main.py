@@ -108,6 +108,7 @@ class ErrorKind:
     label: str = "error"
 
     def matches(self, exc: BaseException) -> bool:
+        """Whether ``exc`` is an instance of this kind's class (if its module was imported)."""
         loaded = sys.modules.get(self.module)
         cls = getattr(loaded, self.name, None) if loaded is not None else None
         return isinstance(cls, type) and isinstance(exc, cls)
@@ -138,7 +139,8 @@ def _lines(exc: BaseException) -> list[str]:
 
 def report_error(exc: BaseException) -> int | None:
     """Print a known error as one line on stderr and return its exit status; ``None`` if
-    ``exc`` is not in :data:`ERRORS`."""
+    ``exc`` is not in :data:`ERRORS`.
+    """
     for kind in ERRORS:
         if kind.matches(exc):
             if hasattr(exc, "findings"):  # a scenario's errors: one line each, as validate

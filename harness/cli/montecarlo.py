@@ -4,7 +4,6 @@ Exit status: 0 the suite ran (gate it with ``mtepp check``), 1 every run raised 
 input, a folder that holds another suite, or a folder in use.
 """
 
-
 from __future__ import annotations
 
 import argparse
@@ -29,7 +28,8 @@ __all__ = ["register"]
 
 def _suite_plotter() -> Callable[[Sequence[Mapping[str, object]], Path], list[Path]]:
     """:func:`harness.view.suite_plots.write_suite_plots`, or a :class:`SuiteError` saying what to
-    install."""
+    install.
+    """
     try:
         from harness.view.suite_plots import write_suite_plots
     except ImportError as exc:

@@ -78,6 +78,7 @@ class Output:
 
     @property
     def is_stdout(self) -> bool:
+        """Whether the path is ``-``, standard output, where the output allows it."""
         return self.stdout and self.path == STDOUT
 
 

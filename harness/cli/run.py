@@ -167,9 +167,11 @@ class SimulationProgress:
         self._next_time = 0.0
 
     def say(self, text: str) -> None:
+        """Print one progress line on the stream."""
         print(f"mtepp: {text}", file=self.stream, flush=True)
 
     def __call__(self, sample: PeriodSample) -> None:
+        """Observe one control period's sample; print a line when one is due."""
         elapsed = self.clock() - self.started
         if elapsed < self.after or sample.time < self._next_time:
             return

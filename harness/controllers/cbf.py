@@ -56,7 +56,7 @@ from mtepp.interface import Controller, Observation, Simulator
 from mtepp.pd import PDController, PDGains
 from mtepp.problem import ProblemError, TeamProblem
 
-__all__ = ["CBFController", "CBFParameters", "NOMINAL_GAINS", "SOLVERS"]
+__all__ = ["NOMINAL_GAINS", "SOLVERS", "CBFController", "CBFParameters"]
 
 SOLVERS = ("clarabel", "osqp")
 """QP solvers the filter supports through ``qpsolvers``."""
@@ -304,7 +304,8 @@ class CBFController:
         """Parameters, the nominal's own summary and the filter's statistics: QP solves,
         relaxed periods (barrier condition not met within the input box), solver failures
         (nominal used), the largest constraint and box slips of the raw solver output, and the
-        largest shortfall of the applied inputs on the CBF condition (slack plus slip), m/s^2."""
+        largest shortfall of the applied inputs on the CBF condition (slack plus slip), m/s^2.
+        """
         return {
             "mode": "none",
             "filter": "cbf-qp",

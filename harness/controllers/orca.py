@@ -237,7 +237,8 @@ class ORCAController:
 
     def summary(self) -> dict[str, object]:
         """Parameters, the share of periods with a saturated input and each robot's stalled time
-        (away from its goal at ground speed below 0.1 m/s: a deadlock shows here)."""
+        (away from its goal at ground speed below 0.1 m/s: a deadlock shows here).
+        """
         return {
             "mode": "none",
             "parameters": asdict(self.parameters),

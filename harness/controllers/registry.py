@@ -140,7 +140,7 @@ def _split_factory(name: str) -> tuple[str, str]:
 
 
 def controller_name(text: str) -> str:
-    """argparse ``type=`` for ``--controller``: a registered name or ``module:factory``.
+    """Argparse ``type=`` for ``--controller``: a registered name or ``module:factory``.
 
     Only the form is checked here (nothing is imported); :func:`make_controller` imports the
     factory when the controller is built.

@@ -125,13 +125,14 @@ class FoxgloveScene:
 
     def _trail_indices(self) -> list[int]:
         """Samples of the last :data:`TRAIL_SECONDS`, at most about :data:`TRAIL_POINTS`, on a
-        stride that does not move from one sample to the next (no flicker)."""
+        stride that does not move from one sample to the next (no flicker).
+        """
         times = self._trail_times
         last = len(times) - 1
         first = bisect.bisect_left(times, times[last] - TRAIL_SECONDS)
         stride = max(1, -(-(last - first + 1) // TRAIL_POINTS))
         indices = list(range(first + (-first) % stride, last, stride))
-        return indices + [last]
+        return [*indices, last]
 
     def _scene_update(self, sample: PeriodSample, violation: bool) -> SceneUpdate:
         problem = self.problem

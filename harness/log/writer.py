@@ -158,7 +158,8 @@ class McapLogger:
 
     def _catch_sigterm(self) -> None:
         """Turn ``SIGTERM`` into :class:`Terminated` until :meth:`close` (main thread only;
-        elsewhere Python cannot install handlers, and the flushed file is what survives)."""
+        elsewhere Python cannot install handlers, and the flushed file is what survives).
+        """
         if threading.current_thread() is not threading.main_thread():
             return
 

@@ -63,8 +63,12 @@ def _markdown(out: Path, summary, gates, plots, runs) -> str:
     if gates is not None:
         failed = [g for g in gates if not g.passed]
         verdict = "all gates hold" if not failed else f"{len(failed)} gate(s) failed"
-        lines += [f"## Gates: {verdict}", "", "| gate | threshold | measured | verdict |",
-                  "|---|---|---|---|"]
+        lines += [
+            f"## Gates: {verdict}",
+            "",
+            "| gate | threshold | measured | verdict |",
+            "|---|---|---|---|",
+        ]
         lines += [
             f"| {g.name} | {g.threshold} | {g.measured} | {'pass' if g.passed else '**FAIL**'} |"
             for g in gates
@@ -86,8 +90,11 @@ def _markdown(out: Path, summary, gates, plots, runs) -> str:
         lines += [f"- {fact}" for fact in _run_facts(run)]
         links = [
             f"[{label}]({folder}/{name})"
-            for label, name in (("video", "video.mp4"), ("MCAP log", "run.mcap"),
-                                ("plots", "plots/"))
+            for label, name in (
+                ("video", "video.mp4"),
+                ("MCAP log", "run.mcap"),
+                ("plots", "plots/"),
+            )
             if (run["_folder"] / name).exists()
         ]
         if links:
@@ -133,8 +140,11 @@ def _html(out: Path, summary, gates, plots, runs) -> str:
         facts = "".join(f"<li>{e(fact)}</li>" for fact in _run_facts(run))
         links = " · ".join(
             f'<a href="{e(folder)}/{name}">{label}</a>'
-            for label, name in (("video", "video.mp4"), ("MCAP log", "run.mcap"),
-                                ("plots", "plots/"))
+            for label, name in (
+                ("video", "video.mp4"),
+                ("MCAP log", "run.mcap"),
+                ("plots", "plots/"),
+            )
             if (run["_folder"] / name).exists()
         )
         body.append(f"<ul>{facts}{f'<li>{links}</li>' if links else ''}</ul>")

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -69,7 +70,7 @@ class TeamParallelEnv(ParallelEnv):
         As :class:`~harness.rl.simulation.TeamSimulation`.
     """
 
-    metadata = {"name": "mtepp_team_v0", "render_modes": []}
+    metadata: ClassVar[dict] = {"name": "mtepp_team_v0", "render_modes": []}
 
     def __init__(
         self,
@@ -136,7 +137,8 @@ class TeamParallelEnv(ParallelEnv):
 
     def step(self, actions: dict[str, np.ndarray]):
         """Hold each agent's action for one control period (an agent without one holds zero);
-        returns observations, rewards, terminations, truncations and infos by agent."""
+        returns observations, rewards, terminations, truncations and infos by agent.
+        """
         if not self.agents:
             raise RuntimeError("the episode is over; call reset()")
         inputs = np.zeros((len(self.possible_agents), 2))

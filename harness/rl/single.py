@@ -21,6 +21,7 @@ the sensed :class:`mtepp.interface.Observation` of the team, for :mod:`mtepp`'s 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -49,7 +50,7 @@ class TeamEnv(gymnasium.Env):
         As :class:`~harness.rl.simulation.TeamSimulation`.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(
         self,
@@ -101,7 +102,8 @@ class TeamEnv(gymnasium.Env):
 
     def step(self, action: np.ndarray):
         """Hold ``action`` ``(2 N,)`` for one control period; returns ``(observation, reward,
-        terminated, truncated, info)`` (module table)."""
+        terminated, truncated, info)`` (module table).
+        """
         outcome = self.simulation.step(np.asarray(action, dtype=float))
         observation = self.simulation.observation()
         terminated = bool(np.all(outcome.home))

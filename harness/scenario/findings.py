@@ -46,15 +46,19 @@ class Findings(list):
     """The findings of one check so far (a list of :class:`Finding`), and how to add one."""
 
     def error(self, element: str, message: str) -> None:
+        """Add an error about ``element``."""
         self.append(Finding("error", element, message))
 
     def warning(self, element: str, message: str) -> None:
+        """Add a warning about ``element``."""
         self.append(Finding("warning", element, message))
 
     @property
     def has_errors(self) -> bool:
+        """At least one finding is an error."""
         return any(f.severity == "error" for f in self)
 
     @property
     def n_errors(self) -> int:
+        """The number of errors."""
         return sum(f.severity == "error" for f in self)

@@ -91,6 +91,7 @@ class Scenario:
 
     @property
     def warnings(self) -> tuple[Finding, ...]:
+        """The checker's warnings about the file (it loaded)."""
         return tuple(f for f in self.findings if f.severity == "warning")
 
     def source_text(self) -> str:
@@ -183,8 +184,13 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
         return found, None
     name = model.names[: model.names.index(b"\0")].decode() if model.names else path.stem
     scenario = Scenario(
-        path=path, name=name or path.stem, model=model, robots=tuple(robots),
-        problem=problem, wind=raw["wind"], findings=tuple(found),
+        path=path,
+        name=name or path.stem,
+        model=model,
+        robots=tuple(robots),
+        problem=problem,
+        wind=raw["wind"],
+        findings=tuple(found),
     )
     return found, scenario
 
@@ -229,7 +235,8 @@ def _mujoco_warnings() -> Iterator[list[str]]:
 
 def _check_repulsor(problem: TeamProblem, found: Findings) -> None:
     """The repulsor's ``c`` and ``sigma`` (eq. 10) must be usable numbers: kappa values too
-    close together (or a huge Delta / r_s) make ``c`` vanish and ``sigma`` underflow to 0."""
+    close together (or a huge Delta / r_s) make ``c`` vanish and ``sigma`` underflow to 0.
+    """
     c, sigma = problem.repulsor_shape
     ratio = sigma / problem.safety_distance
     if not (math.isfinite(c) and c > 0 and math.isfinite(ratio) and 1e-3 <= ratio <= 1e3):

@@ -38,11 +38,36 @@ _GENERATORS = frozenset({"composite", "flexcomp"})  # makes count[0] * count[1] 
 _UTF8 = frozenset({"utf-8", "utf8", "us-ascii", "ascii"})
 
 # attributes that hold names or paths, never numbers (a joint may be called "inf")
-_NAME_ATTRIBUTES = frozenset({
-    "name", "class", "childclass", "file", "model", "prefix", "joint", "joint1", "joint2",
-    "site", "body", "body1", "body2", "geom", "geom1", "geom2", "tendon", "target", "mesh",
-    "material", "texture", "hfield", "actuator", "objname", "refname", "content_type",
-})
+_NAME_ATTRIBUTES = frozenset(
+    {
+        "name",
+        "class",
+        "childclass",
+        "file",
+        "model",
+        "prefix",
+        "joint",
+        "joint1",
+        "joint2",
+        "site",
+        "body",
+        "body1",
+        "body2",
+        "geom",
+        "geom1",
+        "geom2",
+        "tendon",
+        "target",
+        "mesh",
+        "material",
+        "texture",
+        "hfield",
+        "actuator",
+        "objname",
+        "refname",
+        "content_type",
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -62,7 +87,8 @@ class _Element:
 @dataclass(frozen=True)
 class _File:
     """One file of the scenario: where it is, how it is named in findings, and the folder its
-    ``<include>`` and ``<model>`` paths are resolved from (MuJoCo's rule)."""
+    ``<include>`` and ``<model>`` paths are resolved from (MuJoCo's rule).
+    """
 
     path: Path
     label: str
@@ -185,16 +211,23 @@ def read_markup(path: Path, found: Findings) -> list[_Element]:
             continue
         size += included.path.stat().st_size
         if size > MAX_BYTES:
-            found.error("xml", _too_big("the scenario with its files", f"{size:,} bytes",
-                                        f"{MAX_BYTES:,} bytes"))
+            found.error(
+                "xml",
+                _too_big("the scenario with its files", f"{size:,} bytes", f"{MAX_BYTES:,} bytes"),
+            )
             return everything
         parsed = _parse_elements(included, found) or []
         everything += parsed
         total += sum(e.copies for e in parsed) * element.copies
         if total > MAX_ELEMENTS:
-            found.error("xml", _too_big("the scenario with its files",
-                                        f"{total:,} elements or more",
-                                        f"{MAX_ELEMENTS:,} elements"))
+            found.error(
+                "xml",
+                _too_big(
+                    "the scenario with its files",
+                    f"{total:,} elements or more",
+                    f"{MAX_ELEMENTS:,} elements",
+                ),
+            )
             return everything
         pending.extend((e, included.base) for e in parsed)
     return everything

@@ -44,8 +44,13 @@ NUMERICS: dict[str, tuple[tuple[int, ...], tuple[float, ...]]] = {
     "mtepp_robot_radius": ((1, -1), (0.0,)),
 }
 TEXTS = ("mtepp_wind",)
-_POSITIVE = ("mtepp_rho", "mtepp_beta", "mtepp_safety_distance", "mtepp_repulsor_delta",
-             "mtepp_energy_weight")
+_POSITIVE = (
+    "mtepp_rho",
+    "mtepp_beta",
+    "mtepp_safety_distance",
+    "mtepp_repulsor_delta",
+    "mtepp_energy_weight",
+)
 
 RANGES: dict[str, tuple[float, float]] = {
     "mtepp_rho": (1e-6, 1e6),
@@ -68,6 +73,7 @@ _STEP_TOLERANCE = 1e-6
 
 
 def check_options(model: mujoco.MjModel, found: Findings) -> None:
+    """Check the ``<option>`` values a valid scenario needs (timestep, integrator, flags)."""
     timestep = float(model.opt.timestep)
     low, high = RANGES["timestep"]
     if not timestep > 0:
@@ -176,7 +182,7 @@ def resolve_parameters(raw: dict, n_robots: int, found: Findings) -> dict[str, l
             labels = " or ".join(_count_label(c, n_robots) for c in counts)
             found.error(
                 element,
-                f"expects {labels} value(s); got {len(data)} (set data=\"...\" accordingly)",
+                f'expects {labels} value(s); got {len(data)} (set data="..." accordingly)',
             )
             continue
         if name in _POSITIVE and not all(x > 0 for x in data):
@@ -199,6 +205,7 @@ def resolve_parameters(raw: dict, n_robots: int, found: Findings) -> dict[str, l
 
 
 def read_energy_weight(data: list[float]) -> np.ndarray | float:
+    """The energy weight ``P``: one number for every input, or one per input."""
     if len(data) == 1:
         return data[0]
     if len(data) == 2:
@@ -207,4 +214,5 @@ def read_energy_weight(data: list[float]) -> np.ndarray | float:
 
 
 def read_per_robot(data: list[float]) -> np.ndarray | float:
+    """A per-robot numeric: one number for every robot, or one per robot."""
     return data[0] if len(data) == 1 else np.asarray(data)

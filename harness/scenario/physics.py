@@ -47,8 +47,9 @@ class _Robots:
         self.model = model
         self.names = robot_bodies(model)  # body id -> robot name
         root = model.body_rootid
-        self.of_body = {b: self.names[int(root[b])] for b in range(model.nbody)
-                        if int(root[b]) in self.names}
+        self.of_body = {
+            b: self.names[int(root[b])] for b in range(model.nbody) if int(root[b]) in self.names
+        }
         self.misnamed: set[str] = set()  # robot names suggested for misnamed bodies
         self.of_tendon = {}
         for tendon in range(model.ntendon):
@@ -68,7 +69,8 @@ class _Robots:
         if kind == mujoco.mjtWrap.mjWRAP_SITE:
             return self.of_body.get(int(model.site_bodyid[index]))
         if kind in (
-            mujoco.mjtWrap.mjWRAP_SPHERE, mujoco.mjtWrap.mjWRAP_CYLINDER,
+            mujoco.mjtWrap.mjWRAP_SPHERE,
+            mujoco.mjtWrap.mjWRAP_CYLINDER,
             mujoco.mjtWrap.mjWRAP_SPOOL,
         ):
             return self.of_body.get(int(model.geom_bodyid[index]))
@@ -92,7 +94,7 @@ class _Robots:
             return self.of_tendon.get(index)
         if kind == _OBJ.mjOBJ_FLEX:
             start = model.flex_vertadr[index]
-            bodies = model.flex_vertbodyid[start:start + model.flex_vertnum[index]]
+            bodies = model.flex_vertbodyid[start : start + model.flex_vertnum[index]]
             return next((self.of_body[int(b)] for b in bodies if int(b) in self.of_body), None)
         return None
 
@@ -133,12 +135,21 @@ def _check_medium(model: mujoco.MjModel, found: Findings) -> None:
 def _check_flags(model: mujoco.MjModel, robots: _Robots, found: Findings) -> None:
     disabled, enabled = model.opt.disableflags, model.opt.enableflags
     flags = (
-        (disabled & mujoco.mjtDisableBit.mjDSBL_ACTUATION, 'actuation="disable"',
-         "switches every motor off: the robots never move, yet the report shows inputs"),
-        (disabled & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL, 'clampctrl="disable"',
-         "stops MuJoCo clamping the inputs to ctrlrange, the input bound U_M"),
-        (enabled & mujoco.mjtEnableBit.mjENBL_SLEEP, 'sleep="enable"',
-         "lets MuJoCo put resting robots to sleep, and the motors do not wake them"),
+        (
+            disabled & mujoco.mjtDisableBit.mjDSBL_ACTUATION,
+            'actuation="disable"',
+            "switches every motor off: the robots never move, yet the report shows inputs",
+        ),
+        (
+            disabled & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL,
+            'clampctrl="disable"',
+            "stops MuJoCo clamping the inputs to ctrlrange, the input bound U_M",
+        ),
+        (
+            enabled & mujoco.mjtEnableBit.mjENBL_SLEEP,
+            'sleep="enable"',
+            "lets MuJoCo put resting robots to sleep, and the motors do not wake them",
+        ),
     )
     for flag, attribute, effect in flags:
         if flag:
@@ -255,14 +266,17 @@ def _transmission_targets(model: mujoco.MjModel, actuator: int) -> list[tuple[mu
 
 
 _THROUGH = {
-    _OBJ.mjOBJ_JOINT: "a joint", _OBJ.mjOBJ_TENDON: "a tendon", _OBJ.mjOBJ_BODY: "its body",
+    _OBJ.mjOBJ_JOINT: "a joint",
+    _OBJ.mjOBJ_TENDON: "a tendon",
+    _OBJ.mjOBJ_BODY: "its body",
     _OBJ.mjOBJ_SITE: "a site",
 }
 
 
 def _check_actuators(model: mujoco.MjModel, robots: _Robots, found: Findings) -> None:
     """Only robots have actuators: any other one drives a robot unseen, or drives nothing the
-    harness sets (a misnamed robot, never driven nor monitored)."""
+    harness sets (a misnamed robot, never driven nor monitored).
+    """
     own = {f"{robot}_u{axis}" for robot in robots.names.values() for axis in "xy"}
     driven: dict[int, list[str]] = {}  # non-robot world-child body -> its actuators
     for actuator in range(model.nu):
@@ -273,8 +287,10 @@ def _check_actuators(model: mujoco.MjModel, robots: _Robots, found: Findings) ->
         touched = [(robots.owner(k, i), k) for k, i in targets if robots.owner(k, i)]
         if touched:
             robot, kind = touched[0]
-            what = f"a joint of {robot}" if kind == _OBJ.mjOBJ_JOINT else (
-                f"{robot} through {_THROUGH[kind]}"
+            what = (
+                f"a joint of {robot}"
+                if kind == _OBJ.mjOBJ_JOINT
+                else (f"{robot} through {_THROUGH[kind]}")
             )
             found.error(
                 f"actuator '{name}'",
@@ -341,7 +357,8 @@ def _not_a_robot(name: str, actuators: list[str], found: Findings) -> str:
 
 def _check_goals(model: mujoco.MjModel, robots: _Robots, found: Findings) -> None:
     """A goal ``goal_k`` needs its robot ``robot_k`` (unless a misnamed body was reported as
-    the one to rename ``robot_k``)."""
+    the one to rename ``robot_k``).
+    """
     names = set(robots.names.values()) | robots.misnamed
     for site in range(model.nsite):
         name = mujoco.mj_id2name(model, _OBJ.mjOBJ_SITE, site) or ""
@@ -356,7 +373,10 @@ def _check_goals(model: mujoco.MjModel, robots: _Robots, found: Findings) -> Non
 
 
 def probe_dynamics(
-    model: mujoco.MjModel, robots: list[RobotHandles], gains: np.ndarray, bounds: np.ndarray,
+    model: mujoco.MjModel,
+    robots: list[RobotHandles],
+    gains: np.ndarray,
+    bounds: np.ndarray,
     found: Findings,
 ) -> None:
     """Each robot's acceleration must be ``B u`` (eq. 1) at test states away from the start.

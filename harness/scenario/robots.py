@@ -66,6 +66,7 @@ def robot_bodies(model: mujoco.MjModel) -> dict[int, str]:
 
 
 def read_robots(model: mujoco.MjModel, data: mujoco.MjData, found: Findings) -> _RobotTable:
+    """The robots of ``model`` (``robot_k``): bodies, joints, motors and goals, with findings."""
     names = sorted(robot_bodies(model).values(), key=_robot_key)
     table = _RobotTable()
     if not names:
@@ -78,7 +79,7 @@ def read_robots(model: mujoco.MjModel, data: mujoco.MjData, found: Findings) -> 
         subtree_joints.setdefault(int(model.body_rootid[model.jnt_bodyid[joint]]), []).append(joint)
     starts, goals, bounds, gains = [], [], [], []
     for name in names:
-        suffix = name[len("robot_"):]
+        suffix = name[len("robot_") :]
         read = _read_robot(model, data, subtree_joints, name, found)
         goal = _read_goal(model, data, name, suffix, found)
         if read is None or goal is None:
@@ -124,7 +125,10 @@ def _read_goal(
 
 
 def _read_robot(
-    model: mujoco.MjModel, data: mujoco.MjData, subtree_joints: dict[int, list[int]], name: str,
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    subtree_joints: dict[int, list[int]],
+    name: str,
     found: Findings,
 ) -> tuple[RobotHandles, list[float], list[float]] | None:
     """Joints, actuators, bound and gain of one robot, or ``None`` after recording errors."""
@@ -214,7 +218,7 @@ def _read_joint(
     if joint < 0:
         found.error(
             name,
-            f"has no joint '{joint_name}' (add <joint name=\"{joint_name}\" type=\"slide\" "
+            f'has no joint \'{joint_name}\' (add <joint name="{joint_name}" type="slide" '
             f'axis="{_axis_text(axis)}"/> to the body)',
         )
     elif model.jnt_bodyid[joint] != body:
@@ -235,7 +239,11 @@ def _read_joint(
 
 
 def _check_passive(
-    model: mujoco.MjModel, name: str, joints: list[int], dofs: list[int], body: int,
+    model: mujoco.MjModel,
+    name: str,
+    joints: list[int],
+    dofs: list[int],
+    body: int,
     found: Findings,
 ) -> None:
     """Passive joint forces and limits change the motion without the report showing them."""

@@ -100,6 +100,7 @@ class SuiteConfig:
 
     @property
     def options(self) -> ControllerOptions:
+        """The options the suite's controller is built with."""
         return ControllerOptions(episodes=self.episodes, safety_filter=self.safety_filter)
 
     def identity(

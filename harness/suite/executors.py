@@ -35,7 +35,8 @@ def _default_workers() -> int:
 def worker_count(requested: int | None, runs: int) -> tuple[int, str | None]:
     """Local processes for ``runs`` runs: ``requested`` (default: every core), at most the
     cores and the runs; and a note when ``requested`` was lowered (more processes than cores
-    only cost memory and start-up)."""
+    only cost memory and start-up).
+    """
     cores = _default_workers()
     if requested is not None and requested < 1:
         raise SuiteError(f"--workers must be at least 1; got {requested}")
@@ -76,7 +77,8 @@ class _LocalPool:
     """``--workers K``: a spawn-context process pool (MuJoCo and FCL are not fork-safe and
     FCL holds the GIL, so processes, started fresh). A dead worker breaks the pool: it is
     restarted and the unfinished runs resubmitted; a run in flight during two breaks is
-    recorded as an error."""
+    recorded as an error.
+    """
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -130,7 +132,8 @@ class _LocalPool:
 
 class _DaskPool:
     """``--executor dask://HOST:PORT``: runs on an existing Dask distributed scheduler; results
-    come back to the driver, which alone writes the files."""
+    come back to the driver, which alone writes the files.
+    """
 
     def __init__(self, address: str, *, timeout: float = 3.0) -> None:
         try:
@@ -167,7 +170,7 @@ class _DaskPool:
             task = by_key.pop(future.key)
             try:
                 yield future.result()
-            except Exception as exc:  # noqa: BLE001 - KilledWorker, lost connection, ...
+            except Exception as exc:
                 yield error_record(
                     task,
                     f"{type(exc).__name__}: {exc}",
@@ -191,4 +194,3 @@ def make_executor(executor: str, workers: int) -> _InProcess | _LocalPool | _Das
     if executor.startswith("dask://"):
         return _DaskPool("tcp://" + executor.removeprefix("dask://"))
     return _DaskPool(executor)
-

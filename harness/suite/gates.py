@@ -70,9 +70,11 @@ __all__ = [
     "validate_summary",
 ]
 
+
 class SummaryError(ValueError):
     """A summary file is missing, is not a ``mtepp montecarlo`` summary, is inconsistent, or
-    is a baseline of another suite."""
+    is a baseline of another suite.
+    """
 
 
 # --- gates --------------------------------------------------------------------------------
@@ -182,11 +184,13 @@ def validate_summary(data: object, *, source: str = "summary") -> dict[str, obje
         ),
     ]
     if "success_rate_lower95" in data:
-        checks.append((
-            "success_rate_lower95",
-            success_lower_bound(data["successes"], finished),
-            f"{data['successes']} successes in {finished} finished runs",
-        ))
+        checks.append(
+            (
+                "success_rate_lower95",
+                success_lower_bound(data["successes"], finished),
+                f"{data['successes']} successes in {finished} finished runs",
+            )
+        )
     for key, expected, counts in checks:
         stored = data[key]
         if not _is_number(stored) or not _close(float(stored), expected):
@@ -201,7 +205,8 @@ def validate_summary(data: object, *, source: str = "summary") -> dict[str, obje
 
 def load_summary(path: str | Path, *, flag: str = "summary") -> dict[str, object]:
     """Read and :func:`validate_summary` a ``summary.json`` (or ``DIR``); raise
-    :class:`SummaryError` naming what is wrong."""
+    :class:`SummaryError` naming what is wrong.
+    """
     path = Path(path)
     if path.is_dir():
         path = path / "summary.json"
@@ -224,7 +229,8 @@ def baseline_differences(
     summary: Mapping[str, object], baseline: Mapping[str, object]
 ) -> list[str]:
     """The :data:`COMPARED_SETTINGS` in which two summaries' suites differ, in words; a
-    summary without its ``suite`` block cannot be compared and says so."""
+    summary without its ``suite`` block cannot be compared and says so.
+    """
     suites = summary.get("suite"), baseline.get("suite")
     if not all(isinstance(suite, dict) for suite in suites):
         which = "the summary" if not isinstance(suites[0], dict) else "the baseline"
@@ -243,9 +249,7 @@ def baseline_differences(
             )
         elif key == "scenario_files":
             changed = sorted(
-                name
-                for name in set(before) | set(after)
-                if before.get(name) != after.get(name)
+                name for name in set(before) | set(after) if before.get(name) != after.get(name)
             )
             differences.append(f"included files differ ({', '.join(changed)})")
         else:
@@ -368,9 +372,7 @@ def _baseline_gates(
             )
         )
     if old_success is None:
-        gates.append(
-            Gate("success rate vs baseline", "baseline has no finished run", "n/a", False)
-        )
+        gates.append(Gate("success rate vs baseline", "baseline has no finished run", "n/a", False))
     else:
         floor = old_success - tolerance
         gates.append(

@@ -33,6 +33,7 @@ __all__ = [
 
 
 def default_policy_cache() -> Path:
+    """The folder of learned states: ``$XDG_CACHE_HOME/mtepp/policies`` (else ``~/.cache``)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "mtepp" / "policies"
 
@@ -56,7 +57,8 @@ def learn_once(
     """For an episodic suite whose controller can export what it learned
     (``export_state() -> dict`` and ``load_state(dict)``), learn once and cache the state in
     ``cache_dir`` under a key of the scenario's hash, the controller, its options and learner
-    settings, the learning wind and the seed. Returns ``(state or None, info)``."""
+    settings, the learning wind and the seed. Returns ``(state or None, info)``.
+    """
     controller = make_controller(config.controller, config.options)
     if not (
         callable(getattr(controller, "export_state", None))

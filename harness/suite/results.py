@@ -30,24 +30,28 @@ __all__ = [
     "strip_timings",
 ]
 
-TIMING_KEYS = frozenset({
-    "wall_time_s",
-    "learning_wall_time_s",
-    "run_wall_time_s",
-    "cpu_time_s",
-    "run_cpu_time_s",
-})
+TIMING_KEYS = frozenset(
+    {
+        "wall_time_s",
+        "learning_wall_time_s",
+        "run_wall_time_s",
+        "cpu_time_s",
+        "run_cpu_time_s",
+    }
+)
 """Keys whose values are timings (wall clock, CPU): the only fields that differ between
 reruns."""
 
 
 def result_line(record: Mapping[str, object]) -> str:
+    """One ``results.jsonl`` line: the record as strict JSON, newline-terminated."""
     return json.dumps(jsonable(record), allow_nan=False, separators=(",", ":")) + "\n"
 
 
 def atomic_write(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file of a unique name and
-    ``os.replace`` (two writers never share a temporary file)."""
+    ``os.replace`` (two writers never share a temporary file).
+    """
     descriptor, temporary = tempfile.mkstemp(
         dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"
     )
@@ -73,7 +77,8 @@ class FolderLock:
     process ends, however it ends, so a lock file left behind is never stale. The holder's pid
     is written into the file to name it in the refusal. Where ``fcntl`` is missing (Windows)
     the folder is not locked; where the file system refuses locks, a note on stderr says so
-    and the folder is not locked."""
+    and the folder is not locked.
+    """
 
     def __init__(self, folder: Path) -> None:
         self.path = folder / LOCK_NAME
@@ -132,7 +137,8 @@ def strip_timings(value: object) -> object:
 
 def read_results(path: str | Path, *, repair: bool = False) -> list[dict[str, object]]:
     """Read ``results.jsonl``; a torn last line (an interrupted write) is dropped, and cut
-    from the file if ``repair``. A damaged line elsewhere raises :class:`SuiteError`."""
+    from the file if ``repair``. A damaged line elsewhere raises :class:`SuiteError`.
+    """
     path = Path(path)
     if not path.exists():
         return []
@@ -150,7 +156,7 @@ def read_results(path: str | Path, *, repair: bool = False) -> list[dict[str, ob
             if last or not isinstance(record, dict) or not isinstance(record.get("run"), int):
                 raise ValueError("incomplete")
         except ValueError:
-            if last or number == len(lines) - 1 and lines[-1] == b"":
+            if last or (number == len(lines) - 1 and lines[-1] == b""):
                 break  # torn tail
             raise SuiteError(
                 f"{path}: line {number} is not a run record; the file was edited or damaged "

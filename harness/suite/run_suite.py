@@ -79,7 +79,8 @@ def _differences(stored: Mapping[str, object], identity: Mapping[str, object]) -
 
 def _check_identity(out: Path, identity: Mapping[str, object]) -> bool:
     """Refuse a folder that holds another suite; ``True`` when it holds none yet (its
-    ``suite.json`` is to be written)."""
+    ``suite.json`` is to be written).
+    """
     suite_file = out / "suite.json"
     if not suite_file.exists():
         if (out / "results.jsonl").exists():

@@ -25,8 +25,8 @@ __all__ = [
     "RunTask",
     "drawn_disturbance",
     "error_record",
-    "reproduce_command",
     "execute_run",
+    "reproduce_command",
     "run_seed",
     "run_task",
 ]
@@ -35,7 +35,8 @@ __all__ = [
 def run_seed(seed: int, run: int) -> int:
     """The seed of run ``run`` of a suite seeded ``seed``: 63 bits of
     ``numpy.random.SeedSequence([seed, run])``, independent streams for every run, usable as
-    ``mtepp run --seed``."""
+    ``mtepp run --seed``.
+    """
     state = np.random.SeedSequence([int(seed), int(run)]).generate_state(1, dtype=np.uint64)[0]
     return int(state >> np.uint64(1))
 
@@ -43,7 +44,8 @@ def run_seed(seed: int, run: int) -> int:
 @dataclass(frozen=True)
 class RunTask:
     """Everything a worker needs for one run (picklable; carries the scenario's files, the
-    included ones too, so a remote worker without them rebuilds the exact model)."""
+    included ones too, so a remote worker without them rebuilds the exact model).
+    """
 
     run: int
     seed: int
@@ -65,6 +67,7 @@ def drawn_disturbance(spec_text: str, seed: int, coupling: str) -> dict[str, obj
 
 
 def reproduce_command(task: RunTask) -> str:
+    """The ``mtepp run`` command that replays ``task`` alone."""
     words = [
         "mtepp",
         "run",
@@ -91,7 +94,8 @@ def execute_run(task: RunTask) -> dict[str, object]:
     """Run one episode; any exception becomes an ``"error"`` record (never raises one).
 
     ``cpu_time_s`` is the CPU time of the process running it (``time.process_time``), scenario
-    loading included."""
+    loading included.
+    """
     return run_task(task)[0]
 
 
@@ -99,7 +103,8 @@ def run_task(
     task: RunTask, observers: Sequence[Callable[[PeriodSample], None]] = ()
 ) -> tuple[dict[str, object], EpisodeResult | None]:
     """:func:`execute_run` that also returns the episode (``None`` for an error record), with
-    ``observers`` handed to :func:`run_episode` (a log writer, when a run is rendered again)."""
+    ``observers`` handed to :func:`run_episode` (a log writer, when a run is rendered again).
+    """
     head: dict[str, object] = {"run": task.run, "status": "ok"}
     cpu_started = time.process_time()
     try:
@@ -123,15 +128,16 @@ def run_task(
             "reproduce": reproduce_command(task),
         }
         return record, result
-    except Exception as exc:  # noqa: BLE001 - a failing run is a result, not a crash
+    except Exception as exc:
         try:
             drawn: object = drawn_disturbance(task.disturbance, task.seed, task.coupling)
-        except Exception:  # noqa: BLE001 - the spec itself failed: record it as given
+        except Exception:
             drawn = {"spec": task.disturbance, "coupling": task.coupling}
         return error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn), None
 
 
 def error_record(task: RunTask, message: str, kind: str, drawn: object) -> dict[str, object]:
+    """The record of a run that raised: seed, drawn disturbance, error and ``reproduce``."""
     return {
         "run": task.run,
         "status": "error",

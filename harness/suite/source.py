@@ -52,7 +52,8 @@ class ScenarioSource:
     @property
     def sha256(self) -> str:
         """The model's identity: the SHA-256 of the main file alone when nothing is included
-        (the hash earlier versions stored), else of every file's name and content in order."""
+        (the hash earlier versions stored), else of every file's name and content in order.
+        """
         if len(self.files) == 1:
             return hashlib.sha256(self.files[0][1]).hexdigest()
         digest = hashlib.sha256()
@@ -68,7 +69,8 @@ class ScenarioSource:
 
     def load(self) -> Scenario:
         """The scenario: from ``path`` when the files there are still these, else from a
-        temporary copy of these files (same layout)."""
+        temporary copy of these files (same layout).
+        """
         return _load(self)
 
 

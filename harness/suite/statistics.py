@@ -42,7 +42,8 @@ def collision_upper_bound(collisions: int, runs: int, confidence: float = CONFID
     """Exact one-sided Clopper-Pearson upper bound on a rate after ``collisions`` in ``runs``.
 
     Computed by ``scipy.stats.binomtest(k, n, alternative="less")`` and its exact
-    ``proportion_ci``; 1.0 when ``runs == 0``."""
+    ``proportion_ci``; 1.0 when ``runs == 0``.
+    """
     if runs == 0:
         return 1.0
     test = binomtest(int(collisions), int(runs), alternative="less")
@@ -53,7 +54,8 @@ def success_lower_bound(successes: int, runs: int, confidence: float = CONFIDENC
     """Exact one-sided Clopper-Pearson lower bound on a rate after ``successes`` in ``runs``.
 
     Computed by ``scipy.stats.binomtest(k, n, alternative="greater")`` and its exact
-    ``proportion_ci``; 0.0 when ``runs == 0``. With ``k = n`` it is ``0.05^(1/n)``."""
+    ``proportion_ci``; 0.0 when ``runs == 0``. With ``k = n`` it is ``0.05^(1/n)``.
+    """
     if runs == 0:
         return 0.0
     test = binomtest(int(successes), int(runs), alternative="greater")
@@ -67,7 +69,8 @@ def _percent(value: float) -> str:
 def bound_statement(collisions: int, runs: int, confidence: float = CONFIDENCE) -> str:
     """The collision bound as a sentence.
 
-    For example ``"0 collisions in 300 runs: rate below 1.0% with 95% confidence"``."""
+    For example ``"0 collisions in 300 runs: rate below 1.0% with 95% confidence"``.
+    """
     noun = "collision" if collisions == 1 else "collisions"
     if runs == 0:
         return "no completed runs: nothing is known about the collision rate"
@@ -82,7 +85,8 @@ def bound_statement(collisions: int, runs: int, confidence: float = CONFIDENCE) 
 def success_statement(successes: int, runs: int, confidence: float = CONFIDENCE) -> str:
     """The success bound as a sentence.
 
-    For example ``"20 successes in 20 runs: rate above 86.1% with 95% confidence"``."""
+    For example ``"20 successes in 20 runs: rate above 86.1% with 95% confidence"``.
+    """
     if runs == 0:
         return "no finished runs: nothing is known about the success rate"
     noun = "success" if successes == 1 else "successes"
@@ -258,9 +262,7 @@ def format_summary(summary: Mapping[str, object]) -> str:
     for error in summary["error_runs"][:5]:
         lines.append(f"run {error['run']} failed: {error['error']}")
     cpu = summary.get("run_cpu_time_s") or {}
-    cpu_text = (
-        f", {_number(cpu.get('total'), '.1f')} s of CPU time" if cpu.get("runs") else ""
-    )
+    cpu_text = f", {_number(cpu.get('total'), '.1f')} s of CPU time" if cpu.get("runs") else ""
     lines.append(
         f"wall time {_number(summary['wall_time_s'], '.1f')} s (runs: "
         f"{_number(summary['run_wall_time_s']['total'], '.1f')} s of wall time{cpu_text}, "

@@ -31,15 +31,15 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.markers import MarkerStyle  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-from matplotlib.transforms import Affine2D  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.markers import MarkerStyle
+from matplotlib.patches import Circle
+from matplotlib.transforms import Affine2D
 
-from harness.view.colors import robot_color  # noqa: E402
-from harness.view.figures import as_number, save_figure  # noqa: E402
-from mtepp.problem import TeamProblem  # noqa: E402
+from harness.view.colors import robot_color
+from harness.view.figures import as_number, save_figure
+from mtepp.problem import TeamProblem
 
 if TYPE_CHECKING:
     from harness.runner import EpisodeResult, Trajectory
@@ -170,7 +170,8 @@ def _states(problem, trajectory, out, summary, prefix, k) -> Path:
 
 def _closest_approach(problem, trajectory, summary) -> tuple[float, tuple[int, int] | None]:
     """Time and pair of the closest approach: the monitor's (physics steps) if the summary has
-    it, else the sampled minimum."""
+    it, else the sampled minimum.
+    """
     names = list(problem.robot_names)
     if summary and summary.get("worst_time") is not None and summary.get("worst_pair"):
         pair = tuple(names.index(n) for n in summary["worst_pair"])

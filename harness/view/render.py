@@ -37,8 +37,8 @@ if TYPE_CHECKING:
 __all__ = [
     "BACKENDS",
     "VIDEO_SUFFIXES",
-    "RenderError",
     "Frames",
+    "RenderError",
     "gl_backend",
     "render_run",
 ]
@@ -397,7 +397,8 @@ class Frames:
 
     def _polyline(self, scene, points: np.ndarray, z: float, width: float, colors) -> None:
         """Line segments through ``points (n, 2)``, ``width`` in pixels; one colour or one
-        per segment."""
+        per segment.
+        """
         for s in range(len(points) - 1):
             geom = self._add(scene)
             if geom is None:
@@ -443,7 +444,8 @@ class Frames:
 
     def _background(self, scene) -> None:
         """A map-coloured slab under everything, so that the view past the edge of the
-        scenario's floor (or a scenario without one) is not black."""
+        scenario's floor (or a scenario without one) is not black.
+        """
         geom = self._add(scene)
         if geom is None:
             return

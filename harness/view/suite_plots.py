@@ -24,11 +24,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from harness.view.colors import robot_color  # noqa: E402
-from harness.view.figures import as_number, save_figure  # noqa: E402
+from harness.view.colors import robot_color
+from harness.view.figures import as_number, save_figure
 
 __all__ = ["write_suite_plots"]
 
@@ -49,7 +49,8 @@ def _margin(record: Mapping[str, object]) -> float:
 
 def _wind(record: Mapping[str, object]) -> tuple[float, float]:
     """Speed (m/s) and direction (degrees in ``[0, 360)`` from +x, the way the wind blows) of the
-    run's drawn wind; ``(nan, nan)`` when its disturbance reports no ``wx``, ``wy``."""
+    run's drawn wind; ``(nan, nan)`` when its disturbance reports no ``wx``, ``wy``.
+    """
     wind = record.get("disturbance")
     if not isinstance(wind, Mapping) or "wx" not in wind or "wy" not in wind:
         return math.nan, math.nan

@@ -121,7 +121,8 @@ class World:
         self, positions: np.ndarray | None = None, velocities: np.ndarray | None = None
     ) -> None:
         """Back to ``time = 0`` at ``positions`` (default: the starts) with own ``velocities``
-        (default: zero, the paper's ``V(0) = 0``); the wind restarts too."""
+        (default: zero, the paper's ``V(0) = 0``); the wind restarts too.
+        """
         mujoco.mj_resetData(self.model, self.data)
         self.wind = copy.deepcopy(self._initial_wind)
         problem = self.scenario.problem
@@ -143,6 +144,7 @@ class World:
 
     @property
     def time(self) -> float:
+        """Simulated seconds since the start."""
         return float(self.data.time)
 
     @property
@@ -257,7 +259,8 @@ class World:
         """``len(times)`` physics steps with ``inputs`` held, writing in place the state after
         each: ``positions`` and ``ground_velocities`` ``(len(times), n_robots, 2)``, ``times``
         ``(len(times),)``; the same numbers as :meth:`step` and the properties, faster.
-        Then :meth:`check` the physics over those steps (raises :class:`SimulationError`)."""
+        Then :meth:`check` the physics over those steps (raises :class:`SimulationError`).
+        """
         data, qpos, qvel, origins = self.data, self.data.qpos, self.data.qvel, self._origins
         qpos_index, dof_index, step = self._qpos, self._dof, self.step
         start = data.time

@@ -1,2 +1,1 @@
-"""Estimates from what the robots sense: the medium's velocity and the disturbance observer.
-"""
+"""Estimates from what the robots sense: the medium's velocity and the disturbance observer."""

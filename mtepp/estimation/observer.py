@@ -85,8 +85,9 @@ class DisturbanceObserver:
         Mean over the samples and robots of ``|\\hat d_i|`` (Euclidean norm), m/s^2.
     """
 
-    def __init__(self, input_gain: np.ndarray, *,
-                 config: DisturbanceObserverConfig | None = None) -> None:
+    def __init__(
+        self, input_gain: np.ndarray, *, config: DisturbanceObserverConfig | None = None
+    ) -> None:
         gain = np.asarray(input_gain, dtype=float)
         if gain.ndim != 2 or gain.shape[1] != 2 or not np.all(gain > 0):
             raise DisturbanceObserverError(
@@ -106,10 +107,10 @@ class DisturbanceObserver:
 
     @property
     def mean_abs(self) -> float:
+        """Mean over the samples and robots of the estimate's norm, m/s^2."""
         return self._sum_abs / self.samples if self.samples else 0.0
 
-    def update(self, time: float, velocities: np.ndarray,
-               applied: np.ndarray | None) -> np.ndarray:
+    def update(self, time: float, velocities: np.ndarray, applied: np.ndarray | None) -> np.ndarray:
         """Fold in one observation; return :math:`\\hat d`, ``(n_robots, 2)``.
 
         Parameters

@@ -93,10 +93,26 @@ def _family(family: str) -> tuple[tuple[str, ...], list[list[_Monomial]]]:
     if family == "iso2":
         return ("1", "|xi|^2", "xi.eta", "|eta|^2"), [one, xi2, xieta, eta2]
     if family == "iso4":
-        names = ("1", "|xi|^2", "xi.eta", "|eta|^2", "|xi|^4", "|xi|^2 xi.eta",
-                 "|xi|^2|eta|^2", "(xi.eta)^2", "xi.eta|eta|^2", "|eta|^4")
-        quartic = [_product(xi2, xi2), _product(xi2, xieta), _product(xi2, eta2),
-                   _product(xieta, xieta), _product(xieta, eta2), _product(eta2, eta2)]
+        names = (
+            "1",
+            "|xi|^2",
+            "xi.eta",
+            "|eta|^2",
+            "|xi|^4",
+            "|xi|^2 xi.eta",
+            "|xi|^2|eta|^2",
+            "(xi.eta)^2",
+            "xi.eta|eta|^2",
+            "|eta|^4",
+        )
+        quartic = [
+            _product(xi2, xi2),
+            _product(xi2, xieta),
+            _product(xi2, eta2),
+            _product(xieta, xieta),
+            _product(xieta, eta2),
+            _product(eta2, eta2),
+        ]
         return names, [one, xi2, xieta, eta2, *quartic]
     if family == "axis2":
         labels = ("xi_x", "xi_y", "eta_x", "eta_y")
@@ -234,8 +250,9 @@ class TimeToGoBasis:
         """The basis reads ``(e_x, e_y, g_x, g_y)``."""
         return 4
 
-    def time_to_go(self, errors: np.ndarray, ground_velocities: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def time_to_go(
+        self, errors: np.ndarray, ground_velocities: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``tau``, ``dtau/de`` and ``dtau/dg``.
 
         Parameters
@@ -254,8 +271,9 @@ class TimeToGoBasis:
         a1 = self.cross_coefficient * c * np.sum(e * g, axis=-1)
         a0 = 36 * c * np.sum(e * e, axis=-1)
         if a0.shape[0] <= 8:  # the per-step path of a controller: plain floats are faster
-            t = np.array([_quartic_root(float(p), float(q), float(r))
-                          for p, q, r in zip(a2, a1, a0)])
+            t = np.array(
+                [_quartic_root(float(p), float(q), float(r)) for p, q, r in zip(a2, a1, a0)]
+            )
         else:
             t = _quartic_roots(a2, a1, a0)
         slope = 4 * t**3 - 2 * a2 * t - a1

@@ -182,17 +182,37 @@ class IRLConfig:
     def __post_init__(self) -> None:
         if self.mode not in ("online", "episodic"):
             raise IRLConfigError(f"mode must be 'online' or 'episodic'; got {self.mode!r}")
-        positive = ("tau_floor", "control_period", "refit_every", "settle_change", "max_residual",
-                    "tolerance", "episode_duration", "check_duration", "goal_width")
+        positive = (
+            "tau_floor",
+            "control_period",
+            "refit_every",
+            "settle_change",
+            "max_residual",
+            "tolerance",
+            "episode_duration",
+            "check_duration",
+            "goal_width",
+        )
         for name in positive:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise IRLConfigError(f"{name} must be a positive number; got {value}")
-        for name in ("probing_amplitude", "episode_probing_amplitude", "warmup", "ridge",
-                     "wind_time_constant",
-                     "stability_horizon", "observer_time_constant", "prior_ridge",
-                     "trust_region", "cost_window", "cost_tolerance", "park_radius",
-                     "park_hold", "park_gain"):
+        for name in (
+            "probing_amplitude",
+            "episode_probing_amplitude",
+            "warmup",
+            "ridge",
+            "wind_time_constant",
+            "stability_horizon",
+            "observer_time_constant",
+            "prior_ridge",
+            "trust_region",
+            "cost_window",
+            "cost_tolerance",
+            "park_radius",
+            "park_hold",
+            "park_gain",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise IRLConfigError(f"{name} must be >= 0; got {value}")

@@ -157,16 +157,22 @@ class IRLController:
         self._begin_run()
 
     # -- Controller protocol --------------------------------------------------------------
-    def reset(self, problem: TeamProblem, *, rng: np.random.Generator | int | None = None,
-              simulator: Simulator | None = None) -> None:
+    def reset(
+        self,
+        problem: TeamProblem,
+        *,
+        rng: np.random.Generator | int | None = None,
+        simulator: Simulator | None = None,
+    ) -> None:
         """Start an episode; in ``episodic`` mode learn from ``simulator`` first."""
         cfg = self.config
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.problem = problem
         n = problem.n_robots
         time_cost = cfg.time_cost if n == 1 else "per-robot"
-        self.running_cost = RunningCost.from_problem(problem, time_cost=time_cost,
-                                                     goal_width=cfg.goal_width)
+        self.running_cost = RunningCost.from_problem(
+            problem, time_cost=time_cost, goal_width=cfg.goal_width
+        )
         self.robots = [_RobotLearner(problem, i, cfg) for i in range(n)]
         if cfg.initial_policy == "nominal":
             for robot in self.robots:
@@ -249,8 +255,12 @@ class IRLController:
                     robot_open[1][-1] = model[i].copy()
         if not cfg.ground_frame:
             wind = np.zeros_like(wind)
-        if (cfg.ground_inputs and self._prev_wind is not None and self._open is not None
-                and self._open[0][1]):
+        if (
+            cfg.ground_inputs
+            and self._prev_wind is not None
+            and self._open is not None
+            and self._open[0][1]
+        ):
             # the period that just ended: g = V + w_hat also changed by the change of w_hat
             # (dW/dt of a gust, unmodelled by dg/dt = B_s U); record the input the ground-frame
             # double integrator needed for the g change it saw
@@ -262,23 +272,33 @@ class IRLController:
         self._z_now = z
         self._park(observation.time, z)
         if self.learning and cfg.mode == "online":
-            home = ((np.linalg.norm(z[:, :2], axis=1) < 1.0)
-                    & (np.linalg.norm(z[:, 2:], axis=1) < 0.1))
-            self._home_since = (self._home_since if self._home_since is not None else
-                                observation.time) if np.all(home) else None
+            home = (np.linalg.norm(z[:, :2], axis=1) < 1.0) & (
+                np.linalg.norm(z[:, 2:], axis=1) < 0.1
+            )
+            self._home_since = (
+                (self._home_since if self._home_since is not None else observation.time)
+                if np.all(home)
+                else None
+            )
             if self._home_since is not None and observation.time - self._home_since >= 2.0:
                 # at rest at the goal the data carry no information: stop learning and probing
                 self.learning = self._probing = False
-                self.reason = (f"home (sensed) since t={self._home_since:.2f} s, learning "
-                               f"stopped; last fit: {self.reason}")
+                self.reason = (
+                    f"home (sensed) since t={self._home_since:.2f} s, learning "
+                    f"stopped; last fit: {self.reason}"
+                )
         if self.learning:
             for i, robot in enumerate(self.robots):
-                robot.time_to_go_now = float(robot.basis.time_to_go(z[i:i + 1, :2],
-                                                                     z[i:i + 1, 2:])[0][0])
+                robot.time_to_go_now = float(
+                    robot.basis.time_to_go(z[i : i + 1, :2], z[i : i + 1, 2:])[0][0]
+                )
             self._record(observation, z)
-            if (cfg.mode == "online" and observation.time >= cfg.warmup
-                    and observation.time - self._last_fit >= cfg.refit_every - 1e-9
-                    and len(self.robots[0].costs) >= 5):
+            if (
+                cfg.mode == "online"
+                and observation.time >= cfg.warmup
+                and observation.time - self._last_fit >= cfg.refit_every - 1e-9
+                and len(self.robots[0].costs) >= 5
+            ):
                 self._online_fit(observation.time)
         u = self._inputs(z, observation.time, probing=self._probing)
         if self.observer is not None:
@@ -349,9 +369,11 @@ class IRLController:
                 self.parked_at[i] = float(t)
         if self.learning and all(r.parked for r in self.robots):
             self.learning = self._probing = False
-            self.reason = (f"every robot parked (within {cfg.park_radius:g} m for "
-                           f"{cfg.park_hold:g} s) by t={t:.2f} s, learning stopped; "
-                           f"last fit: {self.reason}")
+            self.reason = (
+                f"every robot parked (within {cfg.park_radius:g} m for "
+                f"{cfg.park_hold:g} s) by t={t:.2f} s, learning stopped; "
+                f"last fit: {self.reason}"
+            )
 
     def _count(self, verdict: str) -> None:
         """Tally one fit's verdict by its kind (the words before any number)."""
@@ -366,13 +388,19 @@ class IRLController:
             noise = np.where(parked[:, None], 0.0, noise)
         return noise
 
-    def _inputs(self, z: np.ndarray, t: float, *, probing: bool,
-                weights: list[np.ndarray | None] | None = None) -> np.ndarray:
+    def _inputs(
+        self,
+        z: np.ndarray,
+        t: float,
+        *,
+        probing: bool,
+        weights: list[np.ndarray | None] | None = None,
+    ) -> np.ndarray:
         u = np.zeros((len(self.robots), 2))
         noise = self._noise(t) if probing else None
         for i, robot in enumerate(self.robots):
             w = robot.weights if weights is None else weights[i]
-            arg = robot.argument(z[i:i + 1], w)[0]
+            arg = robot.argument(z[i : i + 1], w)[0]
             if noise is not None:
                 arg = arg + noise[i]
             u[i] = saturation(arg, robot.bound)
@@ -380,13 +408,15 @@ class IRLController:
             u = self._station_keeping(z, u)
         return u
 
-    def _station_keeping(self, z: np.ndarray, u: np.ndarray, *,
-                         argument: bool = False) -> np.ndarray:
+    def _station_keeping(
+        self, z: np.ndarray, u: np.ndarray, *, argument: bool = False
+    ) -> np.ndarray:
         """Parked robots hold their goal with a critically damped PD on the ground frame,
         ``B_s U = -(omega^2 e + 2 omega g)`` (``omega = park_gain``), saturated: stiffer than
         the time-energy law near the goal, whose gain the gusts' accelerations overcome.
         Rows of unparked robots (and everything when ``park_gain = 0``) are unchanged.
-        ``argument=True``: ``u`` is the argument of ``phi`` (team), return arguments."""
+        ``argument=True``: ``u`` is the argument of ``phi`` (team), return arguments.
+        """
         omega = self.config.park_gain
         parked = np.array([r.parked for r in self.robots])
         if omega == 0 or not np.any(parked):
@@ -396,8 +426,14 @@ class IRLController:
             hold = saturation(hold, self.problem.input_bound)
         return np.where(parked[:, None], hold, u)
 
-    def _state_cost(self, robot: _RobotLearner, cost0: float, cost1: float,
-                    states: np.ndarray, inputs: np.ndarray) -> float:
+    def _state_cost(
+        self,
+        robot: _RobotLearner,
+        cost0: float,
+        cost1: float,
+        states: np.ndarray,
+        inputs: np.ndarray,
+    ) -> float:
         """``int q dt`` over an interval for one robot."""
         h = self.config.control_period
         if len(self.robots) == 1:
@@ -417,12 +453,16 @@ class IRLController:
                 states, inputs, cost0, applied = self._open[i]
                 states.append(z[i].copy())
                 s, u = np.array(states), np.array(inputs)
-                robot.add_interval(s, u, self._state_cost(robot, cost0, observation.cost_integral,
-                                                          s, np.array(applied)))
+                robot.add_interval(
+                    s,
+                    u,
+                    self._state_cost(robot, cost0, observation.cost_integral, s, np.array(applied)),
+                )
             self._open = None
         if self._open is None:
-            self._open = [[[z[i].copy()], [], observation.cost_integral, []]
-                          for i in range(len(self.robots))]
+            self._open = [
+                [[z[i].copy()], [], observation.cost_integral, []] for i in range(len(self.robots))
+            ]
         else:
             for i in range(len(self.robots)):
                 self._open[i][0].append(z[i].copy())
@@ -449,8 +489,9 @@ class IRLController:
             ok_all &= w is not None
             new.append(w)
             if w is not None and robot.weights is not None:
-                changes.append(np.linalg.norm(w - robot.weights)
-                               / max(np.linalg.norm(robot.weights), 1e-300))
+                changes.append(
+                    np.linalg.norm(w - robot.weights) / max(np.linalg.norm(robot.weights), 1e-300)
+                )
                 policy_changes.append(robot.policy_change(robot.weights, w))
             else:
                 changes.append(np.inf)
@@ -469,9 +510,11 @@ class IRLController:
             if self.converged:
                 if self.converged_at is None:
                     self.converged_at = float(t)
-                self.reason = (f"converged at t={t:.2f} s: {self._settle} accepted fits in a row "
-                               f"with policy iteration converged and a relative policy change "
-                               f"below {self.config.settle_change:g}")
+                self.reason = (
+                    f"converged at t={t:.2f} s: {self._settle} accepted fits in a row "
+                    f"with policy iteration converged and a relative policy change "
+                    f"below {self.config.settle_change:g}"
+                )
                 if self.config.stop_when_settled:
                     self.learning = self._probing = False
                     self.reason += "; learning stopped"
@@ -482,8 +525,11 @@ class IRLController:
             self._settle = 0
             self.converged = False
             self.converged_at = None
-            why = "; ".join(getattr(r, "verdict", "") for r in self.robots
-                            if getattr(r, "verdict", "accepted") != "accepted")
+            why = "; ".join(
+                getattr(r, "verdict", "")
+                for r in self.robots
+                if getattr(r, "verdict", "accepted") != "accepted"
+            )
             self.reason = f"fit rejected at t={t:.2f} s ({why})"
             self._log_fit(t, accepted=False)
         self.learning_wall += wallclock.perf_counter() - started
@@ -498,8 +544,9 @@ class IRLController:
             wind = estimator.update(observation)
             if not self.config.ground_frame:
                 wind = np.zeros_like(wind)
-            z = _ground_frame(observation.positions, observation.velocities, wind,
-                              self.problem.goals)
+            z = _ground_frame(
+                observation.positions, observation.velocities, wind, self.problem.goals
+            )
             u = self._inputs(z, observation.time, probing=probing, weights=weights)
             if observer is not None:
                 observer.update(observation.time, observation.velocities, applied[0])
@@ -509,11 +556,13 @@ class IRLController:
 
         return policy
 
-    def _rollout(self, simulator: Simulator, weights, *, probing: bool, duration: float
-                 ) -> Rollout:
-        return simulator.rollout(self._policy_callable(weights, probing=probing),
-                                 duration=duration, control_period=self.control_period,
-                                 running_cost=self.running_cost)
+    def _rollout(self, simulator: Simulator, weights, *, probing: bool, duration: float) -> Rollout:
+        return simulator.rollout(
+            self._policy_callable(weights, probing=probing),
+            duration=duration,
+            control_period=self.control_period,
+            running_cost=self.running_cost,
+        )
 
     def _add_rollout(self, rollout: Rollout) -> None:
         m = self.config.interval_steps
@@ -521,20 +570,31 @@ class IRLController:
         if not self.config.ground_frame:
             wind = np.zeros_like(wind)
         observer = self._new_observer()
-        model = (rollout.inputs if observer is None else
-                 _disturbance_track(rollout, observer))  # the inputs the model saw
+        model = (
+            rollout.inputs if observer is None else _disturbance_track(rollout, observer)
+        )  # the inputs the model saw
         if self.config.ground_inputs:  # plus the change of w_hat in g = V + w_hat
-            model = model + (np.diff(wind, axis=0)
-                             / (self.problem.input_gain * self.config.control_period))
+            model = model + (
+                np.diff(wind, axis=0) / (self.problem.input_gain * self.config.control_period)
+            )
         for i, robot in enumerate(self.robots):
-            z = np.concatenate([rollout.positions[:, i] - self.problem.goals[i],
-                                rollout.velocities[:, i] + wind[:, i]], axis=1)
+            z = np.concatenate(
+                [
+                    rollout.positions[:, i] - self.problem.goals[i],
+                    rollout.velocities[:, i] + wind[:, i],
+                ],
+                axis=1,
+            )
             for start in range(1, len(rollout.times) - m, m):
-                s = z[start:start + m + 1]
-                u = model[start:start + m, i]
-                cost = self._state_cost(robot, rollout.cost_integrals[start],
-                                        rollout.cost_integrals[start + m], s,
-                                        rollout.inputs[start:start + m, i])
+                s = z[start : start + m + 1]
+                u = model[start : start + m, i]
+                cost = self._state_cost(
+                    robot,
+                    rollout.cost_integrals[start],
+                    rollout.cost_integrals[start + m],
+                    s,
+                    rollout.inputs[start : start + m, i],
+                )
                 robot.add_interval(s, u, cost)
 
     def _check(self, rollout: Rollout) -> tuple[bool, float]:
@@ -553,8 +613,9 @@ class IRLController:
         best = np.inf
         self.reason = "no episode run"
         for episode in range(cfg.episodes):
-            self._add_rollout(self._rollout(simulator, weights, probing=True,
-                                            duration=cfg.episode_duration))
+            self._add_rollout(
+                self._rollout(simulator, weights, probing=True, duration=cfg.episode_duration)
+            )
             results = [robot.fit() for robot in self.robots]
             self.fits += len(results)
             self.iterations += sum(r.iterations for r in results)
@@ -563,10 +624,13 @@ class IRLController:
             for alpha in (1.0, 0.5, 0.25):
                 if alpha < 1 and weights[0] is None:
                     break
-                trial = [c if w is None else (1 - alpha) * w + alpha * c
-                         for w, c in zip(weights, candidate)]
-                ok, cost = self._check(self._rollout(simulator, trial, probing=False,
-                                                     duration=cfg.check_duration))
+                trial = [
+                    c if w is None else (1 - alpha) * w + alpha * c
+                    for w, c in zip(weights, candidate)
+                ]
+                ok, cost = self._check(
+                    self._rollout(simulator, trial, probing=False, duration=cfg.check_duration)
+                )
                 self.check_costs.append(cost)
                 if ok and cost <= best:
                     accepted = True
@@ -574,14 +638,18 @@ class IRLController:
             if not accepted:
                 self.rejected += 1
                 self._log_fit(None, accepted=False, cost=float(cost))
-                self.reason = (f"episode {episode + 1}: no candidate passed the check rollout "
-                               f"(arrive and lower cost than {best:.3f}); kept the last policy"
-                               + (" (converged, accepted earlier)" if self.converged else ""))
+                self.reason = (
+                    f"episode {episode + 1}: no candidate passed the check rollout "
+                    f"(arrive and lower cost than {best:.3f}); kept the last policy"
+                    + (" (converged, accepted earlier)" if self.converged else "")
+                )
                 break
             self.accepted += 1
-            change = (np.inf if weights[0] is None else
-                      max(np.linalg.norm(t - w) / np.linalg.norm(w)
-                          for t, w in zip(trial, weights)))
+            change = (
+                np.inf
+                if weights[0] is None
+                else max(np.linalg.norm(t - w) / np.linalg.norm(w) for t, w in zip(trial, weights))
+            )
             weights, best = trial, cost
             for robot, w in zip(self.robots, weights):
                 robot.weights = w
@@ -590,10 +658,15 @@ class IRLController:
             # the stopping rule of issue 3: policy iteration converged (weight change below
             # the tolerance) and the improved policy passed the check rollout
             self.converged = alpha == 1.0 and all(r.converged for r in results)
-            state = ("policy iteration converged and the check rollout passed"
-                     if self.converged else "accepted a blended or unconverged update")
-            self.reason = (f"episode {episode + 1}: {state} (check cost {cost:.3f}, change "
-                           f"from the previous episode {change:.2e})")
+            state = (
+                "policy iteration converged and the check rollout passed"
+                if self.converged
+                else "accepted a blended or unconverged update"
+            )
+            self.reason = (
+                f"episode {episode + 1}: {state} (check cost {cost:.3f}, change "
+                f"from the previous episode {change:.2e})"
+            )
             if change < cfg.settle_change:
                 self.reason += f"; stopped: change < {cfg.settle_change:g}"
                 break

@@ -170,21 +170,37 @@ class PairTerm:
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
             raise PairTermError(f"PairTerm.bias must be in [0, 1); got {self.bias}")
-        for name in ("price", "margin", "yield_gate", "near_price", "near_margin",
-                     "urgency_price", "urgency_margin", "detour_heading"):
+        for name in (
+            "price",
+            "margin",
+            "yield_gate",
+            "near_price",
+            "near_margin",
+            "urgency_price",
+            "urgency_margin",
+            "detour_heading",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise PairTermError(f"PairTerm.{name} must be a number >= 0; got {value}")
-        for name in ("range", "range_fade", "fade", "near_lookahead", "goal_gate", "speed_floor",
-                     "side_speed", "reaction_time"):
+        for name in (
+            "range",
+            "range_fade",
+            "fade",
+            "near_lookahead",
+            "goal_gate",
+            "speed_floor",
+            "side_speed",
+            "reaction_time",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
 
 
-def conflict_geometry(offsets: np.ndarray, relative_velocities: np.ndarray, speed_floor: float
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                 np.ndarray]:
+def conflict_geometry(
+    offsets: np.ndarray, relative_velocities: np.ndarray, speed_floor: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Predicted closest approach under constant relative ground velocity, with ``q``-gradients.
 
     .. math::
@@ -226,9 +242,16 @@ def conflict_geometry(offsets: np.ndarray, relative_velocities: np.ndarray, spee
     return t_star, np.maximum(d2, 0.0), q_perp, dt_dq, dd2_dq, dqp_dq
 
 
-def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.ndarray,
-                pairs: np.ndarray, outer_distance: np.ndarray, term: PairTerm, *,
-                acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pair_values(
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    goals: np.ndarray,
+    pairs: np.ndarray,
+    outer_distance: np.ndarray,
+    term: PairTerm,
+    *,
+    acceleration: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """``V_ij`` and ``dV_ij/dq`` for every pair (module docstring).
 
     Parameters
@@ -285,8 +308,9 @@ def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.
         inside_n = y < 1
         base_n = np.where(inside_n, 1 - y, 0.0)
         values = values + term.near_price * gamma * base_n**3
-        dv_dq = dv_dq + (term.near_price * gamma * np.where(inside_n, -3 * base_n**2 / near, 0.0)
-                         )[:, None] * (2 * tau * ahead)
+        dv_dq = dv_dq + (term.near_price * gamma * np.where(inside_n, -3 * base_n**2 / near, 0.0))[
+            :, None
+        ] * (2 * tau * ahead)
     if term.urgency_price > 0:
         # urgency: r = a_req / a_max, a_req = 2 deficit / (t_in + reaction)^2: the relative
         # acceleration across the line of sight that opens the miss distance to `inner` before the
@@ -301,15 +325,23 @@ def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.
         t_in = t_star - chord / np.sqrt(n2)
         ahead = closing & (deficit > 0) & (t_in > 0)
         safe_chord = np.where(ahead, chord, 1.0)
-        dtin_dq = np.where(ahead[:, None],
-                           dt_dq + dd2_dq / (2 * safe_chord * np.sqrt(n2))[:, None]
-                           + (safe_chord / n2**1.5)[:, None] * q, 0.0)
+        dtin_dq = np.where(
+            ahead[:, None],
+            dt_dq
+            + dd2_dq / (2 * safe_chord * np.sqrt(n2))[:, None]
+            + (safe_chord / n2**1.5)[:, None] * q,
+            0.0,
+        )
         t_eff = np.where(ahead, t_in, 0.0) + term.reaction_time
         r = 2 * deficit / (acceleration * t_eff**2)
-        dd_dq = np.where((deficit > 0)[:, None] & (d > 1e-9)[:, None],
-                         dd2_dq / (2 * np.maximum(d, 1e-9))[:, None], 0.0)
-        dr_dq = (-(2 / (acceleration * t_eff**2))[:, None] * dd_dq
-                 - (2 * r / t_eff)[:, None] * dtin_dq)
+        dd_dq = np.where(
+            (deficit > 0)[:, None] & (d > 1e-9)[:, None],
+            dd2_dq / (2 * np.maximum(d, 1e-9))[:, None],
+            0.0,
+        )
+        dr_dq = (
+            -(2 / (acceleration * t_eff**2))[:, None] * dd_dq - (2 * r / t_eff)[:, None] * dtin_dq
+        )
         weight = term.urgency_price * gamma * far
         # r^2 up to r = 1 (infeasible), then its tangent 2r - 1: C1 and bounded in slope
         values = values + weight * np.where(r < 1, r**2, 2 * r - 1)
@@ -317,8 +349,9 @@ def pair_values(positions: np.ndarray, ground_velocities: np.ndarray, goals: np.
     return values, dv_dq
 
 
-def responsibility(errors: np.ndarray, pairs: np.ndarray, yield_gate: float
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def responsibility(
+    errors: np.ndarray, pairs: np.ndarray, yield_gate: float
+) -> tuple[np.ndarray, np.ndarray]:
     """How the pair gradient is shared: ``2 a_i / (a_i + a_j)`` with ``a_i = tanh(|e_i|^2 /
     yield_gate^2)`` (a priority rule: a robot at its goal keeps still, the other swerves for
     both). ``yield_gate = 0`` gives equal shares (1, 1), the gradient of ``V_ij`` itself.

@@ -138,8 +138,11 @@ class IntervalData:
             raise LearnerError(f"state_cost must have shape ({states.shape[0]},); got {cost.shape}")
         if not self.step > 0:
             raise LearnerError(f"step must be a positive number of seconds; got {self.step}")
-        if not (np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))
-                and np.all(np.isfinite(cost))):
+        if not (
+            np.all(np.isfinite(states))
+            and np.all(np.isfinite(inputs))
+            and np.all(np.isfinite(cost))
+        ):
             raise LearnerError("interval data must be finite (drop intervals with nan/inf)")
         object.__setattr__(self, "states", states)
         object.__setattr__(self, "inputs", inputs)
@@ -246,11 +249,15 @@ def _prepare(basis: Basis, input_matrix: np.ndarray, data: IntervalData) -> _Pre
     return _Prepared(dpsi=psi[:, 0] - psi[:, -1], b_grad=b_grad)
 
 
-def _rows(prep: _Prepared, data: IntervalData, policy_map, weights: np.ndarray | None,
-          initial_policy: Callable[[np.ndarray], np.ndarray] | None
-          ) -> tuple[np.ndarray, np.ndarray]:
+def _rows(
+    prep: _Prepared,
+    data: IntervalData,
+    policy_map,
+    weights: np.ndarray | None,
+    initial_policy: Callable[[np.ndarray], np.ndarray] | None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Left side ``A (n, k)`` and right side ``b (n,)`` of the off-policy eq. 19."""
-    n, m1, k, n_u = prep.b_grad.shape
+    n, m1, _k, n_u = prep.b_grad.shape
     if weights is None:
         if initial_policy is None:
             raise LearnerError("give either weights or an initial_policy to evaluate")
@@ -270,10 +277,17 @@ def _rows(prep: _Prepared, data: IntervalData, policy_map, weights: np.ndarray |
     return a, b
 
 
-def _solve(a: np.ndarray, b: np.ndarray, ridge: float, *, prior: np.ndarray | None = None,
-           prior_ridge: float = 0.0) -> tuple[np.ndarray, float]:
+def _solve(
+    a: np.ndarray,
+    b: np.ndarray,
+    ridge: float,
+    *,
+    prior: np.ndarray | None = None,
+    prior_ridge: float = 0.0,
+) -> tuple[np.ndarray, float]:
     """Column-scaled ridge least squares ``min |A w - b|^2 + n (ridge |s w|^2
-    + prior_ridge |s (w - prior)|^2)``, ``s`` the column scales; and the relative residual."""
+    + prior_ridge |s (w - prior)|^2)``, ``s`` the column scales; and the relative residual.
+    """
     scale = np.sqrt(np.mean(a**2, axis=0))
     scale = np.where(scale > 0, scale, 1.0)
     a_s = a / scale
@@ -359,34 +373,55 @@ def policy_iteration(
     prep = _prepare(basis, input_matrix, data)
     w = None if initial_weights is None else np.asarray(initial_weights, dtype=float)
     if w is not None and w.shape != (basis.n_features,):
-        raise LearnerError(
-            f"initial_weights must have shape ({basis.n_features},); got {w.shape}"
-        )
+        raise LearnerError(f"initial_weights must have shape ({basis.n_features},); got {w.shape}")
     history: list[tuple[float, float]] = []
     change, residual = np.inf, np.inf
     damping = config.damping
     for it in range(1, config.max_iterations + 1):
         a, b = _rows(prep, data, policy_map, w, initial_policy)
         with np.errstate(all="ignore"):
-            w_new, residual = _solve(a, b, config.ridge, prior=prior_weights,
-                                     prior_ridge=config.prior_ridge)
+            w_new, residual = _solve(
+                a, b, config.ridge, prior=prior_weights, prior_ridge=config.prior_ridge
+            )
         if not np.all(np.isfinite(w_new)):
             fallback = w if w is not None else np.zeros(basis.n_features)
-            return PolicyIterationResult(fallback, False, it, change, residual,
-                                         "policy evaluation gave non-finite weights", history)
+            return PolicyIterationResult(
+                fallback,
+                False,
+                it,
+                change,
+                residual,
+                "policy evaluation gave non-finite weights",
+                history,
+            )
         if w is not None:
-            if (config.adaptive_damping and len(history) >= 2
-                    and history[-1][0] > 0.9 * history[-2][0]):
+            if (
+                config.adaptive_damping
+                and len(history) >= 2
+                and history[-1][0] > 0.9 * history[-2][0]
+            ):
                 damping = max(damping / 2, 0.125)
             w_new = (1 - damping) * w + damping * w_new
             change = float(np.linalg.norm(w_new - w) / max(np.linalg.norm(w), 1e-300))
         history.append((change, residual))
         w = w_new
         if change < config.tolerance:
-            return PolicyIterationResult(w, True, it, change, residual,
-                                         f"weight change {change:.2e} < {config.tolerance:g}",
-                                         history)
+            return PolicyIterationResult(
+                w,
+                True,
+                it,
+                change,
+                residual,
+                f"weight change {change:.2e} < {config.tolerance:g}",
+                history,
+            )
     final = w if w is not None else np.zeros(basis.n_features)
-    return PolicyIterationResult(final, False, config.max_iterations, change, residual,
-                                 f"no convergence in {config.max_iterations} iterations "
-                                 f"(last weight change {change:.2e})", history)
+    return PolicyIterationResult(
+        final,
+        False,
+        config.max_iterations,
+        change,
+        residual,
+        f"no convergence in {config.max_iterations} iterations (last weight change {change:.2e})",
+        history,
+    )

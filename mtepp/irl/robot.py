@@ -60,14 +60,18 @@ class _RobotLearner:
         self.weight = problem.input_weight[index]
         self.goal = problem.goals[index]
         self.basis = TimeToGoBasis(
-            family=config.family, tau_floor=config.tau_floor, rho=problem.rho,
+            family=config.family,
+            tau_floor=config.tau_floor,
+            rho=problem.rho,
             energy_weight=float(np.mean(self.weight / gain**2)),
             cross_coefficient=config.cross_coefficient,
         )
         self.input_matrix = np.vstack([np.zeros((2, 2)), np.diag(gain)])
         self.policy_map = SaturatedPolicyMap(self.bound, self.weight)
         self.pi_config = PolicyIterationConfig(
-            ridge=config.ridge, tolerance=config.tolerance, max_iterations=config.max_iterations,
+            ridge=config.ridge,
+            tolerance=config.tolerance,
+            max_iterations=config.max_iterations,
             prior_ridge=config.prior_ridge,
         )
         self.parked = False
@@ -113,7 +117,7 @@ class _RobotLearner:
         return float(np.max(np.abs(xi_new - xi_old)) / scale)
 
     def locally_stable(self, weights: np.ndarray) -> bool:
-        """Does eq. 20 with ``weights`` stabilise the goal of ``de/dt = g, dg/dt = B_s U``?
+        """Whether eq. 20 with ``weights`` stabilises the goal of ``de/dt = g, dg/dt = B_s U``.
 
         Near the goal ``V ~ const + tau_0 v^T M v`` (``v = (e/tau_0^2, g/tau_0)``,
         :meth:`~mtepp.irl.basis.TimeToGoBasis.local_form`), so to first order
@@ -137,19 +141,29 @@ class _RobotLearner:
             self.costs.append(float(state_cost))
 
     def data(self) -> IntervalData:
-        return IntervalData(np.array(self.states), np.array(self.inputs), np.array(self.costs),
-                            step=self.config.control_period)
+        return IntervalData(
+            np.array(self.states),
+            np.array(self.inputs),
+            np.array(self.costs),
+            step=self.config.control_period,
+        )
 
     def fit(self) -> PolicyIterationResult:
         self.last = policy_iteration(
-            self.basis, self.input_matrix, self.policy_map, self.data(),
-            initial_weights=self.weights, initial_policy=self.initial_policy,
-            config=self.pi_config, prior_weights=self.prior,
+            self.basis,
+            self.input_matrix,
+            self.policy_map,
+            self.data(),
+            initial_weights=self.weights,
+            initial_policy=self.initial_policy,
+            config=self.pi_config,
+            prior_weights=self.prior,
         )
         return self.last
 
-    def predicted_costs(self, old: np.ndarray | None, new: np.ndarray, states: np.ndarray
-                        ) -> tuple[float, float]:
+    def predicted_costs(
+        self, old: np.ndarray | None, new: np.ndarray, states: np.ndarray
+    ) -> tuple[float, float]:
         """The cost to go each policy is predicted to have, from the data.
 
         Each policy (eq. 20 from ``old``, or the initial PD for ``None``; eq. 20 from ``new``)
@@ -162,7 +176,11 @@ class _RobotLearner:
         values = []
         for weights in (old, new):
             v, _ = evaluate_policy(
-                self.basis, self.input_matrix, self.policy_map, data, weights=weights,
+                self.basis,
+                self.input_matrix,
+                self.policy_map,
+                data,
+                weights=weights,
                 initial_policy=self.initial_policy if weights is None else None,
                 ridge=self.config.ridge,
             )
@@ -205,8 +223,9 @@ class _RobotLearner:
         return w, "accepted"
 
 
-def _ground_frame(positions: np.ndarray, velocities: np.ndarray, wind: np.ndarray,
-                  goals: np.ndarray) -> np.ndarray:
+def _ground_frame(
+    positions: np.ndarray, velocities: np.ndarray, wind: np.ndarray, goals: np.ndarray
+) -> np.ndarray:
     """``z = (L - L_f, V + w_hat)`` per robot, ``(n_robots, 4)``."""
     return np.concatenate([positions - goals, velocities + wind], axis=1)
 
@@ -216,8 +235,9 @@ def _wind_track(rollout: Rollout, time_constant: float) -> np.ndarray:
     estimator = WindEstimator(time_constant=time_constant)
     out = np.zeros_like(rollout.positions)
     for k, t in enumerate(rollout.times):
-        obs = Observation(float(t), rollout.positions[k], rollout.velocities[k],
-                          float(rollout.cost_integrals[k]))
+        obs = Observation(
+            float(t), rollout.positions[k], rollout.velocities[k], float(rollout.cost_integrals[k])
+        )
         out[k] = estimator.update(obs)
     return out
 
@@ -226,7 +246,8 @@ def _disturbance_track(rollout: Rollout, observer: DisturbanceObserver) -> np.nd
     """The inputs the double-integrator model saw along a rollout, ``(n_steps, n_robots, 2)``.
 
     ``U_k + d_raw_{k+1} / B_s``
-    (:meth:`mtepp.estimation.observer.DisturbanceObserver.model_inputs`)."""
+    (:meth:`mtepp.estimation.observer.DisturbanceObserver.model_inputs`).
+    """
     observer.reset()
     observer.update(float(rollout.times[0]), rollout.velocities[0], None)
     out = np.empty_like(rollout.inputs)

@@ -21,7 +21,7 @@ changed.
 from __future__ import annotations
 
 import time as wallclock
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -69,8 +69,14 @@ class SafetyFilter:
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"SafetyFilter.{name} must be a positive number; got {value}")
 
-    def apply(self, inputs: np.ndarray, positions: np.ndarray, ground_velocities: np.ndarray,
-              problem: TeamProblem, period: float) -> tuple[np.ndarray, bool]:
+    def apply(
+        self,
+        inputs: np.ndarray,
+        positions: np.ndarray,
+        ground_velocities: np.ndarray,
+        problem: TeamProblem,
+        period: float,
+    ) -> tuple[np.ndarray, bool]:
         """Filtered inputs ``(n_robots, 2)`` and whether any input changed."""
         u = inputs.copy()
         changed = False
@@ -115,7 +121,7 @@ class TeamConfig:
         Online refits are accepted robot by robot (default) instead of all-or-nothing.
     """
 
-    pair: PairTerm = PairTerm()
+    pair: PairTerm = field(default_factory=PairTerm)
     time_accounting: TimeAccounting = "per-robot"
     safety_filter: SafetyFilter | None = None
     per_robot_acceptance: bool = True
@@ -144,18 +150,28 @@ class TeamIRLController(IRLController):
 
     name = "irl"
 
-    def __init__(self, config: IRLConfig | None = None, *, team: TeamConfig | None = None,
-                 **overrides: object) -> None:
+    def __init__(
+        self,
+        config: IRLConfig | None = None,
+        *,
+        team: TeamConfig | None = None,
+        **overrides: object,
+    ) -> None:
         super().__init__(config, **overrides)
         self.team = team or TeamConfig()
 
-    def reset(self, problem: TeamProblem, *, rng: np.random.Generator | int | None = None,
-              simulator=None) -> None:
+    def reset(
+        self, problem: TeamProblem, *, rng: np.random.Generator | int | None = None, simulator=None
+    ) -> None:
         """Start an episode; in ``episodic`` mode learn from ``simulator`` first."""
         pairs = problem.pairs
         self._pairs = pairs
-        self._outer = (problem.safety_distance + self.team.pair.margin
-                       + problem.robot_radius[pairs[:, 0]] + problem.robot_radius[pairs[:, 1]])
+        self._outer = (
+            problem.safety_distance
+            + self.team.pair.margin
+            + problem.robot_radius[pairs[:, 0]]
+            + problem.robot_radius[pairs[:, 1]]
+        )
         # the acceleration each robot has in any direction (the box bound's smaller side)
         reach = np.min(problem.input_bound * problem.input_gain, axis=1)
         self._acceleration = reach[pairs[:, 0]] + reach[pairs[:, 1]]
@@ -169,17 +185,18 @@ class TeamIRLController(IRLController):
         # learning starts at once, so its shares come from the geometry alone (wind unknown)
         self._pending_shares = team and self.config.mode == "online"
         if team and self.config.mode == "episodic":
-            self._set_shares(problem.starts - problem.goals, np.zeros_like(problem.starts),
-                             rebuild=False)
+            self._set_shares(
+                problem.starts - problem.goals, np.zeros_like(problem.starts), rebuild=False
+            )
         super().reset(problem, rng=rng, simulator=simulator)
         self.filter_periods = 0
         self.pair_active_periods = 0
         if problem.n_robots > 1 and self.team.time_accounting == "team":
-            self.running_cost = RunningCost.from_problem(problem, time_cost="team",
-                                                         goal_width=self.config.goal_width)
+            self.running_cost = RunningCost.from_problem(
+                problem, time_cost="team", goal_width=self.config.goal_width
+            )
 
-    def _set_shares(self, errors: np.ndarray, ground: np.ndarray, *, rebuild: bool = True
-                    ) -> None:
+    def _set_shares(self, errors: np.ndarray, ground: np.ndarray, *, rebuild: bool = True) -> None:
         """Split ``rho`` so that the robots' predicted arrival times agree (team accounting).
 
         For the team cost ``rho max_i T_i + sum_i E_i`` the optimum has every robot arrive at
@@ -194,9 +211,11 @@ class TeamIRLController(IRLController):
         kappa = self.config.cross_coefficient
 
         def lam(t: float) -> np.ndarray:
-            quad = (4 * np.sum(ground**2, axis=1) * t**2
-                    + kappa * np.sum(errors * ground, axis=1) * t
-                    + 36 * np.sum(errors**2, axis=1))
+            quad = (
+                4 * np.sum(ground**2, axis=1) * t**2
+                + kappa * np.sum(errors * ground, axis=1) * t
+                + 36 * np.sum(errors**2, axis=1)
+            )
             return np.maximum(c_e * quad / t**4, 1e-3 * problem.rho)
 
         lo, hi = 1e-2, 1e4
@@ -214,21 +233,30 @@ class TeamIRLController(IRLController):
             return
         for robot, share in zip(self.robots, self.time_shares):
             robot.basis = replace(robot.basis, rho=float(self.problem.rho * share))
-            if robot.prior is not None and robot.weights is not None and np.array_equal(
-                    robot.weights, robot.prior):  # the nominal prior, not yet refitted
+            if (
+                robot.prior is not None
+                and robot.weights is not None
+                and np.array_equal(robot.weights, robot.prior)
+            ):  # the nominal prior, not yet refitted
                 robot.set_prior(robot.basis.nominal_weights())
 
     def act(self, observation):  # noqa: D102 - see IRLController.act
         estimate = self.estimator.estimate
-        if (self._pending_shares and self._prev_obs is not None and estimate is not None
-                and np.any(estimate)):
-            self._set_shares(observation.positions - self.problem.goals,
-                             observation.velocities + estimate)
+        if (
+            self._pending_shares
+            and self._prev_obs is not None
+            and estimate is not None
+            and np.any(estimate)
+        ):
+            self._set_shares(
+                observation.positions - self.problem.goals, observation.velocities + estimate
+            )
             self._pending_shares = False
         return super().act(observation)
 
-    def _state_cost(self, robot, cost0: float, cost1: float, states: np.ndarray,
-                    inputs: np.ndarray) -> float:
+    def _state_cost(
+        self, robot, cost0: float, cost1: float, states: np.ndarray, inputs: np.ndarray
+    ) -> float:
         own = super()._state_cost(robot, cost0, cost1, states, inputs)
         return own * float(self.time_shares[robot.index]) if len(self.robots) > 1 else own
 
@@ -261,9 +289,11 @@ class TeamIRLController(IRLController):
             if w is None:
                 changes.append(np.inf)
                 continue
-            changes.append(np.inf if robot.weights is None else
-                           np.linalg.norm(w - robot.weights)
-                           / max(np.linalg.norm(robot.weights), 1e-300))
+            changes.append(
+                np.inf
+                if robot.weights is None
+                else np.linalg.norm(w - robot.weights) / max(np.linalg.norm(robot.weights), 1e-300)
+            )
             robot.weights = w
         if not passed:
             self.learning_wall += wallclock.perf_counter() - started
@@ -283,8 +313,10 @@ class TeamIRLController(IRLController):
             self.converged_at = float(t)
             self.learning = False
             self._probing = False
-            self.reason = (f"converged at t={t:.2f} s: {self._settle} refits in a row with every "
-                           f"robot accepted and weight change < {cfg.settle_change:g}")
+            self.reason = (
+                f"converged at t={t:.2f} s: {self._settle} refits in a row with every "
+                f"robot accepted and weight change < {cfg.settle_change:g}"
+            )
         self.learning_wall += wallclock.perf_counter() - started
 
     def _pair_argument(self, z: np.ndarray) -> np.ndarray:
@@ -295,8 +327,15 @@ class TeamIRLController(IRLController):
             return out
         goals = self.problem.goals
         positions = z[:, :2] + goals
-        _, dv = pair_values(positions, z[:, 2:], goals, self._pairs, self._outer, self.team.pair,
-                            acceleration=self._acceleration)
+        _, dv = pair_values(
+            positions,
+            z[:, 2:],
+            goals,
+            self._pairs,
+            self._outer,
+            self.team.pair,
+            acceleration=self._acceleration,
+        )
         share_i, share_j = responsibility(z[:, :2], self._pairs, self.team.pair.yield_gate)
         np.add.at(out, self._pairs[:, 0], share_i[:, None] * dv)
         np.add.at(out, self._pairs[:, 1], -share_j[:, None] * dv)
@@ -306,21 +345,25 @@ class TeamIRLController(IRLController):
 
     def _own_arguments(self, z: np.ndarray, weights: list[np.ndarray | None]) -> np.ndarray:
         """Each robot's own eq.-20 argument, ``(n_robots, 2)``; one basis call when all robots
-        share a basis (the usual case)."""
+        share a basis (the usual case).
+        """
         robots = self.robots
         shared = all(r.basis == robots[0].basis for r in robots) and all(
-            w is not None for w in weights)
+            w is not None for w in weights
+        )
         if not shared:
-            return np.array([r.argument(z[i:i + 1], w)[0]
-                             for i, (r, w) in enumerate(zip(robots, weights))])
+            return np.array(
+                [r.argument(z[i : i + 1], w)[0] for i, (r, w) in enumerate(zip(robots, weights))]
+            )
         _, grad = robots[0].basis.evaluate(z)  # (n, k, 4)
         w = np.array(weights)  # (n, k)
         b_grad = np.array([grad[i].T @ w[i] for i in range(len(robots))]) @ robots[0].input_matrix
         weight = np.array([r.weight for r in robots])
         return -0.5 * b_grad / weight
 
-    def _detour_speed(self, z: np.ndarray, weights, own: np.ndarray, pair: np.ndarray
-                      ) -> np.ndarray:
+    def _detour_speed(
+        self, z: np.ndarray, weights, own: np.ndarray, pair: np.ndarray
+    ) -> np.ndarray:
         """The own arguments with their along-track part read on the heading the pair term holds.
 
         The soft barrier prices the predicted miss distance, which depends on the heading of
@@ -359,8 +402,14 @@ class TeamIRLController(IRLController):
         new = along + w * (np.maximum(along, a_goal) - along)
         return own + (new - along)[:, None] * gh
 
-    def _inputs(self, z: np.ndarray, t: float, *, probing: bool,
-                weights: list[np.ndarray | None] | None = None) -> np.ndarray:
+    def _inputs(
+        self,
+        z: np.ndarray,
+        t: float,
+        *,
+        probing: bool,
+        weights: list[np.ndarray | None] | None = None,
+    ) -> np.ndarray:
         weights_given = weights
         weights = [r.weights for r in self.robots] if weights is None else weights
         own = self._own_arguments(z, weights)
@@ -376,7 +425,8 @@ class TeamIRLController(IRLController):
         u = saturation(arg, bound)
         if self.team.safety_filter is not None:
             u, changed = self.team.safety_filter.apply(
-                u, z[:, :2] + self.problem.goals, z[:, 2:], self.problem, self.control_period)
+                u, z[:, :2] + self.problem.goals, z[:, 2:], self.problem, self.control_period
+            )
             self.filter_periods += int(changed)
         return u
 
@@ -384,13 +434,18 @@ class TeamIRLController(IRLController):
         """The JSON ``learner`` block, with the team's settings and counters."""
         out = super().summary()
         pair = self.team.pair
-        out["time_cost"] = (self.team.time_accounting if getattr(self, "problem", None) is not None
-                            and self.problem.n_robots > 1 else out.get("time_cost"))
+        out["time_cost"] = (
+            self.team.time_accounting
+            if getattr(self, "problem", None) is not None and self.problem.n_robots > 1
+            else out.get("time_cost")
+        )
         out["pair_term"] = {**vars(pair), "active_periods": int(self.pair_active_periods)}
         if hasattr(self, "time_shares"):
             out["time_shares"] = [float(s) for s in self.time_shares]
             out["team_time_s"] = self.team_time
-        out["safety_filter"] = (None if self.team.safety_filter is None else
-                                {**vars(self.team.safety_filter),
-                                 "periods_changed": int(self.filter_periods)})
+        out["safety_filter"] = (
+            None
+            if self.team.safety_filter is None
+            else {**vars(self.team.safety_filter), "periods_changed": int(self.filter_periods)}
+        )
         return out

@@ -393,7 +393,8 @@ def _search(
     deadline: float = math.inf,
 ) -> list[_Outcome]:
     """Every start: solve with its passing sides imposed, then released (warm-started); no new
-    start after ``deadline`` (``time.perf_counter()`` seconds), the first always runs."""
+    start after ``deadline`` (``time.perf_counter()`` seconds), the first always runs.
+    """
     problem, wind = build.problem, build.wind
     nlp = _build_nlp(ca, build, layout, side_nodes)
     g_lb, g_ub = nlp.constraint_bounds(None)

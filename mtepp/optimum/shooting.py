@@ -133,7 +133,8 @@ class _Nlp:
 
     def constraint_bounds(self, sides: tuple[int, ...] | None) -> tuple[np.ndarray, np.ndarray]:
         """Bounds on ``g``: dynamics = 0, scaled squared distances >= 1, and the side
-        constraints (``+1``: pass on the normal's side, ``-1``: the other, ``None``: free)."""
+        constraints (``+1``: pass on the normal's side, ``-1``: the other, ``None``: free).
+        """
         n_sides = len(self.side_limits)
         if sides is None:
             side_lb, side_ub = np.full(n_sides, -np.inf), np.full(n_sides, np.inf)

@@ -1,4 +1,4 @@
-"""The paper's scenario, beaten or not (issue 4): prints one table.
+"""The paper's scenario, beaten or not: prints one table.
 
 ``models/paper_three_robots.xml`` (section V: three robots, ``r_s = 30`` m, ``|u| <= 1``) under the
 constant wind (2, 2) m/s in the ``current`` coupling, hidden from every controller. Rows:

@@ -1,7 +1,7 @@
 """Reproduce the offline optimum's reference numbers of ``DESIGN.md`` and print one table.
 
 Every row is one solve of :func:`mtepp.optimum.reference.solve_reference` (or the closed-form
-minimum time) with the ratio of the value to the number recorded in ``DESIGN.md`` / issue 5; rows
+minimum time) with the ratio of the value to the number recorded in ``DESIGN.md``; rows
 within 0.5 % are marked ``ok``.
 
 Examples

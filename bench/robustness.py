@@ -9,7 +9,7 @@ from the learner) for every scenario and every ``--pair`` setting (JSON fields o
 :class:`mtepp.irl.team.PairTerm` changed from the shipped defaults; ``{}`` is the shipped learner)
 and prints one row each: runs that violate ``r_s``, runs where some robot did not arrive, the worst
 and 1 % / 50 % margins, the mean ``J_per_robot`` over the runs where every robot arrived (``-``
-when none did) and the wall time. ``docs/learner.md`` quotes its tables. Suites stream to
+when none did) and the wall time. Suites stream to
 ``--out`` (default a temporary folder) and resume from it.
 """
 

@@ -1,4 +1,4 @@
-"""The single-robot benchmark of the IRL learner (issue 3): prints one table.
+"""The single-robot benchmark of the IRL learner: prints one table.
 
 For each mode (``online``: one run, no resets; ``episodic``: learning episodes in a resettable
 copy of the world first) and each case (the paper's robots 1, 2, 3 alone under W = (2, 2),

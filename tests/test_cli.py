@@ -309,12 +309,12 @@ def test_an_unwritable_folder_is_refused_before_the_run(
 
 
 def test_no_render_backend_is_one_line_before_the_run(tmp_path, monkeypatch, capsys, no_simulation):
-    import harness.view.render
+    import harness.view.backend
 
     def no_backend():
-        raise harness.view.render.RenderError("no headless OpenGL backend works here; install one")
+        raise harness.view.backend.RenderError("no headless OpenGL backend works here; install one")
 
-    monkeypatch.setattr(harness.view.render, "gl_backend", no_backend)
+    monkeypatch.setattr(harness.view.backend, "gl_backend", no_backend)
     assert main(["run", "models/single_robot.xml", "--video", str(tmp_path / "v.gif")]) == 2
     err = capsys.readouterr().err
     assert "mtepp: error: no headless OpenGL backend works here" in err and "Traceback" not in err
@@ -590,7 +590,7 @@ def test_episodic_learning_says_so_when_it_starts_and_ends(capsys):
 
 
 def test_a_video_reports_render_progress_on_stderr(tmp_path, capsys):
-    from harness.view.render import RenderError, gl_backend
+    from harness.view.backend import RenderError, gl_backend
 
     try:
         gl_backend()

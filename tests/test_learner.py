@@ -26,7 +26,7 @@ B = np.array([[0.0], [1.0]])
 Q = np.eye(2)
 R = np.array([[1.0]])
 K0 = np.array([[3.0, 3.0]])  # stabilising: eig(A - B K0) in the left half plane
-J_STAR_ROBOT_1 = 57.12  # issue 3 / DESIGN.md: offline optimum, wind (2, 2) known
+J_STAR_ROBOT_1 = 57.12  # DESIGN.md: offline optimum, wind (2, 2) known
 
 
 def _lq_data(
@@ -221,7 +221,7 @@ def test_local_stability_check_of_the_goal() -> None:
 
 
 def test_short_trip_with_a_tail_wind_arrives() -> None:
-    """Regression: 1 s of data once gave a policy that drove the robot away (issue 3 notes)."""
+    """Regression: 1 s of data once gave a policy that drove the robot away."""
     problem = TeamProblem(starts=[[10.0, 5.0]], goals=[[0.0, 0.0]])
     out = run_exact_episode(problem, IRLController(), (-3.0, 0.0), rng=0, duration=40.0)
     assert np.isfinite(out["arrival_times"][0])

@@ -14,8 +14,9 @@ from PIL import Image
 from harness.controllers import ControllerOptions, make_controller
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario
+from harness.view.backend import RenderError, gl_backend
 from harness.view.colors import robot_color
-from harness.view.render import Frames, RenderError, gl_backend, render_run
+from harness.view.render import Frames, render_run
 
 SCENARIO = "models/paper_three_robots.xml"
 WIDTH, HEIGHT = 160, 120

@@ -12,7 +12,7 @@ import pytest
 from harness.cli import main
 from harness.report.rerun import choose_runs, same_record
 from harness.suite import read_results
-from harness.view.render import RenderError, gl_backend
+from harness.view.backend import RenderError, gl_backend
 
 RECORDS = [
     {

@@ -1,4 +1,4 @@
-"""The team learner (issue 4): pair-term geometry and gradients, shares, the safety filter,
+"""The team learner: pair-term geometry and gradients, shares, the safety filter,
 a head-on pass with the wind unknown, and the paper's scenario in the MuJoCo harness."""
 
 from __future__ import annotations

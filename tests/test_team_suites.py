@@ -2,10 +2,9 @@
 
 Each suite draws a constant wind per run (random direction, up to 2 m/s, hidden from the
 learner) and runs the shipped IRL controller online; every run must bring every robot home
-without crossing ``r_s``. Single runs with each file's own wind once hid a head-on failure
-(13/40 random winds collided) and the four-way crossing's (3/40): ``docs/learner.md``, part 2,
-"Robustness under random winds". The suites are the first runs of the seed-0 suites measured
-there with ``bench/robustness.py``.
+without crossing ``r_s``. Single runs with each file's own wind can hide failures that a
+suite of random winds finds (a head-on pair, a four-way crossing); these suites are the first
+runs of the seed-0 suites of ``bench/robustness.py``.
 """
 
 from __future__ import annotations

@@ -122,7 +122,7 @@ ERRORS: tuple[ErrorKind, ...] = (
     ErrorKind("harness.world", "CouplingError"),
     ErrorKind("harness.controllers", "UnknownControllerError"),
     ErrorKind("harness.controllers.peers", "PeerUnavailable"),
-    ErrorKind("harness.view.render", "RenderError"),
+    ErrorKind("harness.view.backend", "RenderError"),
     ErrorKind("harness.runner", "ControllerError", status=1, label="controller failed"),
     ErrorKind("builtins", "OSError", status=1),
 )

@@ -69,7 +69,7 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
     try:
         write_suite_plots = _suite_plotter() if args.plots else None  # fail before the runs
         if args.render:
-            from harness.view.render import gl_backend
+            from harness.view.backend import gl_backend
 
             gl_backend()  # RenderError (exit 2) before the runs, not after them
             _suite_plotter()  # the rendered runs' plots need matplotlib too

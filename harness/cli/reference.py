@@ -1,4 +1,4 @@
-"""``mtepp reference``: the offline optimum of a scenario with the wind known (issue 5, part 1).
+"""``mtepp reference``: the offline optimum of a scenario with the wind known.
 
 Usage::
 

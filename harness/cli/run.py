@@ -245,7 +245,7 @@ def _check_before_running(args: argparse.Namespace) -> None:
                 f"--video-speed {args.video_speed:g}: a {args.duration:g} s run would be "
                 f"{frames:.0f} frames (at most {MAX_VIDEO_FRAMES}); raise --video-speed"
             )
-        from harness.view.render import gl_backend
+        from harness.view.backend import gl_backend
 
         gl_backend()  # RenderError naming what to install, before minutes of simulation
     if args.plots:

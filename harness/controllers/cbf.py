@@ -128,7 +128,7 @@ class CBFController:
     nominal : Controller, optional
         The controller whose inputs are filtered; default the PD+APF baseline
         (:class:`mtepp.pd.PDController` with ``nominal_gains``). Any controller works, e.g.
-        the IRL policy (the explicit, reported safety filter of issue 4); it is then named
+        the IRL policy (an explicit, reported safety filter); it is then named
         ``"<nominal>+cbf"``.
     nominal_gains : PDGains, optional
         Gains of the default nominal PD+APF (default :data:`NOMINAL_GAINS`; ignored when

@@ -141,9 +141,9 @@ def render_runs(
 
     Raises
     ------
-    harness.view.render.RenderError
+    harness.view.backend.RenderError
         No headless OpenGL backend (check before the suite with
-        :func:`harness.view.render.gl_backend`).
+        :func:`harness.view.backend.gl_backend`).
     """
     out = Path(out)
     todo = [c for c in chosen if not (run_folder(out, c.run) / "run.json").is_file()]

@@ -79,7 +79,8 @@ class IRLController:
     -----
     Each robot learns its own value (per-robot decomposition); with one robot this is exactly
     the paper's cost (eq. 4). With several robots the declared time cost is forced to
-    ``"per-robot"`` and collisions are not yet part of the learned value (issue 4).
+    ``"per-robot"`` and collisions are not part of the learned value (the team controller,
+    :mod:`mtepp.irl.team`, adds them as a designed pair term).
     """
 
     name = "irl"
@@ -655,7 +656,7 @@ class IRLController:
                 robot.weights = w
             self.weight_change = float(change)
             self._log_fit(None, accepted=True, cost=float(cost))
-            # the stopping rule of issue 3: policy iteration converged (weight change below
+            # the stopping rule: policy iteration converged (weight change below
             # the tolerance) and the improved policy passed the check rollout
             self.converged = alpha == 1.0 and all(r.converged for r in results)
             state = (

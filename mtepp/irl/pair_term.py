@@ -1,4 +1,4 @@
-"""The pairwise conflict value of the team learner (issue 4): ``V_ij`` and its gradient.
+"""The pairwise conflict value of the team learner: ``V_ij`` and its gradient.
 
 The team value (:mod:`mtepp.irl.team`) is decomposed as
 
@@ -33,8 +33,8 @@ crossing fast, which keep the full barrier. ``G_ij`` is 1 while the pair closes,
 ``fade`` seconds after the closest approach, and fades out with *distance* (``range``; a gate in
 ``t*`` would reward delaying the conflict). ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)``
 switches the term off when both robots are home (eq. 11's weights, with a width). ``K`` is the
-price of a conflict (a setting, like the paper's ``beta``; ``docs/learner.md``, part 2, says
-why it is not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15
+price of a conflict (a setting, like the paper's ``beta``; ``docs/learner.md`` says why it
+is not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15
 next to the robot's own value gradient, shared by :func:`responsibility` (a robot at its goal
 keeps still), so each robot of a conflicting pair swerves by an input that grows with the time
 left to the conflict (cheap early corrections).
@@ -94,7 +94,7 @@ class PairTerm:
     ----------
     price : float
         ``K``, the value of a head-on conflict; 0 disables the pair term (robots then ignore
-        each other, the per-robot design of issue 3).
+        each other: the per-robot learner alone).
     margin : float
         Metres added to ``r_s`` (and the radii) for the barrier's outer edge ``R``.
     bias : float

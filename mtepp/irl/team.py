@@ -1,4 +1,4 @@
-"""Multi-robot IRL: per-robot learned values plus pairwise conflict values (issue 4).
+"""Multi-robot IRL: per-robot learned values plus pairwise conflict values.
 
 The team value is decomposed as
 

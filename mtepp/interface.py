@@ -24,7 +24,7 @@ import numpy as np
 from mtepp.cost import RunningCost
 from mtepp.problem import TeamProblem
 
-__all__ = ["Controller", "Observation", "Rollout", "Simulator"]
+__all__ = ["Controller", "LearnsOnce", "Observation", "Rollout", "Simulator"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +84,25 @@ class Controller(Protocol):
 
     def summary(self) -> dict[str, object]:
         """What the controller reports about itself (the JSON ``learner`` block)."""
+
+
+@runtime_checkable
+class LearnsOnce(Protocol):
+    """A controller whose learning can be kept and reused: the episodic-learning state protocol.
+
+    A Monte Carlo suite of an episodic learner learns once: it calls :meth:`export_state` after
+    the first learning ``reset``, caches the state (JSON values only), and every run calls
+    :meth:`load_state` on a fresh controller before its ``reset``, which then uses the state
+    instead of learning again. A controller without these two methods learns in every run.
+    """
+
+    def export_state(self) -> dict[str, object]:
+        """What was learned, as JSON values (e.g. the weights), after ``reset``."""
+        ...
+
+    def load_state(self, state: dict[str, object]) -> None:
+        """Use ``state`` (from :meth:`export_state`) instead of learning at the next ``reset``."""
+        ...
 
 
 @dataclass(frozen=True, eq=False)

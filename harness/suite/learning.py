@@ -24,7 +24,7 @@ from harness.scenario import Scenario
 from harness.suite.config import SuiteConfig
 from harness.suite.results import atomic_write
 from harness.wind import parse_disturbance
-from mtepp.interface import Controller
+from mtepp.interface import Controller, LearnsOnce
 
 __all__ = [
     "default_policy_cache",
@@ -55,15 +55,12 @@ def learn_once(
     relearn: bool,
 ) -> tuple[Mapping[str, object] | None, dict[str, object]]:
     """For an episodic suite whose controller can export what it learned
-    (``export_state() -> dict`` and ``load_state(dict)``), learn once and cache the state in
-    ``cache_dir`` under a key of the scenario's hash, the controller, its options and learner
-    settings, the learning wind and the seed. Returns ``(state or None, info)``.
+    (:class:`mtepp.interface.LearnsOnce`: ``export_state`` and ``load_state``), learn once and
+    cache the state in ``cache_dir`` under a key of the scenario's hash, the controller, its
+    options and learner settings, the learning wind and the seed. Returns ``(state or None, info)``.
     """
     controller = make_controller(config.controller, config.options)
-    if not (
-        callable(getattr(controller, "export_state", None))
-        and callable(getattr(controller, "load_state", None))
-    ):
+    if not isinstance(controller, LearnsOnce):
         return None, {
             "mode": "per-run",
             "reason": (

@@ -128,11 +128,12 @@ class _Frozen(IRLController):
     """Ablation helper: the basis's nominal weights, no learning (a yardstick, not a learner)."""
 
     def reset(self, problem, *, rng=None, simulator=None):
-        super().reset(problem, rng=rng, simulator=None)
+        setup = super().reset(problem, rng=rng, simulator=None)
         for robot in self.robots:
             robot.weights = robot.basis.nominal_weights()
         self.learning = self._probing = False
         self.reason = "nominal weights, no learning"
+        return setup
 
 
 def one_run(job: dict) -> dict:

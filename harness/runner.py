@@ -19,7 +19,7 @@ from harness.wind import DisturbanceSpec, Wind, parse_disturbance
 from harness.world import World
 from harness.world.safety import SafetyMonitor, SafetyReport
 from mtepp.cost import RunningCost, arrival_cost
-from mtepp.interface import Controller, Observation, Rollout
+from mtepp.interface import Controller, EpisodeSetup, Observation, Rollout
 
 __all__ = [
     "ARRIVAL_RADIUS",
@@ -216,6 +216,17 @@ def _substeps(controller_period: float, timestep: float, name: str) -> int:
     return steps
 
 
+def _checked_setup(setup: object, name: str) -> EpisodeSetup:
+    """What ``reset`` returned, or a :class:`ControllerError` saying what it must return."""
+    if not isinstance(setup, EpisodeSetup) or not isinstance(setup.running_cost, RunningCost):
+        raise ControllerError(
+            f"controller '{name}': reset() returned {type(setup).__name__}, not a "
+            "mtepp.interface.EpisodeSetup(control_period=..., running_cost=RunningCost(...)) "
+            "(the harness integrates that cost and calls act every control period)"
+        )
+    return setup
+
+
 def _checked_inputs(inputs: object, bound: np.ndarray, name: str, time: float) -> np.ndarray:
     """The controller's inputs as ``(n_robots, 2)`` floats, or a :class:`ControllerError`: the
     shape, finiteness and ``|u| <= U_M`` (eq. 3) are the controller's part of the contract.
@@ -404,14 +415,16 @@ def run_episode(
     started = wallclock.perf_counter()
 
     simulator = HarnessSimulator(scenario, wind, coupling=settings.coupling) if episodic else None
-    controller.reset(problem, rng=controller_rng, simulator=simulator)
+    setup = _checked_setup(
+        controller.reset(problem, rng=controller_rng, simulator=simulator), controller.name
+    )
     world = World(scenario, wind, coupling=settings.coupling)
-    substeps = _substeps(controller.control_period, world.timestep, controller.name)
-    episode = PeriodStepper(world, controller.running_cost, RunningCost.from_problem(problem))
+    substeps = _substeps(setup.control_period, world.timestep, controller.name)
+    episode = PeriodStepper(world, setup.running_cost, RunningCost.from_problem(problem))
     monitor = SafetyMonitor(problem.robot_names, problem.robot_radius, problem.safety_distance)
 
     n = problem.n_robots
-    periods = int(round(settings.duration / controller.control_period))
+    periods = int(round(settings.duration / setup.control_period))
     held_since = np.full(n, np.nan)
 
     # The monitor's state changes only at samples within r_s, below its running minimum, or

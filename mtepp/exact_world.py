@@ -124,15 +124,15 @@ def run_exact_episode(
         if episodic
         else None
     )
-    controller.reset(problem, rng=np.random.default_rng(rng), simulator=learning_world)
+    setup = controller.reset(problem, rng=np.random.default_rng(rng), simulator=learning_world)
     roll = sim.rollout(
         controller.act,
         duration=duration,
-        control_period=controller.control_period,
-        running_cost=controller.running_cost,
+        control_period=setup.control_period,
+        running_cost=setup.running_cost,
     )
     wall = wallclock.perf_counter() - started
-    h = controller.control_period
+    h = setup.control_period
     wind_path = np.array([np.asarray(sim.wind(t), float) for t in roll.times[:-1]])
     end_ground = roll.velocities[1:] + wind_path[:, None, :]
     err = np.linalg.norm(roll.positions[1:] - problem.goals, axis=2)

@@ -7,10 +7,11 @@ the world. Data flows one way per control period::
 
     world --Observation--> controller.act --inputs (n_robots, 2)--> world
 
-Call order, per episode: ``controller.reset(problem, rng=...)``; the harness then reads
-``controller.running_cost`` and ``controller.control_period``; ``act`` once per control period
-from ``time = 0``; ``summary()`` at the end. A controller that learns over repeated episodes
-receives a :class:`Simulator` in ``reset`` (``simulator=None`` in a single online run).
+Call order, per episode: ``setup = controller.reset(problem, rng=...)`` returns an
+:class:`EpisodeSetup` (the control period and the running cost the harness integrates); ``act``
+once per ``setup.control_period`` from ``time = 0``; ``summary()`` at the end. A controller that
+learns over repeated episodes receives a :class:`Simulator` in ``reset`` (``simulator=None`` in a
+single online run).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 from mtepp.cost import RunningCost
 from mtepp.problem import TeamProblem
 
-__all__ = ["Controller", "LearnsOnce", "Observation", "Rollout", "Simulator"]
+__all__ = ["Controller", "EpisodeSetup", "LearnsOnce", "Observation", "Rollout", "Simulator"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +52,23 @@ class Observation:
     cost_integral: float
 
 
+@dataclass(frozen=True)
+class EpisodeSetup:
+    """What :meth:`Controller.reset` tells the harness about the episode it starts.
+
+    Attributes
+    ----------
+    control_period : float
+        Seconds between calls to ``act``; a whole number of the world's physics steps.
+    running_cost : RunningCost
+        The cost the harness integrates at the physics rate into ``Observation.cost_integral``
+        (the integral reinforcement of eq. 16).
+    """
+
+    control_period: float
+    running_cost: RunningCost
+
+
 @runtime_checkable
 class Controller(Protocol):
     """A team controller run by the harness.
@@ -59,15 +77,13 @@ class Controller(Protocol):
     ----------
     name : str
         Short name used in reports (``"pd"``, ``"irl"``).
-    running_cost : RunningCost
-        The cost the harness integrates into ``Observation.cost_integral``; valid after
-        ``reset``.
     control_period : float
-        Seconds between calls to ``act`` (an integer multiple of the physics timestep).
+        Seconds between calls to ``act`` (an integer multiple of the physics timestep), known
+        before ``reset`` so that a command can check it against a scenario first; ``reset``
+        returns it again in its :class:`EpisodeSetup`, which is what the harness uses.
     """
 
     name: str
-    running_cost: RunningCost
     control_period: float
 
     def reset(
@@ -76,7 +92,7 @@ class Controller(Protocol):
         *,
         rng: np.random.Generator,
         simulator: Simulator | None = None,
-    ) -> None:
+    ) -> EpisodeSetup:
         """Start an episode on ``problem``; learners may use ``simulator`` first."""
 
     def act(self, observation: Observation) -> np.ndarray:

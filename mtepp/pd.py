@@ -15,7 +15,7 @@ import numpy as np
 
 from mtepp.cost import RunningCost
 from mtepp.estimation.wind import WindEstimator
-from mtepp.interface import Observation, Simulator
+from mtepp.interface import EpisodeSetup, Observation, Simulator
 from mtepp.problem import ProblemError, TeamProblem
 from mtepp.shapes import saturation
 
@@ -91,11 +91,12 @@ class PDController:
         *,
         rng: np.random.Generator,
         simulator: Simulator | None = None,
-    ) -> None:
+    ) -> EpisodeSetup:
         """Start an episode (the PD ignores ``rng`` and ``simulator``)."""
         self.problem = problem
         self.running_cost = RunningCost.from_problem(problem)
         self.wind.reset()
+        return EpisodeSetup(self.control_period, self.running_cost)
 
     def act(self, observation: Observation) -> np.ndarray:
         """Bounded inputs ``(n_robots, 2)`` for one control period."""

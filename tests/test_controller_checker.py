@@ -56,9 +56,10 @@ class Broken(PDController):
             self.control_period = 0.015
 
     def reset(self, problem, *, rng, simulator=None):
-        super().reset(problem, rng=rng, simulator=simulator)
+        setup = super().reset(problem, rng=rng, simulator=simulator)
         if self.fault == "no running cost":
-            self.running_cost = None
+            return None
+        return setup
 
     def act(self, observation):
         inputs = super().act(observation)
@@ -83,7 +84,7 @@ class Broken(PDController):
     [
         ("name", "interface", "non-empty string"),
         ("zero period", "interface", "positive number of seconds"),
-        ("no running cost", "reset", "not a mtepp.cost.RunningCost"),
+        ("no running cost", "reset", "not a mtepp.interface.EpisodeSetup"),
         ("odd period", "period", "does not divide the control period 0.015"),
         ("shape", "inputs", "shape (1, 2)"),
         ("nan", "inputs", "non-finite inputs"),

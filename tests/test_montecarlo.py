@@ -485,8 +485,8 @@ class _Learner(PDController):
         super().__init__()
         self.state: dict | None = None
 
-    def reset(self, problem, *, rng, simulator=None) -> None:
-        super().reset(problem, rng=rng, simulator=simulator)
+    def reset(self, problem, *, rng, simulator=None):
+        setup = super().reset(problem, rng=rng, simulator=simulator)
         if self.state is None:
             if simulator is None:
                 raise RuntimeError("episodic learner without a simulator or a loaded state")
@@ -498,6 +498,7 @@ class _Learner(PDController):
             )
             type(self).sessions += 1
             self.state = {"gain": float(rollout.cost_integrals[-1]), "source": "learned"}
+        return setup
 
     def export_state(self) -> dict:
         return dict(self.state)
@@ -542,9 +543,9 @@ def test_a_controller_without_the_protocol_learns_in_every_run(
     episodic = []
 
     class Plain(PDController):
-        def reset(self, problem, *, rng, simulator=None) -> None:
+        def reset(self, problem, *, rng, simulator=None):
             episodic.append(simulator is not None)
-            super().reset(problem, rng=rng, simulator=simulator)
+            return super().reset(problem, rng=rng, simulator=simulator)
 
     monkeypatch.setitem(CONTROLLERS, "plain", lambda options: Plain())
     summary = run_suite(config(controller="plain", episodes=1, runs=2), out=tmp_path, workers=1)

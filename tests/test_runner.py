@@ -9,6 +9,7 @@ from harness.cli import main
 from harness.runner import ControllerError, RunSettings, run_episode
 from harness.scenario import load_scenario
 from mtepp.cost import RunningCost
+from mtepp.interface import EpisodeSetup
 from mtepp.pd import PDController
 
 
@@ -33,6 +34,7 @@ class OpenLoop:
 
     def reset(self, problem, *, rng, simulator=None):
         self.running_cost = RunningCost.from_problem(problem)
+        return EpisodeSetup(self.control_period, self.running_cost)
 
     def act(self, observation):
         return self.inputs

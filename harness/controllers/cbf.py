@@ -52,7 +52,7 @@ import numpy as np
 from harness.controllers.peers import PeerUnavailable, import_peer
 from mtepp.cost import RunningCost
 from mtepp.estimation.wind import WindEstimator
-from mtepp.interface import Controller, Observation, Simulator
+from mtepp.interface import Controller, EpisodeSetup, Observation, Simulator
 from mtepp.pd import PDController, PDGains
 from mtepp.problem import ProblemError, TeamProblem
 
@@ -174,15 +174,16 @@ class CBFController:
         *,
         rng: np.random.Generator,
         simulator: Simulator | None = None,
-    ) -> None:
+    ) -> EpisodeSetup:
         """Start an episode; the nominal controller is reset with the same arguments."""
-        self.nominal.reset(problem, rng=rng, simulator=simulator)
-        self.control_period = self.nominal.control_period
-        self.running_cost = self.nominal.running_cost
+        setup = self.nominal.reset(problem, rng=rng, simulator=simulator)
+        self.control_period = setup.control_period
+        self.running_cost = setup.running_cost
         self.problem = problem
         self._pairs = [(int(i), int(j)) for i, j in problem.pairs]
         self.wind.reset()
         self._stats = _Statistics()
+        return setup
 
     def barrier_constraints(
         self, positions: np.ndarray, ground_velocities: np.ndarray

@@ -8,7 +8,8 @@ check                        holds when
 ===========================  ====================================================================
 ``interface``                ``name`` is a non-empty string; ``reset``, ``act``, ``summary`` are
                              callable; ``control_period`` a positive number of seconds
-``reset``                    ``reset(problem, rng=...)`` runs and sets ``running_cost`` to a
+``reset``                    ``reset(problem, rng=...)`` runs and returns an
+                             :class:`mtepp.interface.EpisodeSetup` with a
                              :class:`mtepp.cost.RunningCost`
 ``period``                   ``control_period`` is a whole number of the scenario's physics steps
 ``inputs``                   every ``act`` returns ``(n_robots, 2)`` finite inputs within
@@ -32,7 +33,7 @@ import numpy as np
 from harness.runner import ControllerError, RunSettings, run_episode
 from harness.scenario import Scenario, ScenarioError, check_control_period
 from mtepp.cost import RunningCost
-from mtepp.interface import Controller
+from mtepp.interface import Controller, EpisodeSetup
 
 __all__ = ["CHECKS", "ControllerCheckError", "ControllerReport", "check_controller"]
 
@@ -127,20 +128,20 @@ def check_controller(
     _interface(first)
     probe = factory()
     try:
-        probe.reset(scenario.problem, rng=np.random.default_rng(seed))
+        setup = probe.reset(scenario.problem, rng=np.random.default_rng(seed))
     except Exception as exc:  # the controller's own code: report it as its check
         raise ControllerCheckError(
             "reset", f"'{first.name}'.reset(problem, rng=...) raised {type(exc).__name__}: {exc}"
         ) from exc
-    cost = getattr(probe, "running_cost", None)
-    if not isinstance(cost, RunningCost):
+    if not isinstance(setup, EpisodeSetup) or not isinstance(setup.running_cost, RunningCost):
         raise ControllerCheckError(
             "reset",
-            f"'{first.name}'.running_cost after reset is a {type(cost).__name__}, not a "
-            "mtepp.cost.RunningCost (set it in reset: the harness integrates it)",
+            f"'{first.name}'.reset() returned a {type(setup).__name__}, not a "
+            "mtepp.interface.EpisodeSetup(control_period=..., running_cost=RunningCost(...)) "
+            "(the harness integrates that cost)",
         )
     try:
-        check_control_period(scenario, float(probe.control_period), first.name)
+        check_control_period(scenario, float(setup.control_period), first.name)
     except ScenarioError as exc:
         raise ControllerCheckError("period", str(exc.findings[0])) from None
     result = _run(first, scenario, seed, duration)

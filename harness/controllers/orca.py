@@ -37,7 +37,7 @@ import numpy as np
 from harness.controllers.peers import import_peer
 from mtepp.cost import RunningCost
 from mtepp.estimation.wind import WindEstimator
-from mtepp.interface import Observation, Simulator
+from mtepp.interface import EpisodeSetup, Observation, Simulator
 from mtepp.problem import ProblemError, TeamProblem
 
 __all__ = ["ORCAController", "ORCAParameters"]
@@ -168,7 +168,7 @@ class ORCAController:
         *,
         rng: np.random.Generator,
         simulator: Simulator | None = None,
-    ) -> None:
+    ) -> EpisodeSetup:
         """Start an episode: one ORCA agent per robot (``simulator`` is not used)."""
         p = self.parameters
         self.problem = problem
@@ -193,6 +193,7 @@ class ORCAController:
         self._stalled_time = np.zeros(problem.n_robots)
         self._limited_periods = 0
         self._periods = 0
+        return EpisodeSetup(self.control_period, self.running_cost)
 
     def preferred_velocities(self, positions: np.ndarray) -> np.ndarray:
         """Preferred ground velocities ``(n_robots, 2)``: cruise, braking curve, linear capture."""

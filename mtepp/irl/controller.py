@@ -54,7 +54,7 @@ from mtepp.cost import RunningCost
 from mtepp.estimation.observer import DisturbanceObserver, DisturbanceObserverConfig
 from mtepp.estimation.wind import WindEstimator
 from mtepp.exact_world import ExactSimulator, run_exact_episode
-from mtepp.interface import Observation, Rollout, Simulator
+from mtepp.interface import EpisodeSetup, Observation, Rollout, Simulator
 from mtepp.irl.config import IRLConfig, IRLConfigError
 from mtepp.irl.robot import _disturbance_track, _ground_frame, _Probe, _RobotLearner, _wind_track
 from mtepp.problem import TeamProblem
@@ -164,7 +164,7 @@ class IRLController:
         *,
         rng: np.random.Generator | int | None = None,
         simulator: Simulator | None = None,
-    ) -> None:
+    ) -> EpisodeSetup:
         """Start an episode; in ``episodic`` mode learn from ``simulator`` first."""
         cfg = self.config
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
@@ -196,7 +196,7 @@ class IRLController:
         self._begin_run()
         if self._loaded_state is not None:
             self._apply_state(self._loaded_state)
-            return
+            return EpisodeSetup(self.control_period, self.running_cost)
         if cfg.mode == "episodic" and cfg.learn:
             if simulator is None:
                 raise IRLConfigError(
@@ -208,6 +208,7 @@ class IRLController:
             self.learning_wall = wallclock.perf_counter() - started
             self.learning = False
             self._begin_run()
+        return EpisodeSetup(self.control_period, self.running_cost)
 
     def _log_fit(self, time: float | None, *, accepted: bool, cost: float | None = None) -> None:
         """One entry of the ``history`` the summary reports (plots and logs draw it)."""

@@ -27,6 +27,7 @@ from typing import Literal
 import numpy as np
 
 from mtepp.cost import RunningCost
+from mtepp.interface import EpisodeSetup
 from mtepp.irl.controller import IRLConfig, IRLController
 from mtepp.irl.pair_term import PairTerm, PairTermError, pair_values, responsibility
 from mtepp.problem import TeamProblem
@@ -162,7 +163,7 @@ class TeamIRLController(IRLController):
 
     def reset(
         self, problem: TeamProblem, *, rng: np.random.Generator | int | None = None, simulator=None
-    ) -> None:
+    ) -> EpisodeSetup:
         """Start an episode; in ``episodic`` mode learn from ``simulator`` first."""
         pairs = problem.pairs
         self._pairs = pairs
@@ -195,6 +196,7 @@ class TeamIRLController(IRLController):
             self.running_cost = RunningCost.from_problem(
                 problem, time_cost="team", goal_width=self.config.goal_width
             )
+        return EpisodeSetup(self.control_period, self.running_cost)
 
     def _set_shares(self, errors: np.ndarray, ground: np.ndarray, *, rebuild: bool = True) -> None:
         """Split ``rho`` so that the robots' predicted arrival times agree (team accounting).

@@ -1,6 +1,7 @@
 """Episodes end to end: arrival, accounting, determinism, the controller contract."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -226,3 +227,23 @@ def test_non_finite_costs_are_never_a_success(single):
         assert data["success"] is False and data["finite_costs"] is False
     terms = dict(result.cost_terms, collision=float("nan"))
     assert not dataclasses.replace(result, cost_terms=terms).success
+
+
+class _NoSetup(OpenLoop):
+    def reset(self, problem, *, rng, simulator=None):
+        super().reset(problem, rng=rng, simulator=simulator)  # forgets to return the setup
+
+
+class _TooStrong(OpenLoop):
+    pass
+
+
+def test_the_controller_contract_is_enforced_by_the_runner(paper):
+    with pytest.raises(
+        ControllerError, match=re.escape("reset() returned NoneType, not a mtepp.interface")
+    ):
+        run_episode(paper, _NoSetup(np.zeros((3, 2))), settings=RunSettings(duration=1.0))
+    inputs = np.zeros((3, 2))
+    inputs[1, 0] = 1.5  # the bound is 1
+    with pytest.raises(ControllerError, match=re.escape("returned |u| = 1.5 for robot 2 (x)")):
+        run_episode(paper, _TooStrong(inputs), settings=RunSettings(duration=1.0))

@@ -218,7 +218,7 @@ def _exact_row(
         float(np.abs(roll.inputs).max()),
         wall,
         cpu,
-        controller.summary(),
+        controller.summary().to_dict(),
     )
 
 

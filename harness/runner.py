@@ -19,7 +19,7 @@ from harness.wind import DisturbanceSpec, Wind, parse_disturbance
 from harness.world import World
 from harness.world.safety import SafetyMonitor, SafetyReport
 from mtepp.cost import RunningCost, arrival_cost
-from mtepp.interface import Controller, EpisodeSetup, Observation, Rollout
+from mtepp.interface import Controller, ControllerReport, EpisodeSetup, Observation, Rollout
 
 __all__ = [
     "ARRIVAL_RADIUS",
@@ -225,6 +225,16 @@ def _checked_setup(setup: object, name: str) -> EpisodeSetup:
             "(the harness integrates that cost and calls act every control period)"
         )
     return setup
+
+
+def _checked_report(report: object, name: str) -> ControllerReport:
+    """What ``summary`` returned, or a :class:`ControllerError` saying what it must return."""
+    if not isinstance(report, ControllerReport):
+        raise ControllerError(
+            f"controller '{name}': summary() returned {type(report).__name__}, not a "
+            "mtepp.interface.ControllerReport(mode=..., details={...})"
+        )
+    return report
 
 
 def _checked_inputs(inputs: object, bound: np.ndarray, name: str, time: float) -> np.ndarray:
@@ -527,7 +537,7 @@ def run_episode(
         input_bound=float(np.max(problem.input_bound)),
         duration=settings.duration,
         seed=int(seed) if seed is not None else None,
-        learner=dict(controller.summary()),
+        learner=_checked_report(controller.summary(), controller.name).to_dict(),
         wall_time_s=wallclock.perf_counter() - started,
         trajectory=trajectory,
     )

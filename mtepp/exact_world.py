@@ -152,6 +152,6 @@ def run_exact_episode(
         "J": J,
         "max_abs_u": float(np.abs(roll.inputs).max()),
         "wall_time_s": wall,
-        "learner": controller.summary(),
+        "learner": controller.summary().to_dict(),
         "rollout": roll,
     }

@@ -16,8 +16,8 @@ single online run).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -25,7 +25,15 @@ import numpy as np
 from mtepp.cost import RunningCost
 from mtepp.problem import TeamProblem
 
-__all__ = ["Controller", "EpisodeSetup", "LearnsOnce", "Observation", "Rollout", "Simulator"]
+__all__ = [
+    "Controller",
+    "ControllerReport",
+    "EpisodeSetup",
+    "LearnsOnce",
+    "Observation",
+    "Rollout",
+    "Simulator",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +77,39 @@ class EpisodeSetup:
     running_cost: RunningCost
 
 
+@dataclass(frozen=True)
+class ControllerReport:
+    """What a controller reports about a run: the ``learner`` block of the run's JSON.
+
+    Attributes
+    ----------
+    mode : str
+        ``"none"`` for a controller that does not learn, else how it learned (``"online"``,
+        ``"episodic"``).
+    converged : bool or None
+        Whether its learning converged (``None``: it does not learn).
+    reason : str or None
+        Why it stopped learning, or why it did not converge.
+    details : mapping
+        Everything else it reports, JSON values only (``str``, numbers, ``bool``, ``None``,
+        lists and dicts of them).
+    """
+
+    mode: str
+    converged: bool | None = None
+    reason: str | None = None
+    details: Mapping[str, object] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON block: ``mode``, ``converged`` and ``reason`` (when set), then the details."""
+        out: dict[str, object] = {"mode": self.mode}
+        if self.converged is not None:
+            out["converged"] = bool(self.converged)
+        if self.reason is not None:
+            out["reason"] = self.reason
+        return {**out, **dict(self.details)}
+
+
 @runtime_checkable
 class Controller(Protocol):
     """A team controller run by the harness.
@@ -98,7 +139,7 @@ class Controller(Protocol):
     def act(self, observation: Observation) -> np.ndarray:
         """Inputs ``U``, ``(n_robots, 2)``, held for one control period; ``|U| <= U_M``."""
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> ControllerReport:
         """What the controller reports about itself (the JSON ``learner`` block)."""
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from mtepp.cost import RunningCost
 from mtepp.estimation.wind import WindEstimator
-from mtepp.interface import EpisodeSetup, Observation, Simulator
+from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Simulator
 from mtepp.problem import ProblemError, TeamProblem
 from mtepp.shapes import saturation
 
@@ -132,6 +132,6 @@ class PDController:
             accel[j] -= push
         return accel
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> ControllerReport:
         """The PD does not learn."""
-        return {"mode": "none", "gains": vars(self.gains)}
+        return ControllerReport(mode="none", details={"gains": vars(self.gains)})

@@ -221,7 +221,7 @@ def test_cbf_clarabel_is_exact_osqp_slips_by_its_tolerance():
         for observation in _approach():
             inputs = controller.act(observation)
             assert np.all(np.abs(inputs) <= 1.0)
-        summary = controller.summary()
+        summary = controller.summary().to_dict()
         assert summary["solves"] > 20 and summary["solver_failures"] == 0
         slips[label] = summary["max_constraint_slip"]
     assert slips["clarabel"] < 1e-6
@@ -242,7 +242,7 @@ def test_cbf_relaxes_instead_of_crashing_when_braking_is_impossible():
     positions = np.array([[0.0, 0.0], [31.0, 0.0], [200.0, 200.0]])
     velocities = np.array([[4.0, 0.0], [-4.0, 0.0], [0.0, 0.0]])
     inputs = controller.act(Observation(0.0, positions, velocities, 0.0))
-    summary = controller.summary()
+    summary = controller.summary().to_dict()
     assert summary["relaxed_periods"] == 1
     assert summary["solver_failures"] == 0
     assert np.all(np.abs(inputs) <= 1.0)

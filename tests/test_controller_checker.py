@@ -15,6 +15,7 @@ import pytest
 from harness.controllers import ControllerOptions, make_controller
 from harness.controllers.checker import CHECKS, ControllerCheckError, check_controller
 from harness.scenario import load_scenario
+from mtepp.interface import ControllerReport
 from mtepp.pd import PDController
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -75,7 +76,9 @@ class Broken(PDController):
 
     def summary(self):
         if self.fault == "summary":
-            return {"weights": np.ones(3)}
+            return ControllerReport(mode="none", details={"weights": np.ones(3)})
+        if self.fault == "dict summary":
+            return {"mode": "none"}
         return super().summary()
 
 
@@ -91,6 +94,7 @@ class Broken(PDController):
         ("bound", "inputs", "above its bound U_M = 1"),
         ("random", "determinism", "same seed"),
         ("summary", "summary", "not JSON"),
+        ("dict summary", "summary", "not a mtepp.interface.ControllerReport"),
     ],
 )
 def test_each_broken_part_of_the_contract_is_caught(fault, check, says):

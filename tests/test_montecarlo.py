@@ -23,6 +23,7 @@ from harness.suite import executors as montecarlo_executors
 from harness.suite import results as montecarlo_results
 from harness.suite import runs as montecarlo_runs
 from harness.suite import source as montecarlo_source
+from mtepp.interface import ControllerReport
 from mtepp.pd import PDController
 
 PAPER = "models/paper_three_robots.xml"
@@ -506,8 +507,8 @@ class _Learner(PDController):
     def load_state(self, state) -> None:
         self.state = {**state, "source": "cache"}
 
-    def summary(self) -> dict:
-        return {"mode": "episodic", "converged": True, **self.state}
+    def summary(self):
+        return ControllerReport(mode="episodic", converged=True, details=dict(self.state))
 
 
 def test_an_episodic_suite_learns_once_and_reuses_the_cache(

@@ -10,7 +10,7 @@ from harness.cli import main
 from harness.runner import ControllerError, RunSettings, run_episode
 from harness.scenario import load_scenario
 from mtepp.cost import RunningCost
-from mtepp.interface import EpisodeSetup
+from mtepp.interface import ControllerReport, EpisodeSetup
 from mtepp.pd import PDController
 
 
@@ -41,7 +41,7 @@ class OpenLoop:
         return self.inputs
 
     def summary(self):
-        return {}
+        return ControllerReport(mode="none")
 
 
 def test_pd_brings_the_paper_team_home_safely(paper):

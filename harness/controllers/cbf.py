@@ -52,7 +52,7 @@ import numpy as np
 from harness.controllers.peers import PeerUnavailable, import_peer
 from mtepp.cost import RunningCost
 from mtepp.estimation.wind import WindEstimator
-from mtepp.interface import Controller, EpisodeSetup, Observation, Simulator
+from mtepp.interface import Controller, ControllerReport, EpisodeSetup, Observation, Simulator
 from mtepp.pd import PDController, PDGains
 from mtepp.problem import ProblemError, TeamProblem
 
@@ -301,23 +301,23 @@ class CBFController:
             return None
         return np.asarray(solution.x, dtype=float)
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> ControllerReport:
         """Parameters, the nominal's own summary and the filter's statistics: QP solves,
         relaxed periods (barrier condition not met within the input box), solver failures
         (nominal used), the largest constraint and box slips of the raw solver output, and the
         largest shortfall of the applied inputs on the CBF condition (slack plus slip), m/s^2.
         """
-        return {
-            "mode": "none",
+        details = {
             "filter": "cbf-qp",
             "parameters": asdict(self.parameters),
             "nominal": self.nominal.name,
-            "nominal_summary": self.nominal.summary(),
+            "nominal_summary": self.nominal.summary().to_dict(),
             **{
                 key: (None if value == float("inf") else value)
                 for key, value in asdict(self._stats).items()
             },
         }
+        return ControllerReport(mode="none", details=details)
 
 
 @dataclass

@@ -15,7 +15,8 @@ check                        holds when
 ``inputs``                   every ``act`` returns ``(n_robots, 2)`` finite inputs within
                              ``|u| <= U_M`` (the runner refuses anything else)
 ``determinism``              the same seed gives the same inputs, period by period
-``summary``                  ``summary()`` is a mapping that ``json.dumps`` writes as it is
+``summary``                  ``summary()`` is a :class:`mtepp.interface.ControllerReport` whose
+                             ``to_dict()`` ``json.dumps`` writes as it is
 ===========================  ====================================================================
 
 A failed check raises :class:`ControllerCheckError` naming the check, what was found and the fix.
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,9 +34,9 @@ import numpy as np
 from harness.runner import ControllerError, RunSettings, run_episode
 from harness.scenario import Scenario, ScenarioError, check_control_period
 from mtepp.cost import RunningCost
-from mtepp.interface import Controller, EpisodeSetup
+from mtepp.interface import Controller, ControllerReport, EpisodeSetup
 
-__all__ = ["CHECKS", "ControllerCheckError", "ControllerReport", "check_controller"]
+__all__ = ["CHECKS", "CheckReport", "ControllerCheckError", "check_controller"]
 
 CHECKS = ("interface", "reset", "period", "inputs", "determinism", "summary")
 """The checks of :func:`check_controller`, in the order they run."""
@@ -50,7 +51,7 @@ class ControllerCheckError(ValueError):
 
 
 @dataclass(frozen=True)
-class ControllerReport:
+class CheckReport:
     """A controller that passed every check.
 
     Attributes
@@ -88,11 +89,30 @@ def _interface(controller: object) -> None:
         )
 
 
+def _summary(controller: Controller) -> None:
+    report = controller.summary()
+    if not isinstance(report, ControllerReport):
+        raise ControllerCheckError(
+            "summary",
+            f"'{controller.name}'.summary() returned a {type(report).__name__}, not a "
+            "mtepp.interface.ControllerReport(mode=..., details={...})",
+        )
+    try:
+        json.dumps(report.to_dict())
+    except (TypeError, ValueError) as exc:
+        raise ControllerCheckError(
+            "summary",
+            f"'{controller.name}'.summary() is not JSON ({exc}); use str, int, float, bool, None, "
+            "lists and dicts (convert numpy values with float() / .tolist())",
+        ) from None
+
+
 def _run(controller: Controller, scenario: Scenario, seed: int, duration: float):
     try:
         return run_episode(scenario, controller, settings=RunSettings(duration=duration), rng=seed)
     except ControllerError as exc:
-        raise ControllerCheckError("inputs", str(exc)) from None
+        check = "summary" if "summary()" in str(exc) else "inputs"
+        raise ControllerCheckError(check, str(exc)) from None
 
 
 def check_controller(
@@ -101,7 +121,7 @@ def check_controller(
     *,
     seed: int = 0,
     duration: float = 3.0,
-) -> ControllerReport:
+) -> CheckReport:
     """Check a controller's contract on ``scenario`` (module table).
 
     Parameters
@@ -117,7 +137,7 @@ def check_controller(
 
     Returns
     -------
-    ControllerReport
+    CheckReport
 
     Raises
     ------
@@ -140,6 +160,7 @@ def check_controller(
             "mtepp.interface.EpisodeSetup(control_period=..., running_cost=RunningCost(...)) "
             "(the harness integrates that cost)",
         )
+    _summary(probe)  # a report is due from reset on, before any period
     try:
         check_control_period(scenario, float(setup.control_period), first.name)
     except ScenarioError as exc:
@@ -157,21 +178,8 @@ def check_controller(
             f"(t = {period * float(first.control_period):.2f} s); draw randomness only from the "
             "rng given to reset",
         )
-    summary = first.summary()
-    if not isinstance(summary, Mapping):
-        raise ControllerCheckError(
-            "summary",
-            f"'{first.name}'.summary() returned a {type(summary).__name__}, not a mapping",
-        )
-    try:
-        json.dumps(dict(summary))
-    except (TypeError, ValueError) as exc:
-        raise ControllerCheckError(
-            "summary",
-            f"'{first.name}'.summary() is not JSON ({exc}); use str, int, float, bool, None, "
-            "lists and dicts (convert numpy values with float() / .tolist())",
-        ) from None
-    return ControllerReport(
+    _summary(first)
+    return CheckReport(
         name=first.name,
         control_period=float(first.control_period),
         periods=int(inputs.shape[0]),

@@ -37,7 +37,7 @@ import numpy as np
 from harness.controllers.peers import import_peer
 from mtepp.cost import RunningCost
 from mtepp.estimation.wind import WindEstimator
-from mtepp.interface import EpisodeSetup, Observation, Simulator
+from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Simulator
 from mtepp.problem import ProblemError, TeamProblem
 
 __all__ = ["ORCAController", "ORCAParameters"]
@@ -236,14 +236,14 @@ class ORCAController:
         self._stalled_time += self.control_period * (far & slow)
         return bounded
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> ControllerReport:
         """Parameters, the share of periods with a saturated input and each robot's stalled time
         (away from its goal at ground speed below 0.1 m/s: a deadlock shows here).
         """
-        return {
-            "mode": "none",
+        details = {
             "parameters": asdict(self.parameters),
             "saturated_periods": self._limited_periods,
             "periods": self._periods,
             "stalled_time_s": [round(float(t), 3) for t in self._stalled_time],
         }
+        return ControllerReport(mode="none", details=details)

@@ -54,7 +54,7 @@ from mtepp.cost import RunningCost
 from mtepp.estimation.observer import DisturbanceObserver, DisturbanceObserverConfig
 from mtepp.estimation.wind import WindEstimator
 from mtepp.exact_world import ExactSimulator, run_exact_episode
-from mtepp.interface import EpisodeSetup, Observation, Rollout, Simulator
+from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Rollout, Simulator
 from mtepp.irl.config import IRLConfig, IRLConfigError
 from mtepp.irl.robot import _disturbance_track, _ground_frame, _Probe, _RobotLearner, _wind_track
 from mtepp.problem import TeamProblem
@@ -314,13 +314,10 @@ class IRLController:
         self._prev_obs = observation
         return u
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> ControllerReport:
         """The JSON ``learner`` block."""
         robots = self.robots if hasattr(self, "robots") else []
-        return {
-            "mode": self.config.mode,
-            "converged": bool(self.converged),
-            "reason": self.reason,
+        details = {
             "iterations": int(self.iterations),
             "fits": int(self.fits),
             "accepted": int(self.accepted),
@@ -343,6 +340,12 @@ class IRLController:
             "rejections": dict(getattr(self, "rejections", {})),
             "disturbance_observer": self._observer_summary(),
         }
+        return ControllerReport(
+            mode=self.config.mode,
+            converged=bool(self.converged),
+            reason=self.reason,
+            details=details,
+        )
 
     def _observer_summary(self) -> dict[str, object]:
         observer = getattr(self, "observer", None)

@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 
 from mtepp.cost import RunningCost
-from mtepp.interface import EpisodeSetup
+from mtepp.interface import ControllerReport, EpisodeSetup
 from mtepp.irl.controller import IRLConfig, IRLController
 from mtepp.irl.pair_term import PairTerm, PairTermError, pair_values, responsibility
 from mtepp.problem import TeamProblem
@@ -432,9 +432,10 @@ class TeamIRLController(IRLController):
             self.filter_periods += int(changed)
         return u
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> ControllerReport:
         """The JSON ``learner`` block, with the team's settings and counters."""
-        out = super().summary()
+        report = super().summary()
+        out = dict(report.details)
         pair = self.team.pair
         out["time_cost"] = (
             self.team.time_accounting
@@ -450,4 +451,4 @@ class TeamIRLController(IRLController):
             if self.team.safety_filter is None
             else {**vars(self.team.safety_filter), "periods_changed": int(self.filter_periods)}
         )
-        return out
+        return replace(report, details=out)

@@ -65,3 +65,32 @@ def test_no_import_cycle_between_the_learner_modules():
     edges = _import_edges("mtepp", units)
     assert edges["cost"] and edges["problem"]
     assert not _cycles(edges), edges
+
+
+def test_the_world_marker_separates_the_learner_s_tests():
+    """``pytest -m "not world"`` keeps the learner's tests and drops the ones that need MuJoCo."""
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "--collect-only",
+            "-q",
+            "-m",
+            "not world",
+            "-p",
+            "no:cacheprovider",
+            "tests/test_cost.py",
+            "tests/test_world.py",
+            "tests/test_learner.py",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    kept = {line.split("::")[0] for line in result.stdout.splitlines() if "::" in line}
+    assert "tests/test_cost.py" in kept and "tests/test_learner.py" in kept
+    assert "tests/test_world.py" not in kept, result.stdout
+    # a learner test that runs the harness's world is marked too
+    assert "test_single_robot_arrives_in_the_mujoco_harness" not in result.stdout

@@ -1,0 +1,207 @@
+"""The per-period machinery of a run: the controller contract's checks, the period stepper
+that holds inputs and integrates the running costs, and the resettable simulator episodic
+learners get.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from harness.scenario import Scenario
+from harness.wind import Wind
+from harness.world import World
+from mtepp.cost import RunningCost
+from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Rollout
+
+__all__ = [
+    "ControllerError",
+    "HarnessSimulator",
+    "PeriodStepper",
+    "checked_inputs",
+    "checked_report",
+    "checked_setup",
+    "physics_steps",
+]
+
+
+class ControllerError(RuntimeError):
+    """A controller broke the interface (wrong shape, non-finite inputs, bad period)."""
+
+
+def physics_steps(controller_period: float, timestep: float, name: str) -> int:
+    """Physics steps per control period, or a :class:`ControllerError` if not a whole number."""
+    ratio = controller_period / timestep
+    steps = int(round(ratio))
+    if steps < 1 or abs(ratio - steps) > 1e-6:
+        raise ControllerError(
+            f"controller '{name}': control_period {controller_period:g} s must be an integer "
+            f"multiple of the physics timestep {timestep:g} s"
+        )
+    return steps
+
+
+def checked_setup(setup: object, name: str) -> EpisodeSetup:
+    """What ``reset`` returned, or a :class:`ControllerError` saying what it must return."""
+    if not isinstance(setup, EpisodeSetup) or not isinstance(setup.running_cost, RunningCost):
+        raise ControllerError(
+            f"controller '{name}': reset() returned {type(setup).__name__}, not a "
+            "mtepp.interface.EpisodeSetup(control_period=..., running_cost=RunningCost(...)) "
+            "(the harness integrates that cost and calls act every control period)"
+        )
+    return setup
+
+
+def checked_report(report: object, name: str) -> ControllerReport:
+    """What ``summary`` returned, or a :class:`ControllerError` saying what it must return."""
+    if not isinstance(report, ControllerReport):
+        raise ControllerError(
+            f"controller '{name}': summary() returned {type(report).__name__}, not a "
+            "mtepp.interface.ControllerReport(mode=..., details={...})"
+        )
+    return report
+
+
+def checked_inputs(inputs: object, bound: np.ndarray, name: str, time: float) -> np.ndarray:
+    """The controller's inputs as ``(n_robots, 2)`` floats, or a :class:`ControllerError`: the
+    shape, finiteness and ``|u| <= U_M`` (eq. 3) are the controller's part of the contract.
+    """
+    array = np.asarray(inputs, dtype=float)
+    if array.shape != bound.shape:
+        raise ControllerError(
+            f"controller '{name}' returned inputs of shape {array.shape} at t = {time:.2f} s; "
+            f"expected {bound.shape}"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ControllerError(f"controller '{name}' returned non-finite inputs at t = {time:.2f} s")
+    excess = np.abs(array) - bound
+    if np.any(excess > 1e-9 * bound):
+        robot, axis = np.unravel_index(int(np.argmax(excess)), bound.shape)
+        raise ControllerError(
+            f"controller '{name}' returned |u| = {abs(array[robot, axis]):.6g} for robot "
+            f"{robot + 1} ({'xy'[axis]}) at t = {time:.2f} s, above its bound U_M = "
+            f"{bound[robot, axis]:g} (the motor's ctrlrange); saturate the inputs (eq. 15)"
+        )
+    return array
+
+
+class PeriodStepper:
+    """The per-period bookkeeping of one run through a :class:`World`: physics steps with the
+    inputs held, both running costs integrated, the observation the controller gets.
+
+    Parameters
+    ----------
+    world : World
+    declared : RunningCost
+        The controller's running cost, integrated into ``Observation.cost_integral``.
+    paper : RunningCost
+        Eq. 4 as printed, whose terms a run reports.
+    """
+
+    def __init__(self, world: World, declared: RunningCost, paper: RunningCost) -> None:
+        self.world = world
+        self.declared, self.paper = declared, paper
+        self.same_time = (declared.time_cost, declared.goal_width) == (
+            paper.time_cost,
+            paper.goal_width,
+        )
+        self.same_collision = declared.beta == paper.beta
+        problem = world.scenario.problem
+        self.pairs = problem.pairs
+        self._pair_i, self._pair_j = self.pairs[:, 0], self.pairs[:, 1]
+        self.radius = problem.robot_radius
+        self.cost_integral = 0.0
+        self.paper_terms = np.zeros(3)
+
+    def period(
+        self, inputs: np.ndarray, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Hold ``inputs`` for ``substeps`` physics steps and integrate both running costs
+        (trapezoid in the state terms; the input term is constant over the period).
+
+        Returns the times ``(substeps,)``, positions and ground velocities
+        ``(substeps, n_robots, 2)`` after each physics step.
+        """
+        world = self.world
+        dt = world.timestep
+        positions = np.empty((substeps + 1, *inputs.shape))
+        ground = np.empty((substeps, *inputs.shape))
+        times = np.empty(substeps)
+        positions[0] = world.positions
+        world.advance(inputs, positions[1:], ground, times)
+        weights = np.full(substeps + 1, dt)
+        weights[[0, -1]] = 0.5 * dt
+        duration = substeps * dt
+        time_term, collision_term = self.paper.state_terms(positions)
+        # Phi(U) depends on the problem only, so both costs share it; the others when equal
+        energy = float(self.paper.energy(inputs)) * duration
+        self.paper_terms += [weights @ time_term, energy, weights @ collision_term]
+        if not self.same_time:
+            time_term = self.declared.time_term(positions)
+        if not self.same_collision:
+            collision_term = self.declared.collision_term(positions)
+        self.cost_integral += float(weights @ (time_term + collision_term)) + energy
+        return times, positions[1:], ground
+
+    def observation(self) -> Observation:
+        """What the robots sense now, with the declared cost integrated so far."""
+        world = self.world
+        return Observation(
+            time=world.time,
+            positions=world.positions,
+            velocities=world.velocities,
+            cost_integral=self.cost_integral,
+        )
+
+    def separations(self, positions: np.ndarray) -> np.ndarray:
+        """Surface distance of each pair, ``(n_pairs,)``, at ``positions`` ``(n_robots, 2)``."""
+        i, j = self._pair_i, self._pair_j
+        offsets = positions[i] - positions[j]  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
+        return np.sqrt(np.add.reduce(offsets * offsets, axis=1)) - self.radius[i] - self.radius[j]
+
+
+class HarnessSimulator:
+    """Episodes on demand in a copy of the world (the :class:`mtepp.interface.Simulator`
+    that episodic learners get); the wind stays hidden inside the world.
+    """
+
+    def __init__(self, scenario: Scenario, wind: Wind, *, coupling: str) -> None:
+        self.world = World(scenario, wind, coupling=coupling)
+        self.paper_cost = RunningCost.from_problem(scenario.problem)
+        self.episodes = 0
+
+    def rollout(
+        self,
+        policy: Callable[[Observation], np.ndarray],
+        *,
+        duration: float,
+        control_period: float,
+        running_cost: RunningCost,
+        positions: np.ndarray | None = None,
+        velocities: np.ndarray | None = None,
+    ) -> Rollout:
+        """Run ``policy`` from a state (default: the start) for ``duration`` seconds."""
+        world = self.world
+        world.reset(positions, velocities)
+        self.episodes += 1
+        substeps = physics_steps(control_period, world.timestep, "simulator policy")
+        episode = PeriodStepper(world, running_cost, running_cost)
+        bound = world.scenario.problem.input_bound
+        n = len(bound)
+        steps = int(round(duration / control_period))
+        observations = [episode.observation()]
+        inputs = np.zeros((steps, n, 2))
+        for k in range(steps):
+            inputs[k] = checked_inputs(
+                policy(observations[-1]), bound, "simulator policy", world.time
+            )
+            episode.period(inputs[k], substeps)
+            observations.append(episode.observation())
+        return Rollout(
+            times=np.array([o.time for o in observations]),
+            positions=np.array([o.positions for o in observations]),
+            velocities=np.array([o.velocities for o in observations]),
+            inputs=inputs,
+            cost_integrals=np.array([o.cost_integral for o in observations]),
+        )

@@ -3,12 +3,14 @@ promises, and one clear line for settings that admit no layout."""
 
 from __future__ import annotations
 
-import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from harness.cli.generate import register
 from harness.scenario import check_scenario, load_scenario
 from harness.scenario.generate import GenerateError, GeneratorSettings, generate_scenario
 
@@ -41,10 +43,10 @@ def test_same_seed_same_text_other_seed_other_layout():
 
 
 def _cli(argv):
-    parser = argparse.ArgumentParser(prog="mtepp")
-    register(parser.add_subparsers())
-    args = parser.parse_args(argv)
-    return args.handler(args)
+    """The command as the console script runs it (errors mapped to one line and exit 2)."""
+    from harness.cli import main
+
+    return main(argv)
 
 
 def test_the_command_writes_a_file(tmp_path, capsys):
@@ -60,7 +62,7 @@ def test_the_command_writes_a_file(tmp_path, capsys):
         (["--robots", "30", "--box", "100"], "could not place 30 robots in a 100 m box"),
         (["--robots", "2", "--min-trip", "200", "--max-trip", "100"], "min_trip 200 m is above"),
         (["--robots", "2", "--min-trip", "500", "--max-trip", "600"], "does not fit in a 300 m"),
-        (["--robots", "2", "--max-wind", "-1"], "max_wind must be >= 0"),
+        (["--robots", "2", "--max-wind", "-1"], "max_wind must be a finite number >= 0"),
     ],
 )
 def test_settings_without_a_layout_are_one_clear_line(argv, message, capsys):
@@ -83,3 +85,25 @@ def test_mtepp_validate_accepts_a_generated_file(tmp_path, capsys):
     assert main(["validate", str(path)]) == 0
     captured = capsys.readouterr()
     assert captured.out.strip() == f"{path}: ok" and "Traceback" not in captured.err
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["--margin", "nan"], "argument --margin: expected a finite number"),
+        (["--max-wind", "500"], "max_wind 500 m/s is above 200 m/s"),
+        (["--out", "."], "--out .: is a folder; give a file name (e.g. scenario.xml)"),
+        (["--out", "scenario.txt"], "unknown extension '.txt'; use one of .xml"),
+    ],
+)
+def test_bad_settings_and_outputs_are_one_line_and_nothing_is_written(argv, says, tmp_path):
+    done = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "generate", "--robots", "2", *argv],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])},
+    )
+    assert done.returncode == 2 and says in done.stderr
+    assert "Traceback" not in done.stderr and done.stdout == ""

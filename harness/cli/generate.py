@@ -14,12 +14,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from harness.cli.arguments import positive_number, seed, whole_number
-from harness.scenario.generate import GenerateError, GeneratorSettings, generate_scenario
+from harness.cli.arguments import finite_number, positive_number, seed, whole_number
+from harness.cli.outputs import Output, check_outputs
+from harness.scenario.generate import GeneratorSettings, generate_scenario
 
 __all__ = ["add_arguments", "register", "run"]
-
-USAGE_ERROR = 2
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--margin",
-        type=float,
+        type=finite_number,
         default=defaults.margin,
         help="starts are r_s + margin apart, m (default: %(default)s)",
     )
@@ -59,38 +58,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--max-wind",
-        type=float,
+        type=finite_number,
         default=defaults.max_wind,
         help="largest constant wind speed, m/s (default: %(default)s)",
     )
     parser.add_argument(
-        "--out", default=None, help="write the MJCF here (default: standard output)"
+        "--out", default="-", help="write the MJCF here, an .xml file (default -: standard output)"
     )
 
 
 def run(args: argparse.Namespace) -> int:
-    """Generate one scenario; exit status 0, or 2 with one line on stderr for bad settings."""
-    try:
-        settings = GeneratorSettings(
-            box=args.box,
-            safety_distance=args.safety_distance,
-            margin=args.margin,
-            min_trip=args.min_trip,
-            max_trip=args.max_trip,
-            max_wind=args.max_wind,
-        )
-        text = generate_scenario(n_robots=args.robots, seed=args.seed, settings=settings)
-    except GenerateError as error:
-        print(f"mtepp generate: {error}", file=sys.stderr)
-        return USAGE_ERROR
-    if args.out is None:
+    """Generate one scenario into ``--out`` (checked first) or standard output.
+
+    Bad settings raise :class:`~harness.scenario.generate.GenerateError`, which the command
+    line reports as one line with exit status 2.
+    """
+    out = Output("--out", args.out, suffixes=(".xml",), stdout=True, example="scenario.xml")
+    check_outputs([out])
+    settings = GeneratorSettings(
+        box=args.box,
+        safety_distance=args.safety_distance,
+        margin=args.margin,
+        min_trip=args.min_trip,
+        max_trip=args.max_trip,
+        max_wind=args.max_wind,
+    )
+    text = generate_scenario(n_robots=args.robots, seed=args.seed, settings=settings)
+    if out.is_stdout:
         sys.stdout.write(text)
         return 0
-    try:
-        Path(args.out).write_text(text)
-    except OSError as error:
-        print(f"mtepp generate: cannot write --out {args.out!r}: {error.strerror}", file=sys.stderr)
-        return USAGE_ERROR
+    Path(args.out).write_text(text)
     print(f"wrote {args.out}")
     return 0
 

@@ -116,6 +116,7 @@ class ErrorKind:
 
 ERRORS: tuple[ErrorKind, ...] = (
     ErrorKind("harness.scenario.findings", "ScenarioError"),
+    ErrorKind("harness.scenario.generate", "GenerateError"),
     ErrorKind("harness.cli.outputs", "OutputError"),
     ErrorKind("harness.wind", "DisturbanceError"),
     ErrorKind("mtepp.problem", "ProblemError"),

@@ -102,16 +102,16 @@ def _nearest_existing(path: Path) -> Path:
 
 def _check_file(output: Output) -> None:
     target = output.target
+    if target.is_dir():  # first: a folder's "missing extension" would be the wrong fix
+        example = target / output.example
+        raise OutputError(
+            f"{output.flag} {output.path}: is a folder; give a file name (e.g. {example})"
+        )
     suffix = target.suffix.lower()
     if output.suffixes and suffix not in output.suffixes:
         raise OutputError(
             f"{output.flag} {output.path}: unknown extension {suffix or '(none)'!r}; "
             f"use one of {', '.join(output.suffixes)}"
-        )
-    if target.is_dir():
-        example = target / output.example
-        raise OutputError(
-            f"{output.flag} {output.path}: is a folder; give a file name (e.g. {example})"
         )
     parent = target.resolve().parent
     if not parent.is_dir():

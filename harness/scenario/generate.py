@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from harness.wind import MAX_WIND_SPEED
+
 __all__ = ["GenerateError", "GeneratorSettings", "generate_scenario"]
 
 MAX_ATTEMPTS = 20_000
@@ -60,7 +62,12 @@ class GeneratorSettings:
         for name in ("margin", "max_wind"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise GenerateError(f"{name} must be >= 0; got {value}")
+                raise GenerateError(f"{name} must be a finite number >= 0; got {value}")
+        if self.max_wind > MAX_WIND_SPEED:
+            raise GenerateError(
+                f"max_wind {self.max_wind:g} m/s is above {MAX_WIND_SPEED:g} m/s, the largest wind "
+                "a scenario may declare (lower --max-wind)"
+            )
         if self.min_trip > self.max_trip:
             raise GenerateError(
                 f"min_trip {self.min_trip:g} m is above max_trip {self.max_trip:g} m "

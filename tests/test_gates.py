@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
 import pytest
 
-import harness.cli.check as check_command
 from harness.suite import gates
 
 
 def check(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="mtepp")
-    check_command.register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["check", *argv])
-    return args.handler(args)
+    """``mtepp check`` as the console script runs it (errors reported as one line)."""
+    from harness.cli import main
+
+    return main(["check", *argv])
 
 
 def record(run: int, margin: float, *, violations: int = 0, success: bool = True) -> dict:

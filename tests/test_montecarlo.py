@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from scipy.stats import beta
 
-import harness.cli.check as check_command
 import harness.cli.montecarlo as montecarlo_command
 import harness.suite as montecarlo
 from harness.controllers import CONTROLLERS
@@ -42,12 +41,10 @@ def config(**overrides: object) -> SuiteConfig:
 
 
 def cli(*argv: str) -> int:
-    parser = argparse.ArgumentParser(prog="mtepp")
-    commands = parser.add_subparsers(dest="command", required=True)
-    montecarlo_command.register(commands)
-    check_command.register(commands)
-    args = parser.parse_args(list(argv))
-    return args.handler(args)
+    """The command line as the console script runs it (errors reported as one line)."""
+    from harness.cli import main
+
+    return main(list(argv))
 
 
 def lines_without_timings(folder: Path) -> list[dict]:

@@ -7,7 +7,6 @@ or the baseline is another suite.
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -78,23 +77,20 @@ def _check_command(args: argparse.Namespace) -> int:
         ],
         inputs=inputs,
     )
-    try:
-        summary = load_summary(args.summary)
-        baseline = _load_baseline(args, summary)
-        gates = evaluate_gates(
-            summary,
-            min_margin=args.min_margin,
-            max_collision_rate=args.max_collision_rate,
-            min_success_rate=args.min_success_rate,
-            max_errors=args.max_errors,
-            allow_incomplete=args.allow_incomplete,
-            baseline=baseline,
-            tolerance=args.tolerance,
-            margin_tolerance=args.margin_tolerance,
-        )
-    except SummaryError as exc:
-        print(f"mtepp: error: {exc}", file=sys.stderr)
-        return 2
+    # a missing, malformed or incomparable summary raises SummaryError: exit 2, one line
+    summary = load_summary(args.summary)
+    baseline = _load_baseline(args, summary)
+    gates = evaluate_gates(
+        summary,
+        min_margin=args.min_margin,
+        max_collision_rate=args.max_collision_rate,
+        min_success_rate=args.min_success_rate,
+        max_errors=args.max_errors,
+        allow_incomplete=args.allow_incomplete,
+        baseline=baseline,
+        tolerance=args.tolerance,
+        margin_tolerance=args.margin_tolerance,
+    )
     print(format_gates(gates))
     collisions, completed = int(summary["collisions"]), int(summary["completed"])
     print(bound_statement(collisions, completed))

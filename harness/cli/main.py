@@ -117,6 +117,8 @@ class ErrorKind:
 ERRORS: tuple[ErrorKind, ...] = (
     ErrorKind("harness.scenario.findings", "ScenarioError"),
     ErrorKind("harness.scenario.generate", "GenerateError"),
+    ErrorKind("harness.suite.config", "SuiteError"),
+    ErrorKind("harness.suite.gates", "SummaryError"),
     ErrorKind("harness.cli.outputs", "OutputError"),
     ErrorKind("harness.wind", "DisturbanceError"),
     ErrorKind("mtepp.problem", "ProblemError"),

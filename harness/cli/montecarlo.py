@@ -62,48 +62,37 @@ def _render_and_report(
 
 
 def _montecarlo_command(args: argparse.Namespace) -> int:
-    from harness.controllers import UnknownControllerError
-    from harness.scenario import ScenarioError
-    from harness.wind import DisturbanceError
+    # bad input raises (ScenarioError, SuiteError, DisturbanceError, ...): the command line's
+    # one error table reports it as one line with exit status 2, before any run
+    write_suite_plots = _suite_plotter() if args.plots else None  # fail before the runs
+    if args.render:
+        from harness.view.backend import gl_backend
 
-    try:
-        write_suite_plots = _suite_plotter() if args.plots else None  # fail before the runs
-        if args.render:
-            from harness.view.backend import gl_backend
-
-            gl_backend()  # RenderError (exit 2) before the runs, not after them
-            _suite_plotter()  # the rendered runs' plots need matplotlib too
-        config = SuiteConfig(
-            scenario=args.file,
-            runs=args.runs,
-            disturbance=args.disturbance,
-            coupling=args.coupling,
-            controller=args.controller,
-            seed=args.seed,
-            duration=args.duration,
-            episodes=args.episodes,
-            safety_filter=args.safety_filter,
-            learn_disturbance=args.learn_disturbance,
-        )
-        out = Path(args.out or f"montecarlo-{Path(args.file).stem}-seed{args.seed}")
-        summary = run_suite(
-            config,
-            out=out,
-            workers=args.workers,
-            executor=args.executor,
-            progress=not args.quiet,
-            retry_errors=args.retry_errors,
-            relearn=args.relearn,
-            policy_cache=args.policy_cache,
-        )
-    except ScenarioError as exc:
-        for finding in exc.findings:
-            if finding.severity == "error":
-                print(f"{exc.path}: {finding}", file=sys.stderr)
-        return 2
-    except (SuiteError, DisturbanceError, UnknownControllerError) as exc:
-        print(f"mtepp: error: {exc}", file=sys.stderr)
-        return 2
+        gl_backend()  # RenderError (exit 2) before the runs, not after them
+        _suite_plotter()  # the rendered runs' plots need matplotlib too
+    config = SuiteConfig(
+        scenario=args.file,
+        runs=args.runs,
+        disturbance=args.disturbance,
+        coupling=args.coupling,
+        controller=args.controller,
+        seed=args.seed,
+        duration=args.duration,
+        episodes=args.episodes,
+        safety_filter=args.safety_filter,
+        learn_disturbance=args.learn_disturbance,
+    )
+    out = Path(args.out or f"montecarlo-{Path(args.file).stem}-seed{args.seed}")
+    summary = run_suite(
+        config,
+        out=out,
+        workers=args.workers,
+        executor=args.executor,
+        progress=not args.quiet,
+        retry_errors=args.retry_errors,
+        relearn=args.relearn,
+        policy_cache=args.policy_cache,
+    )
     print(format_summary(summary))
     print(f"wrote {out / 'results.jsonl'} and {out / 'summary.json'}")
     if write_suite_plots is not None:

@@ -18,6 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from mtepp.errors import ProblemError
+from mtepp.geometry import Obstacle
 from mtepp.shapes import fit_input_weight, repulsor_parameters
 
 __all__ = ["ProblemError", "TeamProblem"]
@@ -83,6 +84,9 @@ class TeamProblem:
         Physical radius; safety is measured between surfaces (0: point masses).
     robot_names : tuple of str
         Names used in reports; default ``robot_1 .. robot_N``.
+    obstacles : tuple of :class:`mtepp.geometry.Obstacle`
+        The static obstacles of the map (default none). The scenario loader fills it from the
+        scenario's geoms; the cost of eq. 4 does not use it yet.
     """
 
     starts: np.ndarray
@@ -97,6 +101,7 @@ class TeamProblem:
     repulsor_delta: float = 1.0
     robot_radius: np.ndarray = 0.0  # type: ignore[assignment]
     robot_names: tuple[str, ...] = field(default=())
+    obstacles: tuple[Obstacle, ...] = field(default=())
 
     def __post_init__(self) -> None:
         starts = np.asarray(self.starts, dtype=float)
@@ -135,6 +140,14 @@ class TeamProblem:
         if len(names) != n:
             raise ProblemError(f"robot_names must have {n} names; got {len(names)}")
         setattr_(self, "robot_names", names)
+        obstacles = tuple(self.obstacles)
+        for index, obstacle in enumerate(obstacles):
+            if not isinstance(obstacle, Obstacle):
+                raise ProblemError(
+                    f"obstacles[{index}] must be an mtepp.geometry.Obstacle; "
+                    f"got {type(obstacle).__name__}"
+                )
+        setattr_(self, "obstacles", obstacles)
 
     @property
     def n_robots(self) -> int:

@@ -83,7 +83,7 @@ def run_episode(
     world = World(scenario, wind, coupling=settings.coupling)
     substeps = physics_steps(setup.control_period, world.timestep, controller.name)
     episode = PeriodStepper(world, setup.running_cost, RunningCost.from_problem(problem))
-    monitor = SafetyMonitor(problem.robot_names, problem.robot_radius, problem.safety_distance)
+    monitor = SafetyMonitor.for_scenario(scenario)
 
     n = problem.n_robots
     periods = int(round(settings.duration / setup.control_period))
@@ -96,13 +96,14 @@ def run_episode(
     pair_radii = problem.robot_radius[pair_i] + problem.robot_radius[pair_j]
     slack = 1e-9 * max(1.0, problem.safety_distance)
     lowest, inside = np.inf, True
+    every_sample = monitor.needs_every_sample  # obstacles, or robots that are not discs
 
     def watch(times: np.ndarray, positions: np.ndarray) -> None:
         nonlocal lowest, inside
         if len(pair_i):
             offsets = positions[:, pair_i] - positions[:, pair_j]
             nearest = (np.sqrt((offsets * offsets).sum(axis=2)) - pair_radii).min(axis=1)
-        if not len(pair_i) or not np.all(np.isfinite(nearest)):
+        if not len(pair_i) or every_sample or not np.all(np.isfinite(nearest)):
             for t, p in zip(times, positions):  # the monitor validates every sample
                 monitor.update(float(t), p)
             return

@@ -141,13 +141,18 @@ class EpisodeResult:
 
     @property
     def success(self) -> bool:
-        """Every robot arrived, the safety distance was never crossed and every cost is finite
-        (a NaN or infinite ``J`` or ``V`` is never a success).
+        """Every robot arrived, the safety distance was never crossed (between robots, nor
+        between a robot and an obstacle) and every cost is finite (a NaN or infinite ``J`` or
+        ``V`` is never a success).
         """
-        return all(self.arrived) and not self.safety.violations and self.finite_costs
+        return all(self.arrived) and self.safety.safe and self.finite_costs
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready summary (no trajectory)."""
+        """JSON-ready summary (no trajectory); the obstacle fields (``obstacles``,
+        ``min_obstacle_clearance``, ``worst_obstacle``, ``worst_obstacle_time``,
+        ``obstacle_violations``, ``obstacle_violation_events``) only for a scenario with
+        obstacles.
+        """
         safety = self.safety.to_dict()
 
         def gap(j: float | None) -> float | None:
@@ -176,6 +181,7 @@ class EpisodeResult:
             "worst_time": safety["worst_time"],
             "violations": len(self.safety.violations),
             "violation_events": safety["violations"],
+            **(self.safety.obstacle_fields() if self.safety.n_obstacles else {}),
             "max_abs_u": self.max_abs_u,
             "input_bound": self.input_bound,
             "duration": self.duration,

@@ -44,6 +44,7 @@ import numpy as np
 
 from harness.scenario.findings import Finding, Findings, ScenarioError
 from harness.scenario.markup import check_finite, read_markup
+from harness.scenario.obstacles import GeomShape, check_clearance, read_geometry
 from harness.scenario.parameters import (
     CONTROL_PERIOD,
     NUMERICS,
@@ -66,6 +67,7 @@ __all__ = [
     "RANGES",
     "TEXTS",
     "Finding",
+    "GeomShape",
     "RobotHandles",
     "Scenario",
     "ScenarioError",
@@ -79,7 +81,12 @@ _WARNING_HANDLER_LOCK = threading.Lock()
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
-    """A checked scenario: the MuJoCo model, the robots in it and the team problem."""
+    """A checked scenario: the MuJoCo model, the robots in it and the team problem.
+
+    ``obstacles`` are the static obstacle geoms (their cross-sections are
+    ``problem.obstacles``); ``robot_shapes`` holds each robot's shape geom, ``None`` for a
+    robot that is a disc of ``problem.robot_radius`` (see :mod:`harness.scenario.obstacles`).
+    """
 
     path: Path
     name: str
@@ -88,6 +95,8 @@ class Scenario:
     problem: TeamProblem
     wind: str | None
     findings: tuple[Finding, ...]
+    obstacles: tuple[GeomShape, ...] = ()
+    robot_shapes: tuple[GeomShape | None, ...] = ()
 
     @property
     def warnings(self) -> tuple[Finding, ...]:
@@ -160,6 +169,15 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
     parameters = resolve_parameters(raw, len(robots), found)
     if found.has_errors:
         return found, None
+    radius = np.broadcast_to(
+        np.asarray(read_per_robot(parameters["mtepp_robot_radius"]), dtype=float), (len(robots),)
+    ).copy()
+    obstacles, shapes = read_geometry(model, data, robots, radius, found)
+    if found.has_errors:
+        return found, None
+    for k, shape in enumerate(shapes):  # controllers see a shaped robot as its bounding disc
+        if shape is not None:
+            radius[k] = math.hypot(*shape.offset) + shape.planar.bounding_radius
     try:
         problem = TeamProblem(
             starts=table.starts,
@@ -172,14 +190,25 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
             safety_distance=parameters["mtepp_safety_distance"][0],
             repulsor_kappa=tuple(parameters["mtepp_repulsor_kappa"]),
             repulsor_delta=parameters["mtepp_repulsor_delta"][0],
-            robot_radius=read_per_robot(parameters["mtepp_robot_radius"]),
+            robot_radius=radius,
             robot_names=tuple(r.name for r in robots),
+            obstacles=tuple(obstacle.planar for obstacle in obstacles),
         )
     except ProblemError as exc:  # a gap in the checks above; still the user's file
         found.error("custom", f"{exc} (set the mtepp_* numerics in <custom>)")
         return found, None
     _check_repulsor(problem, found)
     _check_geometry(problem, found)
+    check_clearance(
+        problem.robot_names,
+        problem.starts,
+        problem.goals,
+        np.where([shape is None for shape in shapes], problem.robot_radius, 0.0),
+        shapes,
+        obstacles,
+        problem.safety_distance,
+        found,
+    )
     if found.has_errors:
         return found, None
     name = model.names[: model.names.index(b"\0")].decode() if model.names else path.stem
@@ -191,6 +220,8 @@ def _check(path: Path) -> tuple[list[Finding], Scenario | None]:
         problem=problem,
         wind=raw["wind"],
         findings=tuple(found),
+        obstacles=obstacles,
+        robot_shapes=shapes,
     )
     return found, scenario
 

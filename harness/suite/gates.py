@@ -10,14 +10,18 @@ gate                         holds when
 ``completed runs``           at least one run completed (always checked)
 ``errors``                   at most ``--max-errors`` runs raised (default 0)
 ``complete``                 every requested run finished (skip with ``--allow-incomplete``)
-``--min-margin M``           ``worst_margin = min over runs of (min_separation - r_s) >= M`` (m)
+``--min-margin M``           ``worst_margin = min over runs of (min_separation - r_s) >= M`` (m);
+                             with obstacles also ``worst_obstacle_margin = min over runs of
+                             (min_obstacle_clearance - r_s) >= M``
 ``--max-collision-rate P``   the exact one-sided 95 % Clopper-Pearson *upper bound* on the
                              collision rate is ``<= P`` (not the observed rate: zero collisions
-                             in 50 runs only shows a rate below 5.8 %)
+                             in 50 runs only shows a rate below 5.8 %); a collision is a run
+                             with a pair or a robot-obstacle violation
 ``--min-success-rate P``     the exact one-sided 95 % Clopper-Pearson *lower bound* on the
                              success rate is ``>= P`` (errors count as failures; 20 successes in
                              20 runs only show a rate above 86.1 %)
-``--baseline OLD``           worst margin ``>= OLD - T |OLD|`` (or ``OLD - --margin-tolerance``)
+``--baseline OLD``           worst margin (and worst obstacle margin, when both have one)
+                             ``>= OLD - T |OLD|`` (or ``OLD - --margin-tolerance``)
                              and observed success rate ``>= OLD - T``, ``T = --tolerance``
                              (default 0.05); ``OLD`` must be a summary of the same suite
                              (:data:`COMPARED_SETTINGS`) unless ``--allow-different-baseline``
@@ -148,8 +152,8 @@ def validate_summary(data: object, *, source: str = "summary") -> dict[str, obje
             raise SummaryError(
                 f"{source}: {key} must be a whole number >= 0, got {data[key]!r} ({hint})"
             )
-    for key in ("success_rate", "worst_margin", "collision_rate_upper95"):
-        if data[key] is not None and not _is_number(data[key]):
+    for key in ("success_rate", "worst_margin", "collision_rate_upper95", "worst_obstacle_margin"):
+        if data.get(key) is not None and not _is_number(data[key]):
             raise SummaryError(
                 f"{source}: {key} must be a finite number or null, got {data[key]!r} ({hint})"
             )
@@ -165,6 +169,17 @@ def validate_summary(data: object, *, source: str = "summary") -> dict[str, obje
         problems.append(f"successes {data['successes']} > completed {completed}")
     if data["collisions"] > completed:
         problems.append(f"collisions {data['collisions']} > completed {completed}")
+    if "obstacle_collisions" in data:
+        if not _is_count(data["obstacle_collisions"]):
+            raise SummaryError(
+                f"{source}: obstacle_collisions must be a whole number >= 0, got "
+                f"{data['obstacle_collisions']!r} ({hint})"
+            )
+        if data["obstacle_collisions"] > data["collisions"]:
+            problems.append(
+                f"obstacle_collisions {data['obstacle_collisions']} > collisions "
+                f"{data['collisions']}"
+            )
     if problems:
         raise SummaryError(f"{source}: inconsistent counts ({'; '.join(problems)}; {hint})")
     rate = data["success_rate"]
@@ -315,6 +330,16 @@ def evaluate_gates(
                 margin is not None and margin >= min_margin,
             )
         )
+    obstacle_margin = summary.get("worst_obstacle_margin")
+    if min_margin is not None and obstacle_margin is not None:
+        gates.append(
+            Gate(
+                "worst obstacle margin (m)",
+                f">= {min_margin:g}",
+                _fmt(obstacle_margin, ".3f"),
+                obstacle_margin >= min_margin,
+            )
+        )
     if max_collision_rate is not None:
         upper = collision_upper_bound(collisions, completed)
         gates.append(
@@ -369,6 +394,23 @@ def _baseline_gates(
                 f">= {floor:.3f} (baseline {old_margin:.3f})",
                 _fmt(margin, ".3f"),
                 margin is not None and margin >= floor,
+            )
+        )
+    new_obstacle, old_obstacle = (
+        summary.get("worst_obstacle_margin"),
+        baseline.get("worst_obstacle_margin"),
+    )
+    if old_obstacle is not None:
+        allowed = (
+            margin_tolerance if margin_tolerance is not None else tolerance * abs(old_obstacle)
+        )
+        floor = old_obstacle - allowed
+        gates.append(
+            Gate(
+                "worst obstacle margin vs baseline (m)",
+                f">= {floor:.3f} (baseline {old_obstacle:.3f})",
+                _fmt(new_obstacle, ".3f"),
+                new_obstacle is not None and new_obstacle >= floor,
             )
         )
     if old_success is None:

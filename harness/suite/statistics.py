@@ -122,13 +122,16 @@ def summarise(
 
     Definitions: a run *succeeds* when every robot arrived and ``r_s`` was never crossed;
     ``success_rate`` counts error runs as failures (successes / finished runs). A *collision*
-    is a run with a safety violation (``min_separation < safety_distance``); its rate and the
+    is a run with a safety violation: a pair closer than ``r_s`` (``min_separation <
+    safety_distance``) or a robot closer than ``r_s`` to an obstacle (``obstacle_violations``;
+    ``obstacle_collisions`` counts those runs alone); its rate and the
     exact one-sided Clopper-Pearson 95 % upper bound are over completed (non-error) runs.
     ``success_rate_lower95`` is the exact one-sided Clopper-Pearson 95 % lower bound on the
     success rate (successes / finished runs).
     ``margin`` is ``min_separation - safety_distance`` per run; ``worst_margin`` is the
-    smallest. The learner's convergence rate counts runs whose ``learner`` block reports
-    ``converged``.
+    smallest; ``worst_obstacle_margin`` is the smallest ``min_obstacle_clearance -
+    safety_distance`` (None when no run has obstacles). The learner's convergence rate
+    counts runs whose ``learner`` block reports ``converged``.
     """
     latest: dict[int, Mapping[str, object]] = {}
     for record in records:
@@ -138,7 +141,20 @@ def summarise(
     ok = [r for r in done if r.get("status") == "ok"]
     errors = [r for r in done if r.get("status") != "ok"]
     successes = sum(bool(r.get("success")) for r in ok)
-    collided = [r for r in ok if int(r.get("violations") or 0) > 0]
+    hit = [r for r in ok if int(r.get("obstacle_violations") or 0) > 0]
+    collided = [
+        r for r in ok if int(r.get("violations") or 0) > 0 or int(r.get("obstacle_violations") or 0)
+    ]
+    obstacle_margins = [
+        (float(r["min_obstacle_clearance"]) - float(r["safety_distance"]), r)
+        for r in ok
+        if r.get("min_obstacle_clearance") is not None and r.get("safety_distance") is not None
+    ]
+    worst_obstacle = (
+        min(obstacle_margins, key=lambda item: (item[0], item[1]["run"]))
+        if obstacle_margins
+        else None
+    )
     margins = [(r["worst_margin"], r) for r in ok if r.get("worst_margin") is not None]
     margin_values = np.array([m for m, _ in margins], dtype=float)
     worst = min(margins, key=lambda item: (item[0], item[1]["run"])) if margins else None
@@ -185,6 +201,19 @@ def summarise(
             "statement": bound_statement(len(collided), len(ok)),
         },
         "collision_runs": [int(r["run"]) for r in collided][:20],
+        "obstacle_collisions": len(hit),
+        "worst_obstacle_margin": worst_obstacle[0] if worst_obstacle else None,
+        "worst_obstacle_run": (
+            {
+                "run": int(worst_obstacle[1]["run"]),
+                "seed": worst_obstacle[1]["seed"],
+                "margin": worst_obstacle[0],
+                "worst_obstacle": worst_obstacle[1].get("worst_obstacle"),
+                "reproduce": worst_obstacle[1].get("reproduce"),
+            }
+            if worst_obstacle
+            else None
+        ),
         "worst_margin": worst[0] if worst else None,
         "margin_quantiles": quantiles,
         "margin": _stats(margin_values.tolist()),
@@ -246,6 +275,13 @@ def format_summary(summary: Mapping[str, object]) -> str:
     worst = summary.get("worst_run")
     if worst:
         lines.append(f"worst run {worst['run']}: {worst['reproduce']}")
+    if summary.get("worst_obstacle_margin") is not None:
+        near = summary["worst_obstacle_run"]
+        lines.append(
+            f"obstacles: {summary['obstacle_collisions']} run(s) with a robot closer than r_s to "
+            f"an obstacle; worst obstacle margin {_number(summary['worst_obstacle_margin'])} m "
+            f"(min clearance - r_s, run {near['run']}: {near['reproduce']})"
+        )
     for name in ("J_team", "J_per_robot", "arrival_time"):
         stats = summary[name]
         lines.append(

@@ -49,7 +49,10 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-__all__ = ["SafetyError", "SafetyMonitor", "SafetyReport", "Violation"]
+from harness.scenario.obstacles import GeomShape, fcl_object, shape_distance
+from harness.world.clearance import ClearanceMonitor, ObstacleViolation
+
+__all__ = ["ObstacleViolation", "SafetyError", "SafetyMonitor", "SafetyReport", "Violation"]
 
 
 class SafetyError(ValueError):
@@ -115,6 +118,16 @@ class SafetyReport:
         ``r_s``, m.
     violations : tuple of Violation
         Every stretch of ``separation < r_s``, ordered by start time, then pair.
+    n_obstacles : int
+        How many obstacles the scenario has (0: the obstacle fields below are empty).
+    min_obstacle_clearance : float
+        Smallest clearance of any robot from any obstacle (surfaces), m; ``inf`` without
+        obstacles.
+    worst_obstacle : (str, str) or None
+        ``(robot, obstacle)`` where it occurred.
+    worst_obstacle_time : float or None
+    obstacle_violations : tuple of ObstacleViolation
+        Every stretch of ``clearance < r_s``, ordered by start time, robot, obstacle.
     """
 
     min_separation: float
@@ -122,21 +135,47 @@ class SafetyReport:
     worst_time: float | None
     safety_distance: float
     violations: tuple[Violation, ...]
+    n_obstacles: int = 0
+    min_obstacle_clearance: float = math.inf
+    worst_obstacle: tuple[str, str] | None = None
+    worst_obstacle_time: float | None = None
+    obstacle_violations: tuple[ObstacleViolation, ...] = ()
 
     @property
     def worst_margin(self) -> float:
         """``min_separation - safety_distance``, m; negative if ``r_s`` was violated."""
         return self.min_separation - self.safety_distance
 
+    @property
+    def safe(self) -> bool:
+        """No pair and no robot-obstacle violation."""
+        return not self.violations and not self.obstacle_violations
+
     def to_dict(self) -> dict[str, object]:
-        """Return the report as JSON-ready plain data (``inf`` becomes None)."""
-        return {
+        """Return the report as JSON-ready plain data (``inf`` becomes None); the obstacle
+        fields only when the scenario has obstacles.
+        """
+        out: dict[str, object] = {
             "min_separation": _finite_or_none(self.min_separation),
             "worst_pair": None if self.worst_pair is None else list(self.worst_pair),
             "worst_time": self.worst_time,
             "safety_distance": self.safety_distance,
             "worst_margin": _finite_or_none(self.worst_margin),
             "violations": [violation.to_dict() for violation in self.violations],
+        }
+        if self.n_obstacles:
+            out.update(self.obstacle_fields())
+        return out
+
+    def obstacle_fields(self) -> dict[str, object]:
+        """The obstacle fields of :meth:`to_dict` (also for a scenario without obstacles)."""
+        return {
+            "obstacles": self.n_obstacles,
+            "min_obstacle_clearance": _finite_or_none(self.min_obstacle_clearance),
+            "worst_obstacle": None if self.worst_obstacle is None else list(self.worst_obstacle),
+            "worst_obstacle_time": self.worst_obstacle_time,
+            "obstacle_violations": len(self.obstacle_violations),
+            "obstacle_violation_events": [v.to_dict() for v in self.obstacle_violations],
         }
 
 
@@ -151,6 +190,13 @@ class SafetyMonitor:
         Body radii, m; 0 for point masses (separation is then the centre distance).
     safety_distance : float
         ``r_s``, m, positive.
+    shapes : sequence of GeomShape or None, optional
+        Each robot's shape (:mod:`harness.scenario.obstacles`); ``None`` (or no sequence): a
+        disc of its radius. A shape that is not a disc about the robot's centre is measured by
+        FCL's narrowphase; ``radii`` must then hold its bounding radius.
+    obstacles : sequence of GeomShape, optional
+        Static obstacles; their clearances are measured by
+        :class:`~harness.world.clearance.ClearanceMonitor`, between samples too.
 
     Examples
     --------
@@ -163,7 +209,15 @@ class SafetyMonitor:
     0.1
     """
 
-    def __init__(self, names: Sequence[str], radii: np.ndarray, safety_distance: float) -> None:
+    def __init__(
+        self,
+        names: Sequence[str],
+        radii: np.ndarray,
+        safety_distance: float,
+        *,
+        shapes: Sequence[GeomShape | None] | None = None,
+        obstacles: Sequence[GeomShape] = (),
+    ) -> None:
         names = tuple(names)
         if any(not isinstance(name, str) for name in names):
             raise SafetyError(f"names must be strings; got {list(names)!r}")
@@ -184,6 +238,12 @@ class SafetyMonitor:
             raise SafetyError(
                 f"safety_distance must be a positive finite number of metres; got {safety_distance}"
             )
+        shapes = tuple(shapes) if shapes is not None else (None,) * n_robots
+        if len(shapes) != n_robots:
+            raise SafetyError(
+                f"shapes must have {n_robots} entries, one per name; got {len(shapes)}"
+            )
+        obstacles = tuple(obstacles)
         self._names = names
         self._n_robots = n_robots
         self._radii = radii_array.copy()
@@ -220,6 +280,41 @@ class SafetyMonitor:
             self._manager.registerObjects(self._objects)
             self._manager.setup()
         self._translation = np.zeros(3)
+        # a robot is round when its separation has the closed form (a disc about its centre)
+        self._round = [
+            shape is None or (shape.is_disc and not shape.offset.any()) for shape in shapes
+        ]
+        self._bodies = (
+            None if all(self._round) else [fcl_object(s, r) for s, r in zip(shapes, radii_array)]
+        )
+        self._body_offsets = (
+            None if self._bodies is None else [b.getTranslation().copy() for b in self._bodies]
+        )
+        self._n_obstacles = len(obstacles)
+        self._clearance = ClearanceMonitor(names, radii_array, shapes, obstacles, safety_distance)
+
+    @classmethod
+    def for_scenario(cls, scenario) -> SafetyMonitor:
+        """The monitor of a loaded :class:`~harness.scenario.Scenario`: its robots' names,
+        radii and shapes, its safety distance and its obstacles.
+        """
+        problem = scenario.problem
+        return cls(
+            problem.robot_names,
+            problem.robot_radius,
+            problem.safety_distance,
+            shapes=scenario.robot_shapes or None,
+            obstacles=scenario.obstacles,
+        )
+
+    @property
+    def needs_every_sample(self) -> bool:
+        """Whether :meth:`update` must see every sample: with obstacles (their clearance is
+        checked between consecutive samples) or with robots that are not discs. Without
+        either, a caller may skip samples at which no pair is within ``r_s`` or below the
+        running minimum (the report is the same).
+        """
+        return bool(self._n_obstacles) or not all(self._round)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -240,7 +335,17 @@ class SafetyMonitor:
 
     def _separation(self, i: int, j: int) -> float:
         pi, pj = self._points[i], self._points[j]
-        return math.hypot(pi[0] - pj[0], pi[1] - pj[1]) - self._radii_list[i] - self._radii_list[j]
+        if self._bodies is None or (self._round[i] and self._round[j]):
+            return (
+                math.hypot(pi[0] - pj[0], pi[1] - pj[1]) - self._radii_list[i] - self._radii_list[j]
+            )
+        first, second = self._bodies[i], self._bodies[j]
+        for body, offset, (x, y) in (
+            (first, self._body_offsets[i], pi),
+            (second, self._body_offsets[j], pj),
+        ):
+            body.setTranslation(np.array([x + offset[0], y + offset[1], offset[2]]))
+        return shape_distance(first, second)[0]
 
     def update(self, time: float, positions: np.ndarray) -> float:
         """Record one sample.
@@ -275,6 +380,8 @@ class SafetyMonitor:
         if not math.isfinite(points.sum()) and not np.all(np.isfinite(points)):
             raise SafetyError(f"positions must be finite; got {points.tolist()}")
         self._last_time = time
+        if self._n_obstacles:
+            self._clearance.update(time, points)
         if self._n_robots < 2:
             return math.inf
 
@@ -365,6 +472,11 @@ class SafetyMonitor:
             worst_time=self._worst_time,
             safety_distance=self._safety_distance,
             violations=violations,
+            n_obstacles=self._n_obstacles,
+            min_obstacle_clearance=self._clearance.min_clearance,
+            worst_obstacle=self._clearance.worst_names(),
+            worst_obstacle_time=self._clearance.worst_time,
+            obstacle_violations=self._clearance.violations(end_time),
         )
 
     def _pair_names(self, pair: tuple[int, int]) -> tuple[str, str]:

@@ -306,7 +306,7 @@ def test_moving_decorations_with_other_names_are_allowed(validate, name):
                 (
                     END_WORLD,
                     f'    <body name="{name}" pos="0 300 0">'
-                    '<joint name="spin" type="hinge"/><geom/></body>\n' + END_WORLD,
+                    '<joint name="spin" type="hinge"/><geom group="2"/></body>\n' + END_WORLD,
                 )
             )
         )
@@ -333,11 +333,25 @@ def test_a_moving_decoration_is_allowed(validate):
                 (
                     END_WORLD,
                     '    <body name="balloon" pos="0 300 5"><freejoint/>'
-                    "<geom/></body>\n" + END_WORLD,
+                    '<geom group="2"/></body>\n' + END_WORLD,
                 )
             )
         )
     )
+
+
+@pytest.mark.parametrize("mover", ["<freejoint/>", '<joint type="hinge"/>', ""])
+def test_a_moving_obstacle_is_refused(validate, mover):
+    """A geom on a moving body that is not marked decoration would be an obstacle that moves."""
+    mocap = ' mocap="true"' if not mover else ""
+    text = edit(
+        (
+            END_WORLD,
+            f'    <body name="cart" pos="0 300 0"{mocap}>{mover}<geom name="crate"/></body>\n'
+            + END_WORLD,
+        )
+    )
+    refused(validate(text), "geom 'crate'", "obstacle on body 'cart', which moves", 'group="2"')
 
 
 def test_a_ball_joint_on_a_child_body(validate):
@@ -406,7 +420,7 @@ def test_a_spring_between_decorations_is_allowed(validate):
     text = edit(
         (
             END_WORLD,
-            '    <body name="d1" pos="0 300 0"><joint name="d1x" axis="1 0 0"/><geom/>'
+            '    <body name="d1" pos="0 300 0"><joint name="d1x" axis="1 0 0"/><geom group="2"/>'
             "</body>\n" + END_WORLD,
         ),
         (
@@ -431,7 +445,10 @@ def test_a_weld_to_another_robot(validate):
 
 def test_an_equality_between_decorations_is_allowed(validate):
     text = edit(
-        (END_WORLD, '    <body name="d1" pos="0 300 0"><freejoint/><geom/></body>\n' + END_WORLD),
+        (
+            END_WORLD,
+            '    <body name="d1" pos="0 300 0"><freejoint/><geom group="2"/></body>\n' + END_WORLD,
+        ),
         (END_ACTUATOR, END_ACTUATOR + '\n  <equality><weld body1="d1"/></equality>'),
     )
     accepted(validate(text))
@@ -470,7 +487,7 @@ def test_a_plugin_is_refused(validate):
         ),
         (
             END_WORLD,
-            '    <body name="d1" pos="0 300 0"><joint name="d1x" axis="1 0 0"/><geom/>'
+            '    <body name="d1" pos="0 300 0"><joint name="d1x" axis="1 0 0"/><geom group="2"/>'
             "</body>\n" + END_WORLD,
         ),
         (

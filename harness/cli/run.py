@@ -85,6 +85,16 @@ def format_result(result: EpisodeResult) -> str:
         f"min separation {number(data['min_separation'])} m (safety distance "
         f"{data['safety_distance']:g} m, worst margin {number(data['worst_margin'])} m)   "
         f"violations {data['violations']}",
+    ]
+    if data.get("obstacles"):
+        worst = data["worst_obstacle"]
+        lines.append(
+            f"min obstacle clearance {number(data['min_obstacle_clearance'])} m"
+            + (f" ({worst[0]} at {worst[1]})" if worst else "")
+            + f" of {data['obstacles']} obstacle(s)   obstacle violations "
+            f"{data['obstacle_violations']}"
+        )
+    lines += [
         f"max |u| {data['max_abs_u']:.3f} (bound {data['input_bound']:g})   "
         f"wall time {data['wall_time_s']:.2f} s",
     ]

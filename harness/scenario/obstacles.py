@@ -105,18 +105,21 @@ def _planar(
     """The cross-section, or a message saying why the geom is not upright."""
     if kind == "sphere":
         return Obstacle(name, "disc", tuple(centre), 0.0, (float(size[0]),))
-    vertical = np.flatnonzero(np.abs(np.abs(rotation[2]) - 1.0) <= _UPRIGHT)
-    if vertical.size == 0:
-        return "is tilted out of the plane (rotate it about z only, or lay a capsule flat)"
-    up = int(vertical[0])  # the local axis along world z
-    if kind in ("capsule", "cylinder"):
+    if kind in ("capsule", "cylinder"):  # symmetric about its axis, the local z
         radius = float(size[0])
-        if up == 2:
+        tilt = abs(rotation[2, 2])
+        if abs(tilt - 1.0) <= _UPRIGHT:
             return Obstacle(name, "disc", tuple(centre), 0.0, (radius,))
+        if tilt > _UPRIGHT:
+            return "is tilted out of the plane (stand it upright, or lay it flat)"
         axis = rotation[:2, 2]  # the local z axis lies in the plane
         angle = math.atan2(axis[1], axis[0])
         planar_kind = "capsule" if kind == "capsule" else "box"
         return Obstacle(name, planar_kind, tuple(centre), angle, (float(size[1]), radius))
+    vertical = np.flatnonzero(np.abs(np.abs(rotation[2]) - 1.0) <= _UPRIGHT)
+    if vertical.size == 0:
+        return "is tilted out of the plane (rotate it about z only)"
+    up = int(vertical[0])  # the local axis along world z
     # box, ellipsoid: the two other local axes span the plane
     first, second = (k for k in range(3) if k != up)
     axis = rotation[:2, first]

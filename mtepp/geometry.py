@@ -174,9 +174,23 @@ class Obstacle:
         elif self.kind == "box":
             # the square through the circle's directions, scaled to the box
             local = circle / np.max(np.abs(circle), axis=1, keepdims=True) * self.sizes
-        else:
+        else:  # a stadium: arc length runs over both half circles and both flat sides
             half, radius = self.sizes
-            local = circle * radius + np.where(circle[:, :1] >= 0, half, -half) * [1.0, 0.0]
+            perimeter = 2 * np.pi * radius + 4 * half
+            s = np.linspace(0.0, perimeter, n_points, endpoint=False)
+            arc, side = np.pi * radius, 2 * half
+            local = np.empty((n_points, 2))
+            for k, length in enumerate(s):
+                if length < arc:  # right half circle, from the bottom up
+                    angle = -np.pi / 2 + length / radius
+                    local[k] = (half + radius * np.cos(angle), radius * np.sin(angle))
+                elif length < arc + side:  # top side, right to left
+                    local[k] = (half - (length - arc), radius)
+                elif length < 2 * arc + side:  # left half circle
+                    angle = np.pi / 2 + (length - arc - side) / radius
+                    local[k] = (-half + radius * np.cos(angle), radius * np.sin(angle))
+                else:  # bottom side, left to right
+                    local[k] = (-half + (length - 2 * arc - side), -radius)
         return local @ self._rotation().T + self.centre
 
     def to_dict(self) -> dict[str, object]:

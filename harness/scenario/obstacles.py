@@ -37,6 +37,7 @@ __all__ = [
     "GeomShape",
     "check_clearance",
     "fcl_object",
+    "planar_depth",
     "read_geometry",
     "shape_distance",
 ]
@@ -242,31 +243,57 @@ def fcl_object(shape: GeomShape | None, radius: float = 0.0) -> fcl.CollisionObj
 
 
 _PLAIN = fcl.DistanceRequest(enable_nearest_points=True)
-_SIGNED = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
+
+
+def planar_depth(
+    first: Obstacle | None, radius: float, first_at: np.ndarray, second: Obstacle, second_at
+) -> tuple[float, np.ndarray]:
+    """Signed distance of two overlapping shapes in the plane (<= 0) and a normal (the second
+    shape's gradient at the first's centre). ``first`` is ``None`` for a disc of ``radius``;
+    each shape's ``centre`` is its offset from ``*_at``.
+
+    A disc against a convex shape is exact (the shape's signed distance at the disc's centre
+    minus its radius); two other shapes give the deepest point of either outline in the other.
+    """
+    first_at, second_at = np.asarray(first_at, dtype=float), np.asarray(second_at, dtype=float)
+    if first is None or (first.kind == "disc" and radius == 0):
+        centre = first_at if first is None else first_at + first.centre
+        reach = radius if first is None else first.sizes[0]
+        distance, gradient = second.distance_and_gradient((centre - second_at)[None])
+        return min(float(distance[0]) - reach, 0.0), gradient[0]
+    if first.kind == "disc":
+        return planar_depth(None, first.sizes[0], first_at + first.centre, second, second_at)
+    centre = first_at + first.centre
+    gradient = second.gradient((centre - second_at)[None])[0]
+    into_second = second.signed_distance(first.outline(64) + first_at - second_at).min()
+    if second.kind == "disc":
+        into_first = (
+            first.signed_distance((second_at + second.centre - first_at)[None])[0] - second.sizes[0]
+        )
+    else:
+        into_first = first.signed_distance(second.outline(64) + second_at - first_at).min()
+    return min(float(into_second), float(into_first), 0.0), gradient
 
 
 def shape_distance(
     first: fcl.CollisionObject, second: fcl.CollisionObject
 ) -> tuple[float, np.ndarray]:
-    """Signed surface distance of two FCL objects and the unit normal from ``second`` to
-    ``first`` (the gradient of the distance as ``first`` translates), ``(2,)``.
+    """Surface distance of two FCL objects and the unit normal from ``second`` to ``first``
+    (the gradient of the distance as ``first`` translates), ``(2,)``.
 
-    FCL's plain query is exact for the primitive pairs it solves in closed form and returns
-    a negative number on overlap; only then is the (iterative, EPA) signed query run.
+    FCL's plain query, exact for the primitive pairs it solves in closed form; a value <= 0
+    means the shapes overlap, and the caller measures how deep with :func:`planar_depth` (FCL's
+    signed query gives the 3-D penetration, through a cylinder's cap, not the planar one, and
+    does not return for two concentric spheres).
     """
     result = fcl.DistanceResult()
     distance = fcl.distance(first, second, _PLAIN, result)
     if distance <= 0:
-        result = fcl.DistanceResult()
-        distance = fcl.distance(first, second, _SIGNED, result)
+        return float(distance), np.zeros(2)
     on_first, on_second = result.nearest_points
     offset = (np.asarray(on_first) - np.asarray(on_second))[:2]
     norm = math.hypot(offset[0], offset[1])
-    if norm > 0:
-        normal = offset / norm * (1.0 if distance >= 0 else -1.0)
-    else:
-        normal = np.zeros(2)
-    return float(distance), normal
+    return float(distance), (offset / norm if norm > 0 else np.zeros(2))
 
 
 def check_clearance(
@@ -286,13 +313,12 @@ def check_clearance(
     for k, name in enumerate(names):
         robot = fcl_object(shapes[k], radius[k])
         base = robot.getTranslation()
-        for where, point in (("starts", starts[k]), ("has its goal", goals[k])):
+        for what, point in (("start", starts[k]), ("goal", goals[k])):
             robot.setTranslation(base + np.array([point[0], point[1], 0.0]))
             for obstacle, body in zip(obstacles, solid, strict=True):
                 distance, _ = shape_distance(robot, body)
                 if distance >= safety_distance:
                     continue
-                what = "goal" if where != "starts" else "start"
                 place = (
                     f"inside obstacle '{obstacle.name}'"
                     if distance < 0
@@ -300,6 +326,6 @@ def check_clearance(
                 )
                 found.error(
                     name,
-                    f"{where} {place} (surfaces), closer than the safety distance "
+                    f"{what} {place} (surfaces), closer than the safety distance "
                     f"{safety_distance:g} m (move the {what} or the obstacle)",
                 )

@@ -21,11 +21,13 @@ physics step is short; the true path differs from the chord by at most ``|a| dt^
    collision query with a sphere around the segment (radius: the robot's bounding radius plus
    ``r_s`` plus half the step) lists every obstacle that may come within ``r_s`` on the segment.
    For each, the clearance along the segment is a *convex* function of the position (a convex
-   shape translating against a convex obstacle): if it is below ``r_s`` at the sample, the
-   violation is open; if not, the tangent lines at both ends bound it from below, and only if
-   that bound dips below ``r_s`` is the minimum searched (golden section) and, if it is below
-   ``r_s``, the entry and exit found by bisection. A fast robot that crosses a thin wall between
-   two samples is caught this way.
+   shape translating against a convex obstacle), so the tangent lines at both ends (FCL's
+   nearest points give the slopes) bound it from below. Only if that bound dips below ``r_s``
+   (or, during a violation, below its lowest value so far) is the minimum searched (golden
+   section); a minimum below ``r_s`` with both ends outside is a violation between the samples,
+   whose entry and exit are found by bisection. A fast robot that crosses a thin wall between
+   two samples is caught this way, and a violation's ``min_clearance`` is the depth reached
+   between samples, not only at them.
 
 Time convention: as for pairs, a violation seen at samples runs from the first sample inside to
 the first sample outside, ``[start, end)``; one that begins and ends between two samples runs
@@ -41,7 +43,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from harness.scenario.obstacles import GeomShape, fcl_object, shape_distance
+from harness.scenario.obstacles import GeomShape, fcl_object, planar_depth, shape_distance
 
 __all__ = ["ClearanceMonitor", "ObstacleViolation"]
 
@@ -123,6 +125,8 @@ class ClearanceMonitor:
             ],
             dtype=float,
         ).reshape(n)
+        self._shapes = tuple(shapes)
+        self._radii = [float(r) for r in radii]
         self._robots = [fcl_object(shape, radii[k]) for k, shape in enumerate(shapes)]
         self._robot_offsets = [robot.getTranslation().copy() for robot in self._robots]
         self._solids = [fcl_object(obstacle) for obstacle in self._obstacles]
@@ -155,7 +159,17 @@ class ClearanceMonitor:
         return body
 
     def _distance(self, robot: int, obstacle: int, point: np.ndarray) -> tuple[float, np.ndarray]:
-        return shape_distance(self._place(robot, point), self._solids[obstacle])
+        distance, normal = shape_distance(self._place(robot, point), self._solids[obstacle])
+        if distance > 0:
+            return distance, normal
+        shape = self._shapes[robot]
+        return planar_depth(
+            None if shape is None else shape.planar,
+            self._radii[robot],
+            point,
+            self._obstacles[obstacle].planar,
+            np.zeros(2),
+        )
 
     def _nearest(self, robot: int, point: np.ndarray) -> tuple[float, int]:
         body = self._place(robot, point)
@@ -165,6 +179,8 @@ class ClearanceMonitor:
         def visit(solid, _robot, _data) -> tuple[bool, float]:
             for index in by_pose[self._pose(solid)]:
                 distance, _ = shape_distance(body, solids[index])
+                if distance <= 0:
+                    distance = self._distance(robot, index, point)[0]
                 if distance < best[0] or (distance == best[0] and index < best[1]):
                     best[0], best[1] = distance, index
             return False, max(best[0], 0.0)
@@ -234,38 +250,69 @@ class ClearanceMonitor:
         safety = self._safety
         at_end, normal_end = self._distance(robot, obstacle, end)
         current = self._open.get(key)
-        if at_end < safety:
-            if current is None:
-                self._open[key] = [time, at_end]
-            elif at_end < current[1]:
-                current[1] = at_end
+        inside = current is not None or at_end < safety
+        lowest, lowest_at = self._interior_minimum(
+            robot, obstacle, start, end, at_end, normal_end, inside, current
+        )
+        began = self._previous_time
+        if lowest is not None:
+            self._lower_minimum(lowest, robot, obstacle, began + lowest_at * (time - began))
+        if not inside:
+            if lowest is not None and lowest < safety:  # in and out between the samples
+                self._closed.append(
+                    self._tunnel(robot, obstacle, time, start, end, lowest, lowest_at)
+                )
             return
-        if current is not None:
-            self._closed.append((current[0], key, time, current[1]))
+        low = min(
+            at_end, current[1] if current else math.inf, math.inf if lowest is None else lowest
+        )
+        if current is None:
+            self._open[key] = [time, low]
+        elif at_end < safety:
+            current[1] = low
+        else:  # left between the samples: closed at the first sample outside
+            self._closed.append((current[0], key, time, low))
             del self._open[key]
-            return
+
+    def _interior_minimum(
+        self,
+        robot: int,
+        obstacle: int,
+        start: np.ndarray,
+        end: np.ndarray,
+        at_end: float,
+        normal_end: np.ndarray,
+        inside: bool,
+        current: list[float] | None,
+    ) -> tuple[float | None, float]:
+        """The smallest clearance strictly inside the segment, when it may matter: below
+        ``r_s`` (a violation between samples) or, during a violation, below its low so far.
+        ``(None, 0)`` when the convex bound says the minimum is at an end or cannot matter.
+        """
         if self._previous_time is None:
-            return
-        # both ends at least r_s away: could the segment have dipped inside between them?
+            return None, 0.0
         motion = end - start
         if not motion.any():
-            return
+            return None, 0.0
         at_start, normal_start = self._distance(robot, obstacle, start)
         slope_start, slope_end = float(normal_start @ motion), float(normal_end @ motion)
-        if slope_start >= 0 or slope_end <= 0 or at_start < safety:
-            return  # convex: the minimum is at an end
+        if slope_start >= 0 or slope_end <= 0:
+            return None, 0.0  # convex: the minimum is at an end
         crossing = (at_end - at_start - slope_end) / (slope_start - slope_end)
-        if at_start + slope_start * crossing >= safety:
-            return  # the tangent lines keep it out
-        self._between(robot, obstacle, time, start, motion)
+        bound = at_start + slope_start * crossing  # where the tangent lines meet
+        floor = (
+            min(at_start, at_end, current[1] if current else math.inf) if inside else self._safety
+        )
+        if bound >= floor:
+            return None, 0.0
+        return self._golden(robot, obstacle, start, motion)
 
-    def _between(
-        self, robot: int, obstacle: int, time: float, start: np.ndarray, motion: np.ndarray
-    ) -> None:
-        """A violation entirely between two samples: minimum by golden section, then the
-        entry and exit by bisection.
+    def _golden(
+        self, robot: int, obstacle: int, start: np.ndarray, motion: np.ndarray
+    ) -> tuple[float, float]:
+        """Golden-section search for the minimum of the (convex) clearance on the segment:
+        ``(minimum, fraction)``.
         """
-        safety, began = self._safety, self._previous_time
 
         def clearance(fraction: float) -> float:
             return self._distance(robot, obstacle, start + fraction * motion)[0]
@@ -282,17 +329,31 @@ class ClearanceMonitor:
                 low, left, value_left = left, right, value_right
                 right = low + _GOLDEN * (high - low)
                 value_right = clearance(right)
-        lowest_at = left if value_left < value_right else right
-        lowest = min(value_left, value_right)
-        if lowest >= safety:
-            return
+        if value_left < value_right:
+            return value_left, left
+        return value_right, right
+
+    def _tunnel(
+        self,
+        robot: int,
+        obstacle: int,
+        time: float,
+        start: np.ndarray,
+        end: np.ndarray,
+        lowest: float,
+        lowest_at: float,
+    ) -> tuple[float, tuple[int, int], float, float]:
+        """A violation entirely between two samples, entry and exit by bisection."""
+        motion = end - start
+
+        def clearance(fraction: float) -> float:
+            return self._distance(robot, obstacle, start + fraction * motion)[0]
+
         entry = self._crossing(clearance, 0.0, lowest_at)
         exit_ = self._crossing(clearance, 1.0, lowest_at)
+        began = self._previous_time
         duration = time - began
-        self._closed.append(
-            (began + entry * duration, (robot, obstacle), began + exit_ * duration, lowest)
-        )
-        self._lower_minimum(lowest, robot, obstacle, began + lowest_at * duration)
+        return (began + entry * duration, (robot, obstacle), began + exit_ * duration, lowest)
 
     def _crossing(self, clearance, outside: float, inside: float) -> float:
         """Bisection for where the clearance crosses ``r_s`` between ``outside`` (>= r_s)

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
-from harness.scenario.obstacles import GeomShape, fcl_object, shape_distance
+from harness.scenario.obstacles import GeomShape, fcl_object, planar_depth, shape_distance
 from harness.world.clearance import ClearanceMonitor, ObstacleViolation
 
 __all__ = ["ObstacleViolation", "SafetyError", "SafetyMonitor", "SafetyReport", "Violation"]
@@ -280,6 +280,7 @@ class SafetyMonitor:
             self._manager.registerObjects(self._objects)
             self._manager.setup()
         self._translation = np.zeros(3)
+        self._shapes = shapes
         # a robot is round when its separation has the closed form (a disc about its centre)
         self._round = [
             shape is None or (shape.is_disc and not shape.offset.any()) for shape in shapes
@@ -345,7 +346,19 @@ class SafetyMonitor:
             (second, self._body_offsets[j], pj),
         ):
             body.setTranslation(np.array([x + offset[0], y + offset[1], offset[2]]))
-        return shape_distance(first, second)[0]
+        distance = shape_distance(first, second)[0]
+        if distance > 0:
+            return distance
+        shape_i, shape_j = self._shapes[i], self._shapes[j]
+        if shape_j is None:  # measure the disc against the shape
+            (shape_i, pi, i), (shape_j, pj, j) = (shape_j, pj, j), (shape_i, pi, i)
+        return planar_depth(
+            None if shape_i is None else shape_i.planar,
+            self._radii_list[i],
+            np.asarray(pi),
+            shape_j.planar,
+            np.asarray(pj),
+        )[0]
 
     def update(self, time: float, positions: np.ndarray) -> float:
         """Record one sample.

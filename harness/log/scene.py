@@ -3,7 +3,9 @@
 :class:`FoxgloveScene` turns each :class:`~harness.runner.PeriodSample` into the messages
 Foxglove's 3D panel draws: robots as spheres with their names, ``r_s / 2`` circles (they touch
 when a pair is ``r_s`` apart; red while a pair is closer), wind arrows, trails of the last
-:data:`TRAIL_SECONDS`, goals, and a frame per robot under :data:`WORLD_FRAME`.
+:data:`TRAIL_SECONDS`, goals, the obstacles (their outlines in the plane, and a thin
+outline ``r_s`` out, in the first update; static entities with ids ``obstacle/<name>``), and a
+frame per robot under :data:`WORLD_FRAME`.
 :class:`~harness.log.writer.McapLogger` logs them.
 """
 
@@ -99,13 +101,62 @@ class FoxgloveScene:
         -------
         SceneUpdate
             Three entities per robot: ``<name>`` (sphere, circle, wind arrow, label),
-            ``<name>/trail`` and ``<name>/goal``.
+            ``<name>/trail`` and ``<name>/goal``; in the first update also one
+            ``obstacle/<name>`` per obstacle.
         """
         time = float(sample.time)
         for k, position in enumerate(sample.positions):
             self._trail[k].append(Point3(x=float(position[0]), y=float(position[1]), z=0.0))
         self._trail_times.append(time)
         return self._scene_update(sample, violation)
+
+    def _obstacles(self, sample: PeriodSample) -> list[SceneEntity]:
+        """One static entity per obstacle: its outline, solid, and the ``r_s`` clearance line."""
+        stamp = timestamp(sample.time)
+        entities = []
+        for obstacle in self.problem.obstacles:
+            outline = [Point3(x=float(x), y=float(y), z=0.0) for x, y in obstacle.outline(64)]
+            grown = [  # r_s out along the outward normal of each outline point
+                Point3(x=float(x), y=float(y), z=0.0)
+                for x, y in obstacle.outline(64)
+                + self.problem.safety_distance * obstacle.gradient(obstacle.outline(64))
+            ]
+            entities.append(
+                SceneEntity(
+                    timestamp=stamp,
+                    frame_id=WORLD_FRAME,
+                    id=f"obstacle/{obstacle.name}",
+                    lines=[
+                        LinePrimitive(
+                            type=LinePrimitiveLineType.LineLoop,
+                            pose=_pose(0, 0),
+                            thickness=3.0,
+                            scale_invariant=True,
+                            points=outline,
+                            color=Color(r=0.35, g=0.33, b=0.3, a=1.0),
+                        ),
+                        LinePrimitive(
+                            type=LinePrimitiveLineType.LineLoop,
+                            pose=_pose(0, 0),
+                            thickness=1.0,
+                            scale_invariant=True,
+                            points=grown,
+                            color=Color(r=0.35, g=0.33, b=0.3, a=0.4),
+                        ),
+                    ],
+                    texts=[
+                        TextPrimitive(
+                            pose=_pose(*obstacle.centre, 2.0),
+                            billboard=True,
+                            font_size=11.0,
+                            scale_invariant=True,
+                            color=Color(r=0.2, g=0.2, b=0.2, a=1.0),
+                            text=obstacle.name,
+                        )
+                    ],
+                )
+            )
+        return entities
 
     def transforms(self, sample: PeriodSample) -> FrameTransforms:
         """The ``/tf`` message of ``sample``: :data:`WORLD_FRAME` to each robot's frame."""
@@ -244,4 +295,6 @@ class FoxgloveScene:
                     ],
                 )
             )
+        if sample.index == 0:  # static: drawn once, from the start
+            entities += self._obstacles(sample)
         return SceneUpdate(entities=entities)

@@ -34,7 +34,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.markers import MarkerStyle
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Polygon
 from matplotlib.transforms import Affine2D
 
 from harness.view.colors import robot_color
@@ -199,6 +199,10 @@ def _plane(problem, trajectory, out, summary, prefix) -> Path:
     closest_time, pair = _closest_approach(problem, trajectory, summary)
     at = _positions_at(trajectory, closest_time)
     radius = 0.5 * problem.safety_distance + problem.robot_radius
+    for obstacle in problem.obstacles:  # the map: each obstacle's cross-section, filled
+        axis.add_patch(Polygon(obstacle.outline(96), closed=True, color="0.45", alpha=0.7, lw=0))
+    if problem.obstacles:
+        axis.fill([], [], color="0.45", alpha=0.7, label=f"obstacles ({len(problem.obstacles)})")
     for k, name in enumerate(problem.robot_names):
         color = robot_color(k)
         path = trajectory.positions[:, k]

@@ -1,7 +1,8 @@
 """Offscreen renders of a run: a top-down MuJoCo view as a video (``.mp4``, ``.gif``) or PNGs.
 
 :func:`render_run` replays the recorded trajectory (it sets ``qpos`` per frame; no physics) in
-a copy of the scenario's model and draws, on top of MuJoCo's scene, each robot's ``r_s / 2``
+a copy of the scenario's model (which draws the obstacles, the scenario's own geoms, and
+frames them in the view) and draws, on top of MuJoCo's scene, each robot's ``r_s / 2``
 circle (the circles of a pair touch when it is exactly ``r_s`` apart; red while a pair is
 closer), fading trails, the wind at each robot as an arrow, and the goals. A caption with the
 time and the current minimum separation is drawn on each frame with Pillow (MuJoCo's overlay
@@ -123,7 +124,12 @@ class Frames:
         """
         problem = self.problem
         points = np.concatenate(
-            [problem.starts, problem.goals, np.asarray(self.trajectory.positions).reshape(-1, 2)]
+            [
+                problem.starts,
+                problem.goals,
+                np.asarray(self.trajectory.positions).reshape(-1, 2),
+                *(obstacle.outline(16) for obstacle in problem.obstacles),
+            ]
         )
         pad = 0.5 * problem.safety_distance + float(np.max(problem.robot_radius)) + 5.0
         low, high = points.min(axis=0) - pad, points.max(axis=0) + pad

@@ -383,3 +383,53 @@ def test_a_report_path_that_cannot_be_written_is_refused_before_checking(
     assert "overwrite" in capsys.readouterr().err
     assert main(["check", str(clean), "--junit", str(tmp_path / "gates.txt")]) == 2
     assert "use one of .xml" in capsys.readouterr().err
+
+
+def _obstacle_record(run: int, clearance: float) -> dict:
+    """A run on a scenario with obstacles (r_s 30): clearance below r_s is a violation."""
+    return {
+        **record(run, 5.0, success=clearance >= 30.0),
+        "safety_distance": 30.0,
+        "obstacles": 2,
+        "min_obstacle_clearance": clearance,
+        "worst_obstacle": ["a", "wall"],
+        "obstacle_violations": int(clearance < 30.0),
+    }
+
+
+def test_obstacle_violations_are_collisions_and_the_margin_gate_sees_obstacles(
+    tmp_path: Path, capsys
+) -> None:
+    records = [_obstacle_record(k, 40.0 + k) for k in range(59)] + [_obstacle_record(59, 12.0)]
+    summary = gates.summarise(records, runs=60, suite=SUITE)
+    assert summary["collisions"] == 1 and summary["obstacle_collisions"] == 1
+    assert summary["worst_obstacle_margin"] == -18.0 and summary["worst_obstacle_run"]["run"] == 59
+    assert "worst obstacle margin -18.00 m" in gates.format_summary(summary)
+    path = write(tmp_path / "summary.json", records)
+    capsys.readouterr()
+    assert check(str(path), "--min-margin", "0") == 1
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    line = next(row for row in out.splitlines() if row.startswith("worst obstacle margin (m)"))
+    assert "-18.000" in line and line.rstrip().endswith("FAIL")
+    row = next(row for row in out.splitlines() if row.startswith("worst margin (m)"))
+    assert row.rstrip().endswith("pass")  # the pairs kept their margin
+
+
+def test_a_scenario_without_obstacles_has_no_obstacle_gate(clean: Path, capsys) -> None:
+    summary = json.loads(clean.read_text())
+    assert summary["obstacle_collisions"] == 0 and summary["worst_obstacle_margin"] is None
+    assert check(str(clean), "--min-margin", "0") == 0
+    out, _ = capsys.readouterr()
+    assert "obstacle" not in out
+
+
+def test_an_edited_obstacle_count_is_refused(tmp_path: Path, capsys) -> None:
+    summary = gates.summarise([_obstacle_record(0, 12.0)], runs=1, suite=SUITE)
+    summary["obstacle_collisions"] = 3
+    path = tmp_path / "summary.json"
+    path.write_text(json.dumps(summary))
+    capsys.readouterr()
+    assert check(str(path)) == 2
+    _, err = capsys.readouterr()
+    assert "obstacle_collisions 3 > collisions 1" in err and "Traceback" not in err

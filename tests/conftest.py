@@ -88,7 +88,7 @@ def _repository_root(monkeypatch: pytest.MonkeyPatch) -> None:
 
 DIVERGING_DECORATION = """  <body name="flag" pos="300 300 1">
       <joint name="flag_hinge" type="hinge" stiffness="1e9" springref="1"/>
-      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.05" mass="1e-6" contype="0"
+      <geom group="2" type="capsule" fromto="0 0 0 0.5 0 0" size="0.05" mass="1e-6" contype="0"
             conaffinity="0"/>
     </body>
   """

@@ -18,10 +18,12 @@ from harness.runner.records import (
 from harness.runner.stepping import (
     HarnessSimulator,
     PeriodStepper,
+    SeparationWatch,
     checked_inputs,
     checked_report,
     checked_setup,
     physics_steps,
+    update_arrivals,
 )
 from harness.scenario import Scenario
 from harness.wind import DisturbanceSpec, parse_disturbance
@@ -89,44 +91,14 @@ def run_episode(
     periods = int(round(settings.duration / setup.control_period))
     held_since = np.full(n, np.nan)
 
-    # The monitor's state changes only at samples within r_s, below its running minimum, or
-    # ending a violation; one vectorised distance per period finds them and the others are
-    # skipped (the same report; `slack` covers rounding between numpy and the monitor).
-    pair_i, pair_j = problem.pairs[:, 0], problem.pairs[:, 1]
-    pair_radii = problem.robot_radius[pair_i] + problem.robot_radius[pair_j]
-    slack = 1e-9 * max(1.0, problem.safety_distance)
-    lowest, inside = np.inf, True
-
-    def watch(times: np.ndarray, positions: np.ndarray) -> None:
-        nonlocal lowest, inside
-        if len(pair_i):
-            offsets = positions[:, pair_i] - positions[:, pair_j]
-            nearest = (np.sqrt((offsets * offsets).sum(axis=2)) - pair_radii).min(axis=1)
-        if not len(pair_i) or not np.all(np.isfinite(nearest)):
-            for t, p in zip(times, positions):  # the monitor validates every sample
-                monitor.update(float(t), p)
-            return
-        for t, p, d in zip(times, positions, nearest.tolist()):
-            near = d < problem.safety_distance + slack
-            if inside or near or d < lowest + slack:
-                monitor.update(float(t), p)
-                lowest, inside = min(lowest, d), near
+    watch = SeparationWatch(monitor, problem.robot_radius, problem.safety_distance)
 
     def after_period(times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
         watch(times, positions)
         offsets = positions - problem.goals  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
         close = np.sqrt(np.add.reduce(offsets * offsets, axis=2)) <= ARRIVAL_RADIUS
         slow = np.sqrt(np.add.reduce(ground * ground, axis=2)) < ARRIVAL_SPEED
-        ok = close & slow  # (substeps, n_robots)
-        for robot in range(n):
-            failed = np.flatnonzero(~ok[:, robot])
-            if failed.size == 0:
-                if np.isnan(held_since[robot]):
-                    held_since[robot] = times[0]
-            elif failed[-1] == len(times) - 1:
-                held_since[robot] = np.nan
-            else:
-                held_since[robot] = times[failed[-1] + 1]
+        update_arrivals(held_since, times, close & slow)
 
     samples: list[PeriodSample] = []
     inputs = np.zeros((periods, n, 2))

@@ -1,6 +1,7 @@
 """The per-period machinery of a run: the controller contract's checks, the period stepper
-that holds inputs and integrates the running costs, and the resettable simulator episodic
-learners get.
+that holds inputs and integrates the running costs, the watch that feeds the safety monitor
+the samples that can change its report (found with a sweep-and-prune broadphase), the arrival
+clock, and the resettable simulator episodic learners get.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 from harness.scenario import Scenario
 from harness.wind import Wind
 from harness.world import World
+from harness.world.safety import SafetyMonitor
 from mtepp.cost import RunningCost
 from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Rollout
 
@@ -19,10 +21,13 @@ __all__ = [
     "ControllerError",
     "HarnessSimulator",
     "PeriodStepper",
+    "SeparationWatch",
+    "candidate_pairs",
     "checked_inputs",
     "checked_report",
     "checked_setup",
     "physics_steps",
+    "update_arrivals",
 ]
 
 
@@ -159,6 +164,134 @@ class PeriodStepper:
         i, j = self._pair_i, self._pair_j
         offsets = positions[i] - positions[j]  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
         return np.sqrt(np.add.reduce(offsets * offsets, axis=1)) - self.radius[i] - self.radius[j]
+
+
+def candidate_pairs(
+    lower: np.ndarray, upper: np.ndarray, reach: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs of axis-aligned boxes that are within ``reach`` of each other on both axes
+    (sweep and prune along x, then a test on y): ``O(n log n + k)`` for ``k`` candidates.
+
+    Parameters
+    ----------
+    lower, upper : (n, 2) arrays
+        Corners of each box.
+    reach : float
+        Largest gap (m) between two boxes, per axis, for the pair to be a candidate.
+
+    Returns
+    -------
+    (i, j) : two ``(k,)`` integer arrays
+        With ``i < j``, in no particular order; a superset of the pairs whose boxes are closer
+        than ``reach`` (boxes ``reach`` or more apart on an axis are left out).
+    """
+    n = len(lower)
+    order = np.argsort(lower[:, 0], kind="stable")
+    start_x, end_x = lower[order, 0], upper[order, 0]
+    stop = np.searchsorted(start_x, end_x + reach, side="right")
+    counts = np.maximum(stop - np.arange(1, n + 1), 0)
+    total = int(counts.sum())
+    if total == 0:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty
+    first = np.repeat(np.arange(n), counts)
+    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    second = first + 1 + offsets
+    a, b = order[first], order[second]
+    keep = (lower[b, 1] - upper[a, 1] < reach) & (lower[a, 1] - upper[b, 1] < reach)
+    a, b = a[keep], b[keep]
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+class SeparationWatch:
+    """Hands a :class:`~harness.world.safety.SafetyMonitor` the samples that can change its
+    report and skips the others (the same report, far less FCL work).
+
+    The monitor's state changes only at samples within ``r_s``, below its running minimum, or
+    ending a violation. Each period the robots' swept boxes go through
+    :func:`candidate_pairs` with the reach ``max(r_s, lowest)``; exact distances of those
+    pairs at every sample find the samples to hand over. Pairs left out are farther apart than
+    that reach at every sample, so they change nothing (``slack`` covers rounding between
+    numpy and the monitor). Non-finite positions go to the monitor sample by sample (it
+    validates them).
+
+    Parameters
+    ----------
+    monitor : SafetyMonitor
+    radius : (n_robots,) array
+        Robot radii, m.
+    safety_distance : float
+        ``r_s``, m.
+    """
+
+    def __init__(self, monitor: SafetyMonitor, radius: np.ndarray, safety_distance: float) -> None:
+        self.monitor = monitor
+        self.radius = np.asarray(radius, dtype=float)
+        self.safety_distance = float(safety_distance)
+        self.slack = 1e-9 * max(1.0, self.safety_distance)
+        self.lowest, self.inside = np.inf, True
+
+    def nearest(self, positions: np.ndarray, reach: float) -> np.ndarray:
+        """The smallest separation at each sample over the pairs closer than ``reach``,
+        ``(n_samples,)`` for ``positions`` ``(n_samples, n_robots, 2)``; ``inf`` where no pair
+        is that close (exact below ``reach``).
+        """
+        radius = self.radius
+        if np.isfinite(reach):
+            i, j = candidate_pairs(
+                positions.min(axis=0) - radius[:, None],
+                positions.max(axis=0) + radius[:, None],
+                reach,
+            )
+        else:
+            i, j = np.triu_indices(len(radius), k=1)
+        if not len(i):
+            return np.full(len(positions), np.inf)
+        offsets = positions[:, i] - positions[:, j]
+        return (np.sqrt((offsets * offsets).sum(axis=2)) - (radius[i] + radius[j])).min(axis=1)
+
+    def __call__(self, times: np.ndarray, positions: np.ndarray) -> None:
+        """Watch one period's samples: ``times`` ``(n_samples,)``, ``positions``
+        ``(n_samples, n_robots, 2)``.
+        """
+        monitor, slack, r_s = self.monitor, self.slack, self.safety_distance
+        if len(self.radius) < 2 or not np.all(np.isfinite(positions)):
+            for t, p in zip(times, positions):  # the monitor validates every sample
+                monitor.update(float(t), p)
+            return
+        nearest = self.nearest(positions, max(r_s, self.lowest) + slack)
+        for t, p, d in zip(times, positions, nearest.tolist()):
+            near = d < r_s + slack
+            if self.inside or near or d < self.lowest + slack:
+                monitor.update(float(t), p)
+                self.lowest, self.inside = min(self.lowest, d), near
+
+
+def update_arrivals(held_since: np.ndarray, times: np.ndarray, arrived: np.ndarray) -> None:
+    """Update in place when each robot has been holding at its goal since (``nan``: not now).
+
+    Parameters
+    ----------
+    held_since : (n_robots,) array
+        Start of each robot's current stretch at its goal, ``nan`` if it is not there.
+    times : (n_samples,) array
+        The period's sample times.
+    arrived : (n_samples, n_robots) bool array
+        Whether each robot is at its goal (close and slow) at each sample.
+
+    A robot at its goal at every sample keeps its start (or starts now); one that is not at the
+    last sample is ``nan``; otherwise its stretch starts after its last sample away.
+    """
+    away = ~arrived
+    n_samples = len(times)
+    ever_away = away.any(axis=0)
+    last_away = n_samples - 1 - np.argmax(away[::-1], axis=0)  # valid where ever_away
+    start_now = ~ever_away & np.isnan(held_since)
+    held_since[start_now] = times[0]
+    left = ever_away & (last_away == n_samples - 1)
+    held_since[left] = np.nan
+    back = ever_away & ~left
+    held_since[back] = times[last_away[back] + 1]
 
 
 class HarnessSimulator:

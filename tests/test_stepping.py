@@ -1,0 +1,133 @@
+"""The per-period bookkeeping as array work, against plain loops: the broadphase finds every
+close pair, the watch gives the safety monitor's report of every sample, the arrival clock and
+the integrated costs are those of the loops they replaced (kept here as references)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from harness.runner.stepping import (
+    PeriodStepper,
+    SeparationWatch,
+    candidate_pairs,
+    update_arrivals,
+)
+from harness.scenario import load_scenario
+from harness.wind import parse_disturbance
+from harness.world import World
+from harness.world.safety import SafetyMonitor
+from mtepp.cost import RunningCost
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_candidate_pairs_hold_every_pair_of_close_boxes_and_no_duplicates(seed):
+    rng = np.random.default_rng(seed)
+    n = 60
+    lower = rng.uniform(0, 200, size=(n, 2))
+    upper = lower + rng.uniform(0, 15, size=(n, 2))
+    reach = 7.5
+    i, j = candidate_pairs(lower, upper, reach)
+    found = set(zip(i.tolist(), j.tolist()))
+    assert len(found) == len(i) and all(a < b for a, b in found)
+    expected = set()
+    for a in range(n):
+        for b in range(a + 1, n):
+            gap = np.maximum(lower[b] - upper[a], lower[a] - upper[b])  # per axis
+            if np.all(gap < reach):
+                expected.add((a, b))
+    assert found == expected
+    assert 0 < len(expected) < n * (n - 1) // 2  # the test has both kinds of pair
+
+
+def test_candidate_pairs_of_far_boxes_are_none():
+    lower = np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 100.0]])
+    i, j = candidate_pairs(lower, lower + 1.0, 10.0)
+    assert i.size == 0 and j.size == 0
+
+
+def _crowd(seed, n_robots=12, n_periods=40, substeps=5):
+    """Random walks that meet, overlap and part, ``(n_periods, substeps, n_robots, 2)``."""
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(0, 60, size=(n_robots, 2))
+    steps = rng.normal(scale=0.8, size=(n_periods * substeps, n_robots, 2))
+    path = start + np.cumsum(steps, axis=0)
+    return path.reshape(n_periods, substeps, n_robots, 2)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_watch_gives_the_report_of_every_sample(seed):
+    path = _crowd(seed)
+    n_periods, substeps, n_robots, _ = path.shape
+    names = [f"robot_{k}" for k in range(1, n_robots + 1)]
+    radius = np.full(n_robots, 0.5)
+    every, watched = (SafetyMonitor(names, radius, 6.0) for _ in range(2))
+    watch = SeparationWatch(watched, radius, 6.0)
+    times = np.arange(n_periods * substeps, dtype=float).reshape(n_periods, substeps) * 0.01
+    for k in range(n_periods):
+        for t, p in zip(times[k], path[k]):
+            every.update(float(t), p)
+        watch(times[k], path[k])
+    end = float(times[-1, -1]) + 0.01
+    expected, got = every.report(end), watched.report(end)
+    assert expected.violations  # the walks come within r_s
+    assert got == expected
+
+
+def _arrivals_reference(held_since, times, arrived):
+    """The loop the array version replaced."""
+    for robot in range(arrived.shape[1]):
+        failed = np.flatnonzero(~arrived[:, robot])
+        if failed.size == 0:
+            if np.isnan(held_since[robot]):
+                held_since[robot] = times[0]
+        elif failed[-1] == len(times) - 1:
+            held_since[robot] = np.nan
+        else:
+            held_since[robot] = times[failed[-1] + 1]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_arrival_clock_equals_the_loop(seed):
+    rng = np.random.default_rng(seed)
+    n_robots, substeps = 9, 5
+    held, reference = np.full(n_robots, np.nan), np.full(n_robots, np.nan)
+    for period in range(30):
+        times = period * substeps * 0.01 + 0.01 * np.arange(1, substeps + 1)
+        arrived = rng.random((substeps, n_robots)) < rng.choice([0.2, 0.9, 1.0])
+        update_arrivals(held, times, arrived)
+        _arrivals_reference(reference, times, arrived)
+        np.testing.assert_array_equal(held, reference)
+    assert np.isfinite(held).any() or np.isnan(held).all()
+
+
+def test_the_integrated_costs_equal_a_trapezoid_loop():
+    scenario = load_scenario("models/four_robot_crossing.xml")
+    problem = scenario.problem
+    wind = parse_disturbance("constant:1,-0.5").draw(np.random.default_rng(0))
+    world = World(scenario, wind)
+    world.reset(np.array([[0.0, 0.0], [29.0, 3.0], [-10.0, 28.0], [60.0, 60.0]]))  # within r_s
+    paper = RunningCost.from_problem(problem)
+    declared = RunningCost.from_problem(problem, time_cost="per-robot", collision_weight=3.0)
+    stepper = PeriodStepper(world, declared, paper)
+    rng = np.random.default_rng(1)
+    substeps, dt = 5, world.timestep
+    declared_sum, paper_sum = 0.0, np.zeros(3)
+    for _ in range(20):
+        inputs = rng.uniform(-1, 1, size=(problem.n_robots, 2))
+        before = world.positions
+        _, positions, _ = stepper.period(inputs, substeps)
+        samples = [before, *positions]
+        for a, b in itertools.pairwise(samples):  # trapezoid, one physics step at a time
+            declared_sum += 0.5 * dt * (float(declared(a, inputs)) + float(declared(b, inputs)))
+            for k, term in enumerate(("time", "energy", "collision")):
+                ta = float(getattr(paper.terms(a, inputs), term))
+                tb = float(getattr(paper.terms(b, inputs), term))
+                paper_sum[k] += 0.5 * dt * (ta + tb)
+    assert stepper.cost_integral == pytest.approx(declared_sum, rel=1e-12)
+    np.testing.assert_allclose(stepper.paper_terms, paper_sum, rtol=1e-12)
+    assert stepper.paper_terms[2] > 0 and stepper.cost_integral != pytest.approx(
+        float(stepper.paper_terms.sum())
+    )  # the declared cost differs from the paper's

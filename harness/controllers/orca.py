@@ -201,7 +201,7 @@ class ORCAController:
             raise RuntimeError("ORCAController used before reset(problem)")
         p = self.parameters
         error = positions - self.problem.goals
-        distance = np.linalg.norm(error, axis=1, keepdims=True)
+        distance = np.sqrt(np.add.reduce(error * error, axis=1, keepdims=True))  # np.linalg.norm
         speed = np.minimum(
             np.minimum(p.max_speed, np.sqrt(2 * p.approach_deceleration * distance)),
             p.capture * distance,
@@ -220,19 +220,23 @@ class ORCAController:
         problem, p, orca = self.problem, self.parameters, self._simulator
         ground = observation.velocities + self.wind.update(observation)
         preferred = self.preferred_velocities(observation.positions)
-        for i in range(problem.n_robots):
-            orca.set_agent_position(i, tuple(observation.positions[i]))
-            orca.set_agent_velocity(i, tuple(ground[i]))
-            orca.set_agent_pref_velocity(i, tuple(preferred[i]))
+        # plain floats: pyrvo converts tuples of Python floats fastest
+        rows = zip(observation.positions.tolist(), ground.tolist(), preferred.tolist())
+        for i, (position, velocity, wanted) in enumerate(rows):
+            orca.set_agent_position(i, tuple(position))
+            orca.set_agent_velocity(i, tuple(velocity))
+            orca.set_agent_pref_velocity(i, tuple(wanted))
         orca.do_step()
-        target = np.array([orca.get_agent_velocity(i).to_tuple() for i in range(problem.n_robots)])
+        get = orca.get_agent_velocity
+        target = np.array([get(i).to_tuple() for i in range(problem.n_robots)])
         acceleration = p.tracking_gain * (target - ground)
         command = acceleration / problem.input_gain
         bounded = np.clip(command, -problem.input_bound, problem.input_bound)
         self._periods += 1
         self._limited_periods += int(np.any(bounded != command))
-        far = np.linalg.norm(observation.positions - problem.goals, axis=1) > 5.0
-        slow = np.linalg.norm(ground, axis=1) < _STALL_SPEED
+        error = observation.positions - problem.goals
+        far = np.sqrt(np.add.reduce(error * error, axis=1)) > 5.0
+        slow = np.sqrt(np.add.reduce(ground * ground, axis=1)) < _STALL_SPEED
         self._stalled_time += self.control_period * (far & slow)
         return bounded
 

@@ -2,11 +2,13 @@
 
     python bench/montecarlo.py [--runs 40] [--workers K] [--controller pd] [--duration 80]
 
-Prints simulated robot-seconds per wall-second for (1) bare ``mujoco.mj_step`` of the same
-model in this process, the physics limit; (2) one :func:`run_episode` in this process;
-(3) a suite through :func:`run_suite` with ``K`` workers; and the learning time (an episodic
-suite learns once, see ``--episodes``) apart from the per-run time, with the projected wall
-time of 1000 runs. The machine's load average is printed: shared machines skew wall times.
+Prints runs per second and simulated robot-seconds per wall-second for (1) bare
+``mujoco.mj_step`` of the same model in this process, the physics limit of one core;
+(2) bare batched stepping, ``mujoco.rollout.rollout`` of ``--runs`` open-loop runs of the same
+model in this process (``K`` threads); (3) one :func:`run_episode` in this process; (4) a suite
+through :func:`run_suite` with ``K`` workers; and the learning time (an episodic suite learns
+once, see ``--episodes``) apart from the per-run time, with the projected wall time of 1000
+runs. The machine's load average is printed: shared machines skew wall times.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import time
 from pathlib import Path
 
 import mujoco
+import mujoco.rollout
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -57,7 +61,24 @@ def main() -> None:
     limit = n_robots * args.duration / physics
     print(
         f"bare mj_step:      {physics:7.3f} s per run (CPU {physics_cpu:.3f} s)   "
-        f"{limit:8.0f} robot-s/s  (physics limit)"
+        f"{1 / physics:8.2f} runs/s {limit:8.0f} robot-s/s  (physics limit)"
+    )
+
+    workers = args.workers or len(os.sched_getaffinity(0))
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    mujoco.mj_resetData(model, data)
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    initial = np.tile(state, (args.runs, 1))
+    control = np.zeros((args.runs, steps, model.nu))
+    threads = [mujoco.MjData(model) for _ in range(workers)]
+    started = time.perf_counter()
+    mujoco.rollout.rollout(model, threads, initial, control)
+    batched = time.perf_counter() - started
+    print(
+        f"mujoco.rollout:    {batched / args.runs:7.3f} s per run ({args.runs} runs, {workers} "
+        f"threads)   {args.runs / batched:8.2f} runs/s "
+        f"{n_robots * args.duration * args.runs / batched:8.0f} robot-s/s  (batched limit)"
     )
 
     settings = RunSettings(duration=args.duration)
@@ -86,10 +107,11 @@ def main() -> None:
         cpus.append(time.process_time() - cpu)
     one, one_cpu = min(times), min(cpus)
     rate = n_robots * args.duration / one
-    label = "one run (reused)" if state is not None else "one run_episode: "
+    label = "one run (reused)" if state is not None else "one run_episode"
     print(
-        f"{label}:  {one:7.3f} s per run (CPU {one_cpu:.3f} s)   {rate:8.0f} robot-s/s"
-        f"  ({rate / limit:.1%} of the physics limit; by CPU {physics_cpu / one_cpu:.1%})"
+        f"{label}:  {one:7.3f} s per run (CPU {one_cpu:.3f} s)   {1 / one:8.2f} runs/s "
+        f"{rate:8.0f} robot-s/s  ({rate / limit:.1%} of the physics limit; by CPU "
+        f"{physics_cpu / one_cpu:.1%})"
     )
 
     config = SuiteConfig(
@@ -112,11 +134,11 @@ def main() -> None:
     learning = (summary["suite"].get("learning") or {}).get("learning_wall_time_s", 0.0) or 0.0
     per_run = (wall - learning) / args.runs
     rate = n_robots * args.duration / per_run
-    workers = args.workers or len(os.sched_getaffinity(0))
     print(
         f"suite of {args.runs} runs, {workers} workers: {wall:.1f} s wall "
-        f"(learning {learning:.1f} s, then {per_run:.3f} s per run)   {rate:.0f} robot-s/s  "
-        f"({rate / limit:.1%} of one core's physics limit)"
+        f"(learning {learning:.1f} s, then {per_run:.3f} s per run)   {1 / per_run:.2f} runs/s "
+        f"{rate:.0f} robot-s/s  ({rate / limit:.1%} of one core's physics limit, "
+        f"{batched / args.runs / per_run:.1%} of mujoco.rollout's runs/s)"
     )
     print(
         f"projected 1000 runs: {learning + 1000 * per_run:.0f} s at this load; idle machine "

@@ -107,3 +107,62 @@ def test_bad_settings_and_outputs_are_one_line_and_nothing_is_written(argv, says
     )
     assert done.returncode == 2 and says in done.stderr
     assert "Traceback" not in done.stderr and done.stdout == ""
+
+
+# --- large teams: the circle swap and the shipped 64-robot files ------------------------------
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+
+
+def test_the_circle_swap_at_64_robots_is_the_shipped_file_and_valid(tmp_path):
+    from harness.scenario.generate import circle_swap_scenario
+
+    text = circle_swap_scenario(n_robots=64, radius=150, safety_distance=5)
+    assert text == (MODELS / "circle_64_swap.xml").read_text()
+    path = tmp_path / "c.xml"
+    path.write_text(text)
+    assert check_scenario(str(path)) == []
+    problem = load_scenario(str(path)).problem
+    assert problem.n_robots == 64 and problem.safety_distance == 5
+    np.testing.assert_allclose(problem.goals, -problem.starts)
+    np.testing.assert_allclose(np.linalg.norm(problem.starts, axis=1), 150, atol=1e-3)
+    gaps = np.linalg.norm(problem.starts - np.roll(problem.starts, 1, axis=0), axis=1)
+    np.testing.assert_allclose(gaps, 2 * 150 * np.sin(np.pi / 64), atol=2e-3)
+
+
+@pytest.mark.parametrize("n_robots", [2, 3, 128])
+def test_circle_swaps_of_other_sizes_pass_the_checker(tmp_path, n_robots):
+    from harness.scenario.generate import circle_swap_scenario
+
+    path = tmp_path / "c.xml"
+    path.write_text(circle_swap_scenario(n_robots=n_robots, radius=210, safety_distance=2.5))
+    assert check_scenario(str(path)) == []
+    assert load_scenario(str(path)).problem.n_robots == n_robots
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"n_robots": 64, "radius": 100}, "64 robots on a 100 m circle are 9.8 m apart, below"),
+        ({"n_robots": 1, "radius": 100}, "n_robots must be a whole number >= 2; got 1"),
+        ({"n_robots": 4, "radius": float("nan")}, "radius must be a positive number"),
+        ({"n_robots": 4, "radius": 100, "wind": (150.0, 150.0)}, "must be finite and at most"),
+    ],
+)
+def test_circle_swaps_that_cannot_be_written_are_refused(kwargs, message):
+    from harness.scenario.generate import circle_swap_scenario
+
+    with pytest.raises(GenerateError, match=message.replace("(", r"\(")):
+        circle_swap_scenario(safety_distance=5, **kwargs)
+
+
+def test_the_random_64_robot_file_is_what_its_command_writes(tmp_path, capsys):
+    out = tmp_path / "r.xml"
+    argv = ["--robots", "64", "--seed", "0", "--box", "300", "--safety-distance", "5"]
+    argv += ["--margin", "5", "--max-trip", "250", "--max-wind", "2", "--out", str(out)]
+    assert _cli(["generate", *argv]) == 0
+    assert out.read_text() == (MODELS / "random_64.xml").read_text()
+    assert check_scenario(str(out)) == []
+    problem = load_scenario(str(out)).problem
+    assert problem.n_robots == 64
+    assert "Traceback" not in capsys.readouterr().err

@@ -57,9 +57,10 @@ def _crowd(seed, n_robots=12, n_periods=40, substeps=5):
     return path.reshape(n_periods, substeps, n_robots, 2)
 
 
+@pytest.mark.parametrize("n_robots", [5, 12])  # every pair measured; the broadphase
 @pytest.mark.parametrize("seed", range(4))
-def test_the_watch_gives_the_report_of_every_sample(seed):
-    path = _crowd(seed)
+def test_the_watch_gives_the_report_of_every_sample(seed, n_robots):
+    path = _crowd(seed, n_robots=n_robots)
     n_periods, substeps, n_robots, _ = path.shape
     names = [f"robot_{k}" for k in range(1, n_robots + 1)]
     radius = np.full(n_robots, 0.5)

@@ -230,6 +230,11 @@ class SeparationWatch:
         self.safety_distance = float(safety_distance)
         self.slack = 1e-9 * max(1.0, self.safety_distance)
         self.lowest, self.inside = np.inf, True
+        self._pairs = np.triu_indices(len(self.radius), k=1)
+        self._pair_radii = self.radius[self._pairs[0]] + self.radius[self._pairs[1]]
+
+    BRUTE_FORCE_PAIRS = 28
+    """Up to this many pairs (8 robots) every pair is measured: cheaper than the broadphase."""
 
     def nearest(self, positions: np.ndarray, reach: float) -> np.ndarray:
         """The smallest separation at each sample over the pairs closer than ``reach``,
@@ -237,18 +242,19 @@ class SeparationWatch:
         is that close (exact below ``reach``).
         """
         radius = self.radius
-        if np.isfinite(reach):
+        if np.isfinite(reach) and len(self._pair_radii) > self.BRUTE_FORCE_PAIRS:
             i, j = candidate_pairs(
                 positions.min(axis=0) - radius[:, None],
                 positions.max(axis=0) + radius[:, None],
                 reach,
             )
+            pair_radii = radius[i] + radius[j]
         else:
-            i, j = np.triu_indices(len(radius), k=1)
+            (i, j), pair_radii = self._pairs, self._pair_radii
         if not len(i):
             return np.full(len(positions), np.inf)
         offsets = positions[:, i] - positions[:, j]
-        return (np.sqrt((offsets * offsets).sum(axis=2)) - (radius[i] + radius[j])).min(axis=1)
+        return (np.sqrt((offsets * offsets).sum(axis=2)) - pair_radii).min(axis=1)
 
     def __call__(self, times: np.ndarray, positions: np.ndarray) -> None:
         """Watch one period's samples: ``times`` ``(n_samples,)``, ``positions``

@@ -147,6 +147,36 @@ def test_version_is_the_installed_package_version():
     assert "Traceback" not in done.stderr
 
 
+UNUSED_BY_A_RUN = ("glfw", "mujoco.glfw", "matplotlib", "scipy.stats", "dask", "pyrvo", "mcap")
+
+
+@pytest.mark.parametrize(("user_gl", "glfw_loaded"), [(None, False), ("glfw", True)])
+def test_a_run_imports_only_what_it_uses(tmp_path, user_gl, glfw_loaded):
+    """No OpenGL binding (MuJoCo's GLFW) unless MUJOCO_GL asks for one, no plots, suites,
+    peers or logs; MUJOCO_GL is the user's afterwards."""
+    out = tmp_path / "run.json"
+    argv = ["run", "models/single_robot.xml", "--controller", "pd", "--duration", "1"]
+    code = textwrap.dedent(
+        f"""
+        import os, sys
+        import harness.cli
+        status = harness.cli.main({[*argv, "--json", str(out)]!r})
+        print("status", status, "gl", os.environ.get("MUJOCO_GL"))
+        print("loaded:", *(m for m in {UNUSED_BY_A_RUN!r} if m in sys.modules))
+        """
+    )
+    env = {k: v for k, v in _environment().items() if k != "MUJOCO_GL"}
+    if user_gl:
+        env["MUJOCO_GL"] = user_gl
+    done = _python(code, env=env)
+    assert done.returncode == 0, done.stderr
+    status, loaded = done.stdout.splitlines()[-2:]
+    assert status == f"status 0 gl {user_gl}"
+    expected = ["glfw", "mujoco.glfw"] if glfw_loaded else []
+    assert sorted(loaded.split()[1:]) == expected, loaded
+    assert out.exists() and "Traceback" not in done.stderr
+
+
 def test_the_lazy_command_table_matches_the_full_parser():
     parser = build_parser()
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ __all__ = [
     "Command",
     "ErrorKind",
     "build_parser",
+    "import_mujoco_headless",
     "main",
     "report_error",
     "version",
@@ -45,11 +47,15 @@ class Command:
         The line ``mtepp --help`` shows.
     register : str
         ``"module:function"``; the function takes argparse's subparsers and adds the command.
+    simulates : bool
+        The command loads MuJoCo: :func:`main` imports it without an OpenGL context class
+        (:func:`import_mujoco_headless`).
     """
 
     name: str
     summary: str
     register: str
+    simulates: bool = False
 
     def add_to(self, subparsers: argparse._SubParsersAction) -> None:
         """Import the command's module and add its full parser."""
@@ -58,12 +64,13 @@ class Command:
 
 
 COMMANDS: tuple[Command, ...] = (
-    Command("validate", "check scenario files", "harness.cli.validate:register"),
-    Command("run", "run one episode", "harness.cli.run:register"),
+    Command("validate", "check scenario files", "harness.cli.validate:register", simulates=True),
+    Command("run", "run one episode", "harness.cli.run:register", simulates=True),
     Command(
         "reference",
         "offline optimum with the wind known (needs the 'reference' extra)",
         "harness.cli.reference:register",
+        simulates=True,
     ),
     Command(
         "replay",
@@ -74,6 +81,7 @@ COMMANDS: tuple[Command, ...] = (
         "montecarlo",
         "run a Monte Carlo suite over disturbance draws",
         "harness.cli.montecarlo:register",
+        simulates=True,
     ),
     Command("check", "gate CI on a Monte Carlo summary", "harness.cli.check:register"),
     Command(
@@ -167,6 +175,17 @@ def version() -> str:
         return "unknown (the mtepp package is not installed: pip install -e .)"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: looks the version up only when asked (package metadata is slow to read)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        print(f"mtepp {version()}", file=sys.stdout)
+        parser.exit()
+
+
 def _parser(
     commands: Sequence[Command], add: Callable[[Command, argparse._SubParsersAction], None]
 ) -> argparse.ArgumentParser:
@@ -175,7 +194,7 @@ def _parser(
         description="Minimum time-energy path planning for robot teams (IRL) and its MuJoCo "
         "validation harness.",
     )
-    parser.add_argument("--version", action="version", version=f"mtepp {version()}")
+    parser.add_argument("--version", action=_VersionAction)
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in commands:
         add(command, subparsers)
@@ -192,12 +211,33 @@ def build_parser() -> argparse.ArgumentParser:
     return _parser(COMMANDS, Command.add_to)
 
 
+def import_mujoco_headless() -> None:
+    """Import MuJoCo without binding an OpenGL context class, unless ``MUJOCO_GL`` is set.
+
+    ``import mujoco`` picks a context class from ``MUJOCO_GL`` and, unset, loads GLFW (about a
+    tenth of a second). The harness renders offscreen through
+    :func:`harness.view.backend.use_backend`, which sets the class itself, so the command line
+    imports MuJoCo with ``MUJOCO_GL=disable`` and unsets it again (a user's setting is kept).
+    """
+    if "mujoco" in sys.modules or os.environ.get("MUJOCO_GL"):
+        return
+    os.environ["MUJOCO_GL"] = "disable"
+    try:
+        importlib.import_module("mujoco")
+    except ImportError:
+        pass  # the command reports a missing MuJoCo itself
+    finally:
+        del os.environ["MUJOCO_GL"]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtepp`` console script; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
     chosen, _ = _parser(COMMANDS, _stub).parse_known_args(argv)  # --help, --version exit here
     command = next(c for c in COMMANDS if c.name == chosen.command)
     args = _parser([command], Command.add_to).parse_args(argv)
+    if command.simulates:
+        import_mujoco_headless()
     try:
         return args.handler(args)
     except KeyboardInterrupt as exc:

@@ -166,7 +166,6 @@ class CBFController:
         self.problem: TeamProblem | None = None
         self.running_cost: RunningCost
         self._stats = _Statistics()
-        self._pairs: list[tuple[int, int]] = []
 
     def reset(
         self,
@@ -180,7 +179,6 @@ class CBFController:
         self.control_period = setup.control_period
         self.running_cost = setup.running_cost
         self.problem = problem
-        self._pairs = [(int(i), int(j)) for i, j in problem.pairs]
         self.wind.reset()
         self._stats = _Statistics()
         return setup
@@ -207,33 +205,32 @@ class CBFController:
         problem, par = self.problem, self.parameters
         n = problem.n_robots
         gain = problem.input_gain
-        rows, bounds, barriers = [], [], []
-        for i, j in self._pairs:
-            reach = problem.safety_distance + problem.robot_radius[i] + problem.robot_radius[j]
-            offset = positions[i] - positions[j]
-            distance = float(np.linalg.norm(offset))
-            if distance - reach > par.activation_distance or distance == 0:
-                continue
-            relative = ground_velocities[i] - ground_velocities[j]
-            barrier = distance**2 - reach**2
-            rate = 2 * float(offset @ relative)
-            bound = -(
-                2 * float(relative @ relative)
-                + (par.alpha_1 + par.alpha_2) * rate
-                + par.alpha_1 * par.alpha_2 * barrier
-            )
-            normal = offset / distance
-            row = np.zeros(2 * n)
-            row[2 * i : 2 * i + 2] = normal * gain[i]
-            row[2 * j : 2 * j + 2] = -normal * gain[j]
-            rows.append(row)
-            bounds.append(bound / (2 * distance))
-            barriers.append(barrier)
-        return (
-            np.array(rows).reshape(-1, 2 * n),
-            np.array(bounds),
-            np.array(barriers),
+        i, j = problem.pairs[:, 0], problem.pairs[:, 1]
+        reach = problem.safety_distance + problem.robot_radius[i] + problem.robot_radius[j]
+        offset = positions[i] - positions[j]
+        distance = np.sqrt(np.add.reduce(offset * offset, axis=1))  # np.linalg.norm
+        active = (distance - reach <= par.activation_distance) & (distance != 0)
+        i, j, reach, offset, distance = (
+            i[active],
+            j[active],
+            reach[active],
+            offset[active],
+            distance[active],
         )
+        relative = ground_velocities[i] - ground_velocities[j]
+        barriers = distance**2 - reach**2
+        rate = 2 * np.add.reduce(offset * relative, axis=1)
+        bounds = -(
+            2 * np.add.reduce(relative * relative, axis=1)
+            + (par.alpha_1 + par.alpha_2) * rate
+            + par.alpha_1 * par.alpha_2 * barriers
+        )
+        normal = offset / distance[:, None]
+        rows = np.zeros((len(i), n, 2))
+        active_rows = np.arange(len(i))
+        rows[active_rows, i] = normal * gain[i]
+        rows[active_rows, j] = -normal * gain[j]
+        return rows.reshape(-1, 2 * n), bounds / (2 * distance), barriers
 
     def act(self, observation: Observation) -> np.ndarray:
         """The filtered inputs ``(n_robots, 2)``, ``|U| <= U_M``."""

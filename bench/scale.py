@@ -164,8 +164,7 @@ def main() -> None:
                 run = run_in_child(path, controller, args.duration, args.timeout)
                 results[n, controller] = run
                 lines.append(row(n, controller, run, args.duration))
-                if not args.markdown:
-                    print("  ".join(lines[-1]), flush=True)
+                print("  ".join(lines[-1]), file=sys.stderr if args.markdown else sys.stdout)
     if args.markdown:
         print("| " + " | ".join(HEADER) + " |")
         print("|" + "---|" * len(HEADER))

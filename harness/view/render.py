@@ -8,7 +8,8 @@ closer), fading trails, the wind at each robot as an arrow, and the goals. A cap
 time and the current minimum separation is drawn on each frame with Pillow (MuJoCo's overlay
 text needs a window).
 
-The OpenGL backend is chosen by :func:`harness.view.backend.gl_backend`; its
+The view is :class:`harness.view.camera.TopDownView`, the drawn lines, discs and arrows
+:mod:`harness.view.scene_geoms`. The OpenGL backend is chosen by :func:`harness.view.backend.gl_backend`; its
 :class:`~harness.view.backend.RenderError` says what to install when none works.
 """
 
@@ -24,7 +25,9 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from harness.view.backend import RenderError, gl_backend, use_backend
+from harness.view.camera import TopDownView
 from harness.view.colors import robot_color
+from harness.view.scene_geoms import add_arrow, add_disc, add_polyline, add_slab, rgba
 
 if TYPE_CHECKING:
     from harness.runner import EpisodeResult, Trajectory
@@ -42,10 +45,6 @@ _CIRCLE_SEGMENTS = 48
 
 
 # --- scene ------------------------------------------------------------------------------------
-
-
-def _rgba(rgb: tuple[float, float, float], alpha: float = 1.0) -> np.ndarray:
-    return np.array([*rgb, alpha], dtype=np.float32)
 
 
 class Frames:
@@ -97,9 +96,19 @@ class Frames:
         self._robot_geoms = []
         for k, robot in enumerate(scenario.robots):
             geoms = np.flatnonzero(model.geom_bodyid == robot.body)
-            model.geom_rgba[geoms] = _rgba(robot_color(k))
+            model.geom_rgba[geoms] = rgba(robot_color(k))
             self._robot_geoms.append(geoms)
-        self._frame_view(model)
+        problem = self.problem
+        points = np.concatenate(
+            [
+                problem.starts,
+                problem.goals,
+                np.asarray(trajectory.positions).reshape(-1, 2),
+                *(obstacle.outline(16) for obstacle in problem.obstacles),
+            ]
+        )
+        pad = 0.5 * problem.safety_distance + float(np.max(problem.robot_radius)) + 5.0
+        self.view = TopDownView(points, pad, model, width=self.width, height=self.height)
         self.model = model
         self.data = mujoco.MjData(model)
         self._qpos = np.array([r.qpos for r in scenario.robots])
@@ -107,72 +116,10 @@ class Frames:
         self._option = mujoco.MjvOption()
         self._option.sitegroup[:] = 0  # goals are drawn here, in the robots' colours
         rbound = [float(np.max(model.geom_rbound[g], initial=0.0)) for g in self._robot_geoms]
-        self._marker = np.maximum(rbound, 0.012 * self._extent)
-        self._pixel = self._extent / self.height  # metres per pixel
+        self._marker = np.maximum(rbound, 0.012 * self.view.extent)
         self._font = ImageFont.load_default(size=max(10, round(self.height / 32)))
         self._renderer: mujoco.Renderer | None = None
         self._backend = gl_backend()
-
-    def _frame_view(self, model: mujoco.MjModel) -> None:
-        """An orthographic view looking straight down at all starts, goals and paths.
-
-        The view is set on the OpenGL cameras of the scene itself (:meth:`_place_camera`), not
-        through ``mjvCamera`` and ``global/fovy``: MuJoCo 4.1 changed how an orthographic *free*
-        camera derives its view height (from the distance and ``fovy`` as an angle; before, ``fovy``
-        was the height in metres) and where it puts the eye, so a free camera cannot give the same
-        picture on every supported version. An explicit frustum can.
-        """
-        problem = self.problem
-        points = np.concatenate(
-            [
-                problem.starts,
-                problem.goals,
-                np.asarray(self.trajectory.positions).reshape(-1, 2),
-                *(obstacle.outline(16) for obstacle in problem.obstacles),
-            ]
-        )
-        pad = 0.5 * problem.safety_distance + float(np.max(problem.robot_radius)) + 5.0
-        low, high = points.min(axis=0) - pad, points.max(axis=0) + pad
-        span = high - low
-        aspect = self.width / self.height
-        extent = 1.04 * max(span[1], span[0] / aspect) / 0.92  # room for the caption bar
-        centre = 0.5 * (low + high)
-        centre[1] += 0.04 * extent
-        self._extent = float(extent)  # the vertical view in metres
-        self._centre = centre
-        # The eye sits above everything the model and the overlays draw, looking down -z.
-        top = float(np.max(model.geom_pos[:, 2] + model.geom_rbound, initial=0.0))
-        self._eye_height = max(top, 0.0) + 10.0
-        self._depth = self._eye_height + max(float(model.stat.extent), 10.0) + 10.0
-        # mjv_updateScene still needs a camera; its frustum is replaced before every render.
-        camera = mujoco.MjvCamera()
-        camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        camera.lookat[:] = [centre[0], centre[1], 0.0]
-        camera.distance = self._eye_height
-        camera.azimuth = 90.0
-        camera.elevation = -90.0
-        self.camera = camera
-
-    def _place_camera(self, scene: mujoco.MjvScene) -> None:
-        """Make both OpenGL cameras of ``scene`` the top-down orthographic view.
-
-        World ``+x`` is to the right of the image and ``+y`` up; the image spans ``_extent``
-        metres vertically around ``_centre``.
-        """
-        half = 0.5 * self._extent
-        for gl_camera in scene.camera:
-            gl_camera.pos[:] = [self._centre[0], self._centre[1], self._eye_height]
-            gl_camera.forward[:] = [0.0, 0.0, -1.0]
-            gl_camera.up[:] = [0.0, 1.0, 0.0]
-            gl_camera.orthographic = 1
-            if hasattr(gl_camera, "projection"):  # MuJoCo >= 4.1 reads the projection kind
-                gl_camera.projection = mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC
-            gl_camera.frustum_center = 0.0
-            gl_camera.frustum_width = 0.0  # left and right follow the viewport aspect
-            gl_camera.frustum_bottom = -half
-            gl_camera.frustum_top = half
-            gl_camera.frustum_near = 1.0
-            gl_camera.frustum_far = self._depth
 
     def __enter__(self) -> Frames:
         with use_backend(self._backend):
@@ -193,12 +140,7 @@ class Frames:
 
     def world_to_pixel(self, xy: np.ndarray) -> np.ndarray:
         """Pixel ``(column, row)`` of world points ``(..., 2)`` in metres."""
-        centre = self._centre
-        scale = self.height / self._extent
-        xy = np.asarray(xy, dtype=float)
-        column = 0.5 * self.width + (xy[..., 0] - centre[0]) * scale
-        row = 0.5 * self.height - (xy[..., 1] - centre[1]) * scale
-        return np.stack([column, row], axis=-1)
+        return self.view.world_to_pixel(xy)
 
     # --- one frame ----------------------------------------------------------------------
     def _interpolate(self, values: np.ndarray, time: float) -> np.ndarray:
@@ -219,12 +161,21 @@ class Frames:
         self.data.qpos[self._qpos] = positions - self._origins
         mujoco.mj_kinematics(self.model, self.data)
         renderer = self._renderer
-        renderer.update_scene(self.data, camera=self.camera, scene_option=self._option)
+        renderer.update_scene(self.data, camera=self.view.camera, scene_option=self._option)
         for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
             renderer.scene.flags[flag] = 0  # a flat map; shadows cost more than they show
-        self._place_camera(renderer.scene)
+        self.view.place(renderer.scene)
         violating = self._violating(gaps)
-        self._background(renderer.scene)
+        # a map-coloured slab under everything: past the edge of the scenario's floor (or in a
+        # scenario without one) the view is not black
+        view = self.view
+        half = 0.5 * view.extent
+        add_slab(
+            renderer.scene,
+            (view.centre[0], view.centre[1], -5.0),
+            (half * self.width / self.height + 1.0, half + 1.0, 0.05),
+            rgba(BACKGROUND),
+        )
         self._add_overlays(renderer.scene, positions, wind, time, violating)
         image = renderer.render()
         return self._caption(image, time, gaps, wind)
@@ -249,8 +200,8 @@ class Frames:
             gx, gy = problem.goals[k]
             marker = float(self._marker[k])
             # goal: a disc and a ring
-            self._disc(scene, (gx, gy, -0.3), 1.4 * marker, _rgba(rgb, 0.35))
-            self._polyline(
+            add_disc(scene, (gx, gy, -0.3), 1.4 * marker, rgba(rgb, 0.35))
+            add_polyline(
                 scene,
                 np.stack(
                     [
@@ -261,105 +212,28 @@ class Frames:
                 ),
                 -0.1,
                 2.0,
-                [_rgba(rgb, 0.9)],
+                [rgba(rgb, 0.9)],
             )
             # trail, fading out with age
             trail = np.concatenate([recorded[window, k], positions[k][None]])
             if len(trail) > 1:
                 fade = np.linspace(0.1, 0.9, len(trail) - 1)
-                self._polyline(scene, trail, -0.2, 2.0, [_rgba(rgb, a) for a in fade])
+                add_polyline(scene, trail, -0.2, 2.0, [rgba(rgb, a) for a in fade])
             # r_s / 2 circle, red while this robot is in a pair closer than r_s
             radius = 0.5 * problem.safety_distance + float(problem.robot_radius[k])
             ring = np.stack([x + radius * np.cos(angles), y + radius * np.sin(angles)], axis=1)
             if k in violating:
-                self._polyline(scene, ring, 0.0, 3.0, [_rgba((0.9, 0.05, 0.05), 1.0)])
+                add_polyline(scene, ring, 0.0, 3.0, [rgba((0.9, 0.05, 0.05), 1.0)])
             else:
-                self._polyline(scene, ring, 0.0, 2.0, [_rgba(rgb, 0.8)])
+                add_polyline(scene, ring, 0.0, 2.0, [rgba(rgb, 0.8)])
             # the robot, at least a few pixels wide
-            self._disc(scene, (x, y, 0.5), marker, _rgba(rgb, 1.0))
+            add_disc(scene, (x, y, 0.5), marker, rgba(rgb, 1.0))
             # the wind at the robot
             speed = float(np.hypot(*wind[k]))
             if speed > 1e-9:
-                length = 0.08 * self._extent * min(1.0, speed / 3.0) + marker
+                length = 0.08 * self.view.extent * min(1.0, speed / 3.0) + marker
                 tip = positions[k] + wind[k] / speed * length
-                self._arrow(scene, (x, y, 1.0), (*tip, 1.0), 1.6 * self._pixel)
-
-    def _polyline(self, scene, points: np.ndarray, z: float, width: float, colors) -> None:
-        """Line segments through ``points (n, 2)``, ``width`` in pixels; one colour or one
-        per segment.
-        """
-        for s in range(len(points) - 1):
-            geom = self._add(scene)
-            if geom is None:
-                return
-            rgba = colors[s] if len(colors) > 1 else colors[0]
-            mujoco.mjv_initGeom(
-                geom, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(), rgba
-            )
-            mujoco.mjv_connector(
-                geom,
-                mujoco.mjtGeom.mjGEOM_LINE,
-                width,
-                np.array([points[s, 0], points[s, 1], z]),
-                np.array([points[s + 1, 0], points[s + 1, 1], z]),
-            )
-
-    def _add(self, scene) -> mujoco.MjvGeom | None:
-        if scene.ngeom >= scene.maxgeom:
-            return None
-        geom = scene.geoms[scene.ngeom]
-        scene.ngeom += 1
-        return geom
-
-    def _arrow(self, scene, a, b, width) -> None:
-        geom = self._add(scene)
-        if geom is None:
-            return
-        mujoco.mjv_initGeom(
-            geom,
-            mujoco.mjtGeom.mjGEOM_ARROW,
-            np.zeros(3),
-            np.zeros(3),
-            np.eye(3).ravel(),
-            _rgba((0.25, 0.25, 0.3), 0.9),
-        )
-        mujoco.mjv_connector(
-            geom,
-            mujoco.mjtGeom.mjGEOM_ARROW,
-            width,
-            np.asarray(a, dtype=float),
-            np.asarray(b, dtype=float),
-        )
-
-    def _background(self, scene) -> None:
-        """A map-coloured slab under everything, so that the view past the edge of the
-        scenario's floor (or a scenario without one) is not black.
-        """
-        geom = self._add(scene)
-        if geom is None:
-            return
-        half = 0.5 * self._extent
-        mujoco.mjv_initGeom(
-            geom,
-            mujoco.mjtGeom.mjGEOM_BOX,
-            np.array([half * self.width / self.height + 1.0, half + 1.0, 0.05]),
-            np.array([self._centre[0], self._centre[1], -5.0]),
-            np.eye(3).ravel(),
-            _rgba(BACKGROUND),
-        )
-
-    def _disc(self, scene, centre, radius, rgba) -> None:
-        geom = self._add(scene)
-        if geom is None:
-            return
-        mujoco.mjv_initGeom(
-            geom,
-            mujoco.mjtGeom.mjGEOM_CYLINDER,
-            np.array([radius, radius, 0.1]),
-            np.asarray(centre, dtype=float),
-            np.eye(3).ravel(),
-            rgba,
-        )
+                add_arrow(scene, (x, y, 1.0), (*tip, 1.0), 1.6 * self.view.metres_per_pixel)
 
     def _caption(self, image: np.ndarray, time: float, gaps: np.ndarray, wind) -> np.ndarray:
         picture = Image.fromarray(image)

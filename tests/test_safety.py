@@ -12,7 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harness.world.safety import SafetyError, SafetyMonitor, SafetyReport, Violation
+from harness.world.safety import SafetyError, SafetyMonitor
+from harness.world.safety_report import SafetyReport, Violation
 
 
 def brute_force(positions: np.ndarray, radii: np.ndarray) -> dict[tuple[int, int], float]:

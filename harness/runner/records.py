@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.world.safety import SafetyReport
+from harness.world.safety_report import SafetyReport
 
 __all__ = [
     "ARRIVAL_RADIUS",

@@ -9,8 +9,9 @@ time and the current minimum separation is drawn on each frame with Pillow (MuJo
 text needs a window).
 
 The view is :class:`harness.view.camera.TopDownView`, the drawn lines, discs and arrows
-:mod:`harness.view.scene_geoms`. The OpenGL backend is chosen by :func:`harness.view.backend.gl_backend`; its
-:class:`~harness.view.backend.RenderError` says what to install when none works.
+:mod:`harness.view.scene_geoms`. The OpenGL backend is chosen by
+:func:`harness.view.backend.gl_backend`; its :class:`~harness.view.backend.RenderError` says
+what to install when none works.
 """
 
 from __future__ import annotations

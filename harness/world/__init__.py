@@ -1,6 +1,7 @@
 """The world: MuJoCo physics with the wind applied, sensors, and the FCL safety monitor.
 
-The public API of :mod:`harness.world.physics` and :mod:`harness.world.safety`, re-exported.
+The public API of :mod:`harness.world.physics`, :mod:`harness.world.safety` and
+:mod:`harness.world.safety_report`, re-exported.
 """
 
 from harness.world.physics import (
@@ -9,7 +10,8 @@ from harness.world.physics import (
     SimulationError,
     World,
 )
-from harness.world.safety import SafetyError, SafetyMonitor, SafetyReport, Violation
+from harness.world.safety import SafetyError, SafetyMonitor
+from harness.world.safety_report import SafetyReport, Violation
 
 __all__ = [
     "COUPLINGS",

@@ -126,7 +126,7 @@ ERRORS: tuple[ErrorKind, ...] = (
     ErrorKind("harness.scenario.findings", "ScenarioError"),
     ErrorKind("harness.scenario.generate", "GenerateError"),
     ErrorKind("harness.suite.config", "SuiteError"),
-    ErrorKind("harness.suite.gates", "SummaryError"),
+    ErrorKind("harness.suite.summary_file", "SummaryError"),
     ErrorKind("harness.cli.outputs", "OutputError"),
     ErrorKind("harness.wind", "DisturbanceError"),
     ErrorKind("mtepp.problem", "ProblemError"),

@@ -14,7 +14,9 @@ reported as such, so a slow controller does not hang the table). The CPU column 
 duration (start-up and the scenario's loading excluded); ``per period`` is that CPU divided by
 the number of control periods. Then, for each controller, the exponent ``p`` of a least-squares
 fit ``CPU per period ~ N^p`` over the runs from ``N = 8`` up that finished (``N log N`` over
-8-128 is ``p = 1.31``). Shared machines skew times: the load average is printed.
+8-128 is ``p = 1.31``). ``--controllers harness`` adds a controller that holds zero inputs at no
+cost: its row is the harness's own per-period work. Shared machines skew times: the load average
+is printed.
 """
 
 from __future__ import annotations
@@ -52,6 +54,28 @@ def scenario_text(n_robots: int) -> str:
     )
 
 
+class HarnessOnly:
+    """``--controllers harness``: zero inputs at no cost, so the run's CPU is the harness's own
+    per-period work (physics, integrated costs, safety watch, arrivals, samples)."""
+
+    name = "harness"
+
+    def reset(self, problem, *, rng, simulator=None):
+        from mtepp.cost import RunningCost
+        from mtepp.interface import EpisodeSetup
+
+        self.zeros = problem.starts * 0.0
+        return EpisodeSetup(0.05, RunningCost.from_problem(problem))
+
+    def act(self, observation):
+        return self.zeros
+
+    def summary(self):
+        from mtepp.interface import ControllerReport
+
+        return ControllerReport(mode="none")
+
+
 def one_run(path: str, controller: str, duration: float) -> dict[str, object]:
     """Run one episode in this process; what the table shows, as plain data."""
     import numpy as np
@@ -61,7 +85,7 @@ def one_run(path: str, controller: str, duration: float) -> dict[str, object]:
     from harness.scenario import load_scenario
 
     scenario = load_scenario(path)
-    built = make_controller(controller)
+    built = HarnessOnly() if controller == "harness" else make_controller(controller)
     cpu = time.process_time()
     result = run_episode(scenario, built, rng=0, settings=RunSettings(duration=duration))
     cpu = time.process_time() - cpu

@@ -114,7 +114,10 @@ def run_in_child(path: Path, controller: str, duration: float, timeout: float) -
     if done.returncode != 0:
         lines = done.stderr.strip().splitlines() or [f"exit status {done.returncode}"]
         return {"status": f"error: {lines[-1][:80]}"}
-    return {"status": "ok", "wall_s": time.perf_counter() - started, **json.loads(done.stdout)}
+    run = json.loads(done.stdout)
+    if "error" in run:
+        return {"status": f"error: {run['error']}"}
+    return {"status": "ok", "wall_s": time.perf_counter() - started, **run}
 
 
 def fit_exponent(sizes: list[int], per_period: list[float]) -> float | None:
@@ -161,7 +164,10 @@ HEADER = [
 
 def main() -> None:
     if len(sys.argv) == 5 and sys.argv[1] == "--one":  # the child process of run_in_child
-        print(json.dumps(one_run(sys.argv[2], sys.argv[3], float(sys.argv[4]))))
+        try:
+            print(json.dumps(one_run(sys.argv[2], sys.argv[3], float(sys.argv[4]))))
+        except Exception as exc:  # one line for the table (a bug still has its message)
+            print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}))
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[3, 8, 16, 32, 64, 128])

@@ -177,6 +177,24 @@ def test_a_run_imports_only_what_it_uses(tmp_path, user_gl, glfw_loaded):
     assert out.exists() and "Traceback" not in done.stderr
 
 
+def test_a_suite_worker_imports_no_statistics_nor_plots():
+    """A spawned worker imports ``harness.suite.runs`` (and the package): not SciPy's
+    statistics, which only the summary needs, nor plots, Dask or the peers."""
+    unused = ("scipy.stats", "matplotlib", "dask", "distributed", "pyrvo", "mcap")
+    code = textwrap.dedent(
+        f"""
+        import sys
+        import harness.suite.runs
+        from harness.suite.statistics import collision_upper_bound
+        print("loaded:", *(m for m in {unused!r} if m in sys.modules))
+        print(round(collision_upper_bound(0, 20), 4), "scipy.stats" in sys.modules)
+        """
+    )
+    done = _python(code)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-2:] == ["loaded:", "0.1391 True"]
+
+
 def test_the_lazy_command_table_matches_the_full_parser():
     parser = build_parser()
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -21,7 +21,6 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from scipy.stats import binomtest
 
 __all__ = [
     "CONFIDENCE",
@@ -46,6 +45,8 @@ def collision_upper_bound(collisions: int, runs: int, confidence: float = CONFID
     """
     if runs == 0:
         return 1.0
+    from scipy.stats import binomtest  # here: every suite worker imports this module
+
     test = binomtest(int(collisions), int(runs), alternative="less")
     return float(test.proportion_ci(confidence_level=confidence, method="exact").high)
 
@@ -58,6 +59,8 @@ def success_lower_bound(successes: int, runs: int, confidence: float = CONFIDENC
     """
     if runs == 0:
         return 0.0
+    from scipy.stats import binomtest  # here: every suite worker imports this module
+
     test = binomtest(int(successes), int(runs), alternative="greater")
     return float(test.proportion_ci(confidence_level=confidence, method="exact").low)
 

@@ -15,8 +15,6 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from scipy import integrate
-from scipy.special import xlogy
 
 from mtepp.errors import ProblemError
 
@@ -46,9 +44,20 @@ def input_cost_shape(s: np.ndarray) -> np.ndarray:
     infinite beyond.
     """
     s = np.asarray(s, dtype=float)
+    return np.where(np.abs(s) > 1, np.inf, _x_log_x(1 + s) + _x_log_x(1 - s))
+
+
+def _x_log_x(x: np.ndarray) -> np.ndarray:
+    """``x ln x`` with its limit 0 at ``x = 0`` (nan for ``x < 0``: masked by the caller)."""
     with np.errstate(invalid="ignore", divide="ignore"):
-        value = xlogy(1 + s, 1 + s) + xlogy(1 - s, 1 - s)
-    return np.where(np.abs(s) > 1, np.inf, value)
+        return np.where(x == 0, 0.0, x * np.log(x))
+
+
+_SQUARE_FIT = 0.4797517963021557
+"""``int_{-1}^{1} s^2 l(s) ds`` (``l`` = :func:`input_cost_shape`), by adaptive quadrature
+(``scipy.integrate.quad``; a test recomputes it)."""
+_SHAPE_NORM = 0.5786224886041147
+"""``int_{-1}^{1} l(s)^2 ds``, likewise."""
 
 
 def input_cost(inputs: np.ndarray, input_bound: np.ndarray, input_weight: np.ndarray) -> np.ndarray:
@@ -76,8 +85,7 @@ def fit_input_weight(energy_weight: np.ndarray, *, form: Form = "corrected") -> 
     ``U_M``; it gives ``R = 0.829`` for ``P = 1``, the paper's 0.83. The printed eq. 8 has an
     extra factor 2 in the denominator (``form="paper"``, giving 0.415).
     """
-    numerator = integrate.quad(lambda s: s**2 * input_cost_shape(s), -1, 1)[0]
-    denominator = integrate.quad(lambda s: input_cost_shape(s) ** 2, -1, 1)[0]
+    numerator, denominator = _SQUARE_FIT, _SHAPE_NORM
     if form == "paper":
         denominator *= 2
     elif form != "corrected":

@@ -39,6 +39,24 @@ def test_input_weight_matches_section_v():
     assert PAPER.input_weight == pytest.approx(np.full((3, 2), 0.8291), abs=1e-4)
 
 
+def test_input_weight_constants_are_the_integrals_they_stand_for():
+    # eq. 8's two integrals are stored as numbers (no quadrature at import or per problem)
+    from mtepp import shapes
+
+    numerator = integrate.quad(lambda s: s**2 * input_cost_shape(s), -1, 1, epsabs=1e-14)[0]
+    denominator = integrate.quad(lambda s: input_cost_shape(s) ** 2, -1, 1, epsabs=1e-14)[0]
+    assert shapes._SQUARE_FIT == pytest.approx(numerator, rel=1e-12)
+    assert shapes._SHAPE_NORM == pytest.approx(denominator, rel=1e-12)
+
+
+def test_input_cost_shape_matches_xlogy():
+    from scipy.special import xlogy
+
+    s = np.linspace(-1, 1, 2001)
+    expected = xlogy(1 + s, 1 + s) + xlogy(1 - s, 1 - s)
+    np.testing.assert_allclose(input_cost_shape(s), expected, rtol=1e-14, atol=1e-15)
+
+
 def test_input_weight_is_the_least_squares_optimum():
     r = fit_input_weight(1.0)
 

@@ -128,18 +128,27 @@ class RunningCost:
         problem = self.problem
         return np.sum(input_cost(inputs, problem.input_bound, problem.input_weight), axis=-1)
 
-    def state_terms(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The time and collision terms of eq. 4, each ``(...,)`` for ``(..., n_robots, 2)``."""
+    def state_terms(
+        self, positions: np.ndarray, *, pairs: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The time and collision terms of eq. 4, each ``(...,)`` for ``(..., n_robots, 2)``.
+
+        ``pairs`` ``(m, 2)``: the pairs of eq. 11's sum to evaluate (default: all of them); a
+        caller may leave out pairs farther apart than :func:`mtepp.shapes.repulsor_reach`,
+        whose terms are exactly 0.
+        """
         error_sq = self._goal_error_sq(positions)
-        return self._time_term(error_sq), self._collision_term(positions, error_sq)
+        return self._time_term(error_sq), self._collision_term(positions, error_sq, pairs)
 
     def time_term(self, positions: np.ndarray) -> np.ndarray:
         """``rho tanh(|L - L_f|^2 / w^2)`` (team) or its per-robot sum, ``(...,)``."""
         return self._time_term(self._goal_error_sq(positions))
 
-    def collision_term(self, positions: np.ndarray) -> np.ndarray:
-        """``Omega_R^T f_R(D)`` (eqs. 9-11), ``(...,)``."""
-        return self._collision_term(positions, self._goal_error_sq(positions))
+    def collision_term(
+        self, positions: np.ndarray, *, pairs: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``Omega_R^T f_R(D)`` (eqs. 9-11), ``(...,)``; ``pairs`` as :meth:`state_terms`."""
+        return self._collision_term(positions, self._goal_error_sq(positions), pairs)
 
     def _goal_error_sq(self, positions: np.ndarray) -> np.ndarray:
         positions = np.asarray(positions, dtype=float)
@@ -151,9 +160,11 @@ class RunningCost:
             return self.problem.rho * np.tanh(np.sum(error_sq, axis=-1))
         return self.problem.rho * np.sum(np.tanh(error_sq), axis=-1)
 
-    def _collision_term(self, positions: np.ndarray, raw_error_sq: np.ndarray) -> np.ndarray:
+    def _collision_term(
+        self, positions: np.ndarray, raw_error_sq: np.ndarray, pairs: np.ndarray | None
+    ) -> np.ndarray:
         problem = self.problem
-        pairs = problem.pairs
+        pairs = problem.pairs if pairs is None else pairs
         if not len(pairs):
             return np.zeros(raw_error_sq.shape[:-1])
         positions = np.asarray(positions, dtype=float)

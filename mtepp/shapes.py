@@ -25,6 +25,7 @@ __all__ = [
     "input_cost_shape",
     "repulsor",
     "repulsor_parameters",
+    "repulsor_reach",
     "saturation",
 ]
 
@@ -152,3 +153,15 @@ def repulsor(distance: np.ndarray, c: float, sigma: float) -> np.ndarray:
     ratio = np.maximum(np.asarray(distance, dtype=float), 0.0) / sigma
     with np.errstate(over="ignore"):  # far pairs: ratio**(2c) = inf, f_R = 0 exactly
         return np.exp(-0.5 * ratio ** (2 * c))
+
+
+_EXP_UNDERFLOW = 746.0
+"""``exp(-x)`` is exactly 0.0 in double precision for ``x >= 746``."""
+
+
+def repulsor_reach(c: float, sigma: float) -> float:
+    """The surface distance beyond which :func:`repulsor` is exactly ``0.0`` in double
+    precision (eq. 9): ``sigma (2 * 746)^(1 / (2c))``, where ``exp(-(d/sigma)^(2c) / 2)``
+    underflows. Pairs farther apart add nothing to eq. 11's sum, so it may skip them.
+    """
+    return float(sigma * (2 * _EXP_UNDERFLOW) ** (1 / (2 * c)))

@@ -132,3 +132,40 @@ def test_the_integrated_costs_equal_a_trapezoid_loop():
     assert stepper.paper_terms[2] > 0 and stepper.cost_integral != pytest.approx(
         float(stepper.paper_terms.sum())
     )  # the declared cost differs from the paper's
+
+
+def test_the_collision_cost_of_near_pairs_equals_all_pairs_in_a_large_team():
+    # 64 robots: the stepper sums eq. 11 over the pairs its broadphase finds within the
+    # repulsor's reach; the pairs it leaves out add exactly 0
+    scenario = load_scenario("models/circle_64_swap.xml")
+    problem = scenario.problem
+    world = World(scenario, parse_disturbance("none").draw(np.random.default_rng(0)))
+    rng = np.random.default_rng(2)
+    starts = rng.uniform(-40, 40, size=(problem.n_robots, 2))  # crowded: many pairs near r_s
+    world.reset(starts)
+    paper = RunningCost.from_problem(problem)
+    stepper = PeriodStepper(world, paper, paper)
+    reference = 0.0
+    for _ in range(10):
+        inputs = rng.uniform(-1, 1, size=(problem.n_robots, 2))
+        before = world.positions
+        _, positions, _ = stepper.period(inputs, 5)
+        samples = np.concatenate([before[None], positions])
+        near = stepper._cost_pairs(samples)
+        assert near is not None and 0 < len(near) < len(problem.pairs)
+        _, everything = paper.state_terms(samples)  # all 2016 pairs
+        weights = np.full(len(samples), world.timestep)
+        weights[[0, -1]] *= 0.5
+        reference += float(weights @ everything)
+    assert stepper.paper_terms[2] > 0
+    assert stepper.paper_terms[2] == pytest.approx(reference, rel=1e-12)
+
+
+def test_the_repulsor_is_exactly_zero_beyond_its_reach():
+    from mtepp.shapes import repulsor, repulsor_parameters, repulsor_reach
+
+    for safety_distance in (5.0, 30.0):
+        c, sigma = repulsor_parameters(safety_distance=safety_distance, delta=1, kappa=(0.95, 0.2))
+        reach = repulsor_reach(c, sigma)
+        assert repulsor(np.array([reach, 2 * reach, 1e6]), c, sigma).tolist() == [0.0] * 3
+        assert repulsor(np.array([0.99 * reach]), c, sigma)[0] > 0

@@ -16,6 +16,7 @@ from harness.world import World
 from harness.world.safety import SafetyMonitor
 from mtepp.cost import RunningCost
 from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Rollout
+from mtepp.shapes import repulsor_reach
 
 __all__ = [
     "ControllerError",
@@ -116,6 +117,10 @@ class PeriodStepper:
         self.pairs = problem.pairs
         self._pair_i, self._pair_j = self.pairs[:, 0], self.pairs[:, 1]
         self.radius = problem.robot_radius
+        # eq. 11's pairs farther apart than this (centres, m) add exactly 0 to the cost
+        self._cost_reach = repulsor_reach(*problem.repulsor_shape) + 2 * float(
+            np.max(self.radius, initial=0.0)
+        )
         self.cost_integral = 0.0
         self.paper_terms = np.zeros(3)
 
@@ -138,16 +143,27 @@ class PeriodStepper:
         weights = np.full(substeps + 1, dt)
         weights[[0, -1]] = 0.5 * dt
         duration = substeps * dt
-        time_term, collision_term = self.paper.state_terms(positions)
+        pairs = self._cost_pairs(positions)
+        time_term, collision_term = self.paper.state_terms(positions, pairs=pairs)
         # Phi(U) depends on the problem only, so both costs share it; the others when equal
         energy = float(self.paper.energy(inputs)) * duration
         self.paper_terms += [weights @ time_term, energy, weights @ collision_term]
         if not self.same_time:
             time_term = self.declared.time_term(positions)
         if not self.same_collision:
-            collision_term = self.declared.collision_term(positions)
+            collision_term = self.declared.collision_term(positions, pairs=pairs)
         self.cost_integral += float(weights @ (time_term + collision_term)) + energy
         return times, positions[1:], ground
+
+    def _cost_pairs(self, positions: np.ndarray) -> np.ndarray | None:
+        """The pairs within the repulsor's reach at some sample of the period, ``(m, 2)``
+        (from :func:`candidate_pairs`); ``None`` (all pairs) for small teams, where the
+        broadphase costs more than it saves.
+        """
+        if len(self.pairs) <= SeparationWatch.BRUTE_FORCE_PAIRS:
+            return None
+        i, j = candidate_pairs(positions.min(axis=0), positions.max(axis=0), self._cost_reach)
+        return np.stack([i, j], axis=1)
 
     def observation(self) -> Observation:
         """What the robots sense now, with the declared cost integrated so far."""

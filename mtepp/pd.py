@@ -113,23 +113,41 @@ class PDController:
         return saturation(command / problem.input_gain, problem.input_bound)
 
     def _repulsion(self, positions: np.ndarray, ground_velocity: np.ndarray) -> np.ndarray:
+        """The pairs' repulsions, ``(n_robots, 2)`` m/s^2: for each pair within
+        ``repulsion_range`` of ``r_s``, ``k_r (1 - margin_+ / range)^2 + k_v closing_+`` along
+        the line of centres plus ``swerve`` times that to its right, equal and opposite.
+        """
         problem, gains = self.problem, self.gains
         accel = np.zeros_like(positions)
-        for i, j in problem.pairs:
-            offset = positions[i] - positions[j]
-            distance = float(np.linalg.norm(offset))
-            clearance = distance - problem.robot_radius[i] - problem.robot_radius[j]
-            margin = clearance - problem.safety_distance
-            if margin >= gains.repulsion_range or distance == 0:
-                continue
-            normal = offset / distance
-            closing = max(0.0, -float(np.dot(ground_velocity[i] - ground_velocity[j], normal)))
-            strength = gains.repulsion_gain * (1 - max(margin, 0.0) / gains.repulsion_range) ** 2
-            strength += gains.velocity_gain * closing
-            right = np.array([normal[1], -normal[0]])
-            push = strength * (normal + gains.swerve * right)
-            accel[i] += push
-            accel[j] -= push
+        pairs = problem.pairs
+        if not len(pairs):
+            return accel
+        i, j = pairs[:, 0], pairs[:, 1]
+        offset = positions[i] - positions[j]
+        distance = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2)
+        margin = distance - problem.robot_radius[i] - problem.robot_radius[j]
+        margin = margin - problem.safety_distance
+        near = (margin < gains.repulsion_range) & (distance != 0)
+        if not np.any(near):
+            return accel
+        i, j, offset, distance, margin = (
+            i[near],
+            j[near],
+            offset[near],
+            distance[near],
+            margin[near],
+        )
+        normal = offset / distance[:, None]
+        relative = ground_velocity[i] - ground_velocity[j]
+        closing = np.maximum(0.0, -(relative[:, 0] * normal[:, 0] + relative[:, 1] * normal[:, 1]))
+        strength = gains.repulsion_gain * (1 - np.maximum(margin, 0.0) / gains.repulsion_range) ** 2
+        strength = strength + gains.velocity_gain * closing
+        right = np.stack([normal[:, 1], -normal[:, 0]], axis=1)
+        push = strength[:, None] * (normal + gains.swerve * right)
+        # pair by pair, +push on i then -push on j, in the order of the pairs
+        np.add.at(
+            accel, np.stack([i, j], axis=1).ravel(), np.stack([push, -push], 1).reshape(-1, 2)
+        )
         return accel
 
     def summary(self) -> ControllerReport:

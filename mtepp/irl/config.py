@@ -7,17 +7,20 @@ fields). The defaults are the documented design (``docs/learner.md``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from mtepp.cost import TimeCost
 from mtepp.irl.basis import Family
+from mtepp.irl.pair_term import PairTerm, PairTermError
+from mtepp.irl.safety_filter import SafetyFilter
 
-__all__ = ["IRLConfig", "IRLConfigError"]
+__all__ = ["IRLConfig", "IRLConfigError", "TeamConfig"]
 
 Mode = Literal["online", "episodic"]
+TimeAccounting = Literal["per-robot", "team"]
 InitialPolicy = Literal["pd", "nominal"]
 
 
@@ -137,6 +140,19 @@ class IRLConfig:
         The declared running cost (:class:`mtepp.cost.RunningCost`); defaults are the paper's.
     episodes, episode_duration, check_duration
         Episodic mode: number of learning episodes and rollout lengths.
+    episode_blend : tuple of float
+        Episodic mode: the steps tried along the line from the current weights to a fitted
+        candidate, in order (``1``: the candidate itself), until one passes its check rollout.
+    home_radius, home_speed, home_hold
+        The sensed home test: every robot within ``home_radius`` metres of its goal and slower
+        than ``home_speed`` m/s over ground (online: for ``home_hold`` seconds, then learning
+        stops; episodic: at the end of a check rollout, which then arrived).
+    min_intervals : int
+        Online: stored intervals (of the first robot) before the first fit.
+    probe_sines : int
+        Sinusoids per axis of the probing signal.
+    probe_band : (float, float)
+        Hz, the band the probing frequencies are drawn from (uniformly).
     """
 
     mode: Mode = "online"
@@ -178,6 +194,13 @@ class IRLConfig:
     episodes: int = 2
     episode_duration: float = 50.0
     check_duration: float = 60.0
+    episode_blend: tuple[float, ...] = (1.0, 0.5, 0.25)
+    home_radius: float = 1.0
+    home_speed: float = 0.1
+    home_hold: float = 2.0
+    min_intervals: int = 5
+    probe_sines: int = 6
+    probe_band: tuple[float, float] = (0.3, 3.0)
 
     def __post_init__(self) -> None:
         if self.mode not in ("online", "episodic"):
@@ -192,6 +215,8 @@ class IRLConfig:
             "episode_duration",
             "check_duration",
             "goal_width",
+            "home_radius",
+            "home_speed",
         )
         for name in positive:
             value = getattr(self, name)
@@ -212,11 +237,19 @@ class IRLConfig:
             "park_radius",
             "park_hold",
             "park_gain",
+            "home_hold",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise IRLConfigError(f"{name} must be >= 0; got {value}")
-        for name in ("interval_steps", "settle_fits", "max_iterations", "episodes"):
+        for name in (
+            "interval_steps",
+            "settle_fits",
+            "max_iterations",
+            "episodes",
+            "min_intervals",
+            "probe_sines",
+        ):
             value = getattr(self, name)
             if int(value) != value or value < 1:
                 raise IRLConfigError(f"{name} must be a positive integer; got {value}")
@@ -229,8 +262,76 @@ class IRLConfig:
             raise IRLConfigError(
                 f"initial_gains (k_p, k_d) must be positive; got {self.initial_gains}"
             )
+        blend = tuple(self.episode_blend)
+        if not blend or not all(np.isfinite(a) and 0 < a <= 1 for a in blend):
+            raise IRLConfigError(
+                f"episode_blend must be a non-empty sequence of steps in (0, 1]; got {blend}"
+            )
+        low, high = self.probe_band
+        if not (np.isfinite(high) and 0 < low <= high):
+            raise IRLConfigError(
+                f"probe_band must be (low, high) Hz with 0 < low <= high; got {self.probe_band}"
+            )
 
     @property
     def interval(self) -> float:
         """``T_s`` in seconds."""
         return self.interval_steps * self.control_period
+
+
+@dataclass(frozen=True)
+class TeamConfig:
+    """Settings of :class:`mtepp.irl.team.TeamIRLController` beyond the per-robot learner's.
+
+    Parameters
+    ----------
+    pair : PairTerm
+        The pairwise conflict value.
+    time_accounting : {"per-robot", "team"}
+        Which time cost the learner optimises. ``"per-robot"``: each robot pays
+        ``rho tanh(|e_i|^2 / w^2)`` (``sum_i T_i``). ``"team"``: eq. 4 as printed,
+        ``rho tanh(sum_i |e_i|^2)`` (``max_i T_i``); decomposed by sharing ``rho`` among the robots
+        (:mod:`mtepp.irl.shares`).
+    safety_filter : SafetyFilter or None
+        The explicit safety layer; ``None`` (default) runs the learned policy alone.
+    per_robot_acceptance : bool
+        Online refits are accepted robot by robot (default) instead of all-or-nothing
+        (:mod:`mtepp.irl.learning`).
+    share_bracket : (float, float)
+        Team accounting: seconds, the initial bracket of the bisection for the common arrival
+        time.
+    share_bisections : int
+        Team accounting: bisection steps.
+    share_floor : float
+        Team accounting: the smallest share of ``rho`` a robot's time weight keeps.
+    tree_above : int
+        Teams of more robots than this find the pairs within the pair term's range with a k-d
+        tree (:mod:`mtepp.irl.neighbours`); smaller teams test every pair.
+    """
+
+    pair: PairTerm = field(default_factory=PairTerm)
+    time_accounting: TimeAccounting = "per-robot"
+    safety_filter: SafetyFilter | None = None
+    per_robot_acceptance: bool = True
+    share_bracket: tuple[float, float] = (1e-2, 1e4)
+    share_bisections: int = 200
+    share_floor: float = 1e-3
+    tree_above: int = 32
+
+    def __post_init__(self) -> None:
+        if self.time_accounting not in ("per-robot", "team"):
+            raise PairTermError(
+                f"time_accounting must be 'per-robot' or 'team'; got {self.time_accounting!r}"
+            )
+        low, high = self.share_bracket
+        if not (np.isfinite(high) and 0 < low < high):
+            raise PairTermError(
+                f"share_bracket must be (low, high) seconds with 0 < low < high; got "
+                f"{self.share_bracket}"
+            )
+        for name in ("share_bisections", "tree_above"):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise PairTermError(f"{name} must be a positive integer; got {value}")
+        if not (np.isfinite(self.share_floor) and self.share_floor > 0):
+            raise PairTermError(f"share_floor must be a positive number; got {self.share_floor}")

@@ -38,9 +38,12 @@ current weights, else stops). ``converged`` means: the last accepted update is t
 policy iteration on its batch (weight change below ``tolerance``) and passed its check rollout.
 The run itself then uses the accepted policy, frozen, without probing.
 
-The controller is this module; its settings are :mod:`mtepp.irl.config`, each robot's learner
-and the probing signal :mod:`mtepp.irl.robot`, and the exact numpy world of eq. 1 that tests and
-benchmarks run it in :mod:`mtepp.exact_world`.
+The controller is this module, a thin composition of: its settings (:mod:`mtepp.irl.config`),
+the data recorded as arrays over robots (:mod:`mtepp.irl.intervals`), the team's learning state,
+fits and acceptance rule (:mod:`mtepp.irl.learning`, each robot's learner in
+:mod:`mtepp.irl.robot`), the input law (:mod:`mtepp.irl.input_law`), the sensed arrival rules
+(:mod:`mtepp.irl.arrival`) and episodic learning (:mod:`mtepp.irl.episodic`). The exact numpy
+world of eq. 1 that tests and benchmarks run it in is :mod:`mtepp.exact_world`.
 """
 
 from __future__ import annotations
@@ -54,11 +57,18 @@ from mtepp.cost import RunningCost
 from mtepp.estimation.observer import DisturbanceObserver, DisturbanceObserverConfig
 from mtepp.estimation.wind import WindEstimator
 from mtepp.exact_world import ExactSimulator, run_exact_episode
-from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Rollout, Simulator
-from mtepp.irl.config import IRLConfig, IRLConfigError
-from mtepp.irl.robot import _disturbance_track, _ground_frame, _Probe, _RobotLearner, _wind_track
+from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Simulator
+from mtepp.irl.arrival import Arrival
+from mtepp.irl.config import IRLConfig, IRLConfigError, TeamConfig
+from mtepp.irl.episodic import learn_episodic
+from mtepp.irl.input_law import InputLaw
+from mtepp.irl.intervals import IntervalRecorder
+from mtepp.irl.learning import TeamLearner
+from mtepp.irl.report import learner_report
+from mtepp.irl.robot import _ground_frame, _Probe, _RobotLearner
+from mtepp.irl.shares import time_shares
+from mtepp.irl.state import apply_state, export_state
 from mtepp.problem import TeamProblem
-from mtepp.shapes import input_cost, saturation
 
 __all__ = ["ExactSimulator", "IRLConfig", "IRLConfigError", "IRLController", "run_exact_episode"]
 
@@ -70,6 +80,10 @@ class IRLController:
     ----------
     config : IRLConfig, optional
         All settings; keyword overrides of single fields via ``IRLController(mode="episodic")``.
+    team : TeamConfig, optional
+        The team's settings (:class:`mtepp.irl.team.TeamIRLController` passes them): the pair
+        term, the time accounting, the safety filter and the acceptance rule. ``None``: every
+        robot alone (no pair term), all-or-nothing acceptance.
     **overrides
         Fields of :class:`IRLConfig` (validated there; an unknown name is an error). As the
         CLI passes it, ``episodes=None`` means online mode and ``episodes=K`` (without an
@@ -85,7 +99,13 @@ class IRLController:
 
     name = "irl"
 
-    def __init__(self, config: IRLConfig | None = None, **overrides: object) -> None:
+    def __init__(
+        self,
+        config: IRLConfig | None = None,
+        *,
+        team: TeamConfig | None = None,
+        **overrides: object,
+    ) -> None:
         base = config or IRLConfig()
         if "episodes" in overrides:
             if overrides["episodes"] is None:
@@ -99,9 +119,39 @@ class IRLController:
                 f"{sorted(IRLConfig.__dataclass_fields__)}"
             )
         self.config = replace(base, **overrides) if overrides else base
+        self.team = team
         self.control_period = self.config.control_period
         self.running_cost: RunningCost | None = None
         self._loaded_state: dict[str, object] | None = None
+
+    # -- the learner's state, read and set by name ----------------------------------------
+    @property
+    def robots(self) -> list[_RobotLearner]:
+        """Each robot's learner (after :meth:`reset`)."""
+        return self.learner.robots
+
+    @property
+    def reason(self) -> str:
+        """Why the learner is where it is (the summary's ``reason``)."""
+        return self.learner.reason
+
+    @reason.setter
+    def reason(self, value: str) -> None:
+        self.learner.reason = value
+
+    @property
+    def converged(self) -> bool:
+        """Whether learning converged (the summary's ``converged``)."""
+        return self.learner.converged
+
+    @converged.setter
+    def converged(self, value: bool) -> None:
+        self.learner.converged = bool(value)
+
+    @property
+    def parked_at(self) -> list[float | None]:
+        """When each robot parked (``None``: not parked), seconds."""
+        return self.arrival.parked_at
 
     # -- learn once, reuse (Monte Carlo suites) -------------------------------------------
     def export_state(self) -> dict[str, object]:
@@ -110,16 +160,7 @@ class IRLController:
         :meth:`load_state` on a fresh controller with the same config reuses it, so a suite
         learns once (episodic mode) and every run starts from the learned policy.
         """
-        if not hasattr(self, "robots"):
-            raise IRLConfigError("export_state() before reset(): nothing has been learned yet")
-        return {
-            "weights": [None if r.weights is None else r.weights.tolist() for r in self.robots],
-            "converged": bool(self.converged),
-            "reason": self.reason,
-            "iterations": int(self.iterations),
-            "weight_change": float(self.weight_change),
-            "learning_wall_time_s": float(self.learning_wall),
-        }
+        return export_state(self)
 
     def load_state(self, state: dict[str, object]) -> None:
         """Use a state from :meth:`export_state` instead of learning at the next ``reset``."""
@@ -136,25 +177,8 @@ class IRLController:
         return {"class": type(self).__name__, **vars(self.config)}
 
     def _apply_state(self, state: dict[str, object]) -> None:
-        weights = state["weights"]
-        if len(weights) != len(self.robots):
-            raise IRLConfigError(
-                f"the loaded state has weights for {len(weights)} robots; this problem has "
-                f"{len(self.robots)} (relearn for this scenario)"
-            )
-        for robot, w in zip(self.robots, weights):
-            if w is not None and len(w) != robot.basis.n_features:
-                raise IRLConfigError(
-                    f"the loaded weights have {len(w)} entries; the basis has "
-                    f"{robot.basis.n_features} (relearn with these settings)"
-                )
-            robot.weights = None if w is None else np.asarray(w, dtype=float)
+        apply_state(self, state)
         self.learning = False
-        self.converged = bool(state.get("converged", False))
-        self.iterations = int(state.get("iterations", 0))
-        self.weight_change = float(state.get("weight_change", float("nan")))
-        self.learning_wall = 0.0
-        self.reason = f"policy loaded from an earlier learning run ({state.get('reason', '')})"
         self._begin_run()
 
     # -- Controller protocol --------------------------------------------------------------
@@ -167,61 +191,87 @@ class IRLController:
     ) -> EpisodeSetup:
         """Start an episode; in ``episodic`` mode learn from ``simulator`` first."""
         cfg = self.config
+        team = self.team
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self.problem = problem
         n = problem.n_robots
-        time_cost = cfg.time_cost if n == 1 else "per-robot"
+        accounting = team.time_accounting if team is not None and n > 1 else "per-robot"
+        time_cost = cfg.time_cost if n == 1 else accounting
         self.running_cost = RunningCost.from_problem(
             problem, time_cost=time_cost, goal_width=cfg.goal_width
         )
-        self.robots = [_RobotLearner(problem, i, cfg) for i in range(n)]
-        if cfg.initial_policy == "nominal":
-            for robot in self.robots:
-                robot.set_prior(robot.basis.nominal_weights())
+        self.learner = TeamLearner(
+            problem, cfg, per_robot=team is not None and team.per_robot_acceptance
+        )
         amplitude = cfg.probing_amplitude if cfg.mode == "online" else cfg.episode_probing_amplitude
-        self.probe = _Probe(amplitude, rng, n)
+        probe = _Probe(amplitude, rng, n, sines=cfg.probe_sines, band=cfg.probe_band)
+        self.law = InputLaw(
+            problem,
+            self.learner.robots,
+            self.learner.table,
+            probe,
+            initial_gains=cfg.initial_gains,
+            park_gain=cfg.park_gain,
+            pair=None if team is None else team.pair,
+            safety_filter=None if team is None else team.safety_filter,
+            control_period=cfg.control_period,
+            team_product=team is not None,
+        )
         self.learning = cfg.learn
-        self.converged = False
-        self.reason = "not started" if cfg.learn else f"prior '{cfg.initial_policy}', no learning"
-        self.fits = self.accepted = self.rejected = self.iterations = 0
-        self.rejections: dict[str, int] = {}
-        self.weight_change = float("nan")
-        self.policy_change = float("nan")
-        self.converged_at: float | None = None
-        self.learning_wall = 0.0
-        self._settle = 0
-        self._last_fit = -np.inf
         self.check_costs: list[float] = []
-        self.history: list[dict[str, object]] = []
+        self.team_time: float | None = None
+        shares = accounting == "team"
+        # online: the shares wait for the first wind estimate (third observation); episodic
+        # learning starts at once, so its shares come from the geometry alone (wind unknown)
+        self._pending_shares = shares and cfg.mode == "online"
+        if shares and cfg.mode == "episodic":  # the state costs' shares; the bases keep rho
+            self._set_shares(
+                problem.starts - problem.goals, np.zeros_like(problem.starts), rebuild=False
+            )
         self._begin_run()
         if self._loaded_state is not None:
             self._apply_state(self._loaded_state)
-            return EpisodeSetup(self.control_period, self.running_cost)
-        if cfg.mode == "episodic" and cfg.learn:
+        elif cfg.mode == "episodic" and cfg.learn:
             if simulator is None:
                 raise IRLConfigError(
                     "mode='episodic' needs the harness's simulator: run with episodes "
                     "(mtepp run --controller irl --episodes K) or use mode='online'"
                 )
             started = wallclock.perf_counter()
-            self._learn_episodic(simulator)
-            self.learning_wall = wallclock.perf_counter() - started
+            learn_episodic(self, simulator)
+            self.learner.learning_wall = wallclock.perf_counter() - started
             self.learning = False
             self._begin_run()
+        self.law.reset_counts()
         return EpisodeSetup(self.control_period, self.running_cost)
 
-    def _log_fit(self, time: float | None, *, accepted: bool, cost: float | None = None) -> None:
-        """One entry of the ``history`` the summary reports (plots and logs draw it)."""
-        self.history.append(
-            {
-                "iteration": len(self.history) + 1,
-                "time_s": time,
-                "policy_iterations": int(self.iterations),
-                "weight_change": float(self.weight_change),
-                "accepted": bool(accepted),
-                "cost": cost,
-            }
+    def _set_shares(self, errors: np.ndarray, ground: np.ndarray, *, rebuild: bool = True) -> None:
+        """Team accounting: each robot's share of ``rho`` (:func:`mtepp.irl.shares.time_shares`)
+        weighs its recorded time cost and (``rebuild``) becomes its basis's time weight; a nominal
+        prior not yet refitted follows it.
+        """
+        team = self.team
+        shares, self.team_time = time_shares(
+            self.problem,
+            errors,
+            ground,
+            self.config.cross_coefficient,
+            bracket=team.share_bracket,
+            bisections=team.share_bisections,
+            floor=team.share_floor,
         )
+        self.learner.time_shares = shares
+        if not rebuild:
+            return
+        for robot, share in zip(self.robots, shares):
+            robot.basis = replace(robot.basis, rho=float(self.problem.rho * share))
+            if (
+                robot.prior is not None
+                and robot.weights is not None
+                and np.array_equal(robot.weights, robot.prior)
+            ):  # the nominal prior, not yet refitted
+                robot.set_prior(robot.basis.nominal_weights())
+        self.law.update_bases()
 
     def _new_observer(self) -> DisturbanceObserver | None:
         if not self.config.disturbance_observer:
@@ -229,150 +279,97 @@ class IRLController:
         config = DisturbanceObserverConfig(time_constant=self.config.observer_time_constant)
         return DisturbanceObserver(self.problem.input_gain, config=config)
 
+    def _goal_width(self) -> float:
+        return self.running_cost.goal_width if self.running_cost else 1.0
+
     def _begin_run(self) -> None:
+        n = self.problem.n_robots
         self.estimator = WindEstimator(time_constant=self.config.wind_time_constant)
         self.observer = self._new_observer()
+        self.recorder = IntervalRecorder(n, self.config.interval_steps)
+        self.arrival = Arrival(n, self.config)
+        self.law.parked = self.arrival.parked
         self._applied: np.ndarray | None = None  # the input held since the last observation
-        # per robot: [states, model inputs, cost0, applied inputs]
-        self._open: list[list] | None = None
         self._prev_obs: Observation | None = None
         self._prev_wind: np.ndarray | None = None
-        self._home_since: float | None = None
-        n = self.problem.n_robots
-        self._near_since = np.full(n, np.nan)
-        self.parked_at: list[float | None] = [None] * n
         self._z_now: np.ndarray | None = None
         self._probing = self.learning
 
     def act(self, observation: Observation) -> np.ndarray:
         """Inputs ``(n_robots, 2)`` for the next control period (eq. 15/20, bounded)."""
         cfg = self.config
+        problem = self.problem
+        t = observation.time
+        estimate = self.estimator.estimate
+        if (
+            self._pending_shares
+            and self._prev_obs is not None
+            and estimate is not None
+            and np.any(estimate)
+        ):
+            self._set_shares(
+                observation.positions - problem.goals, observation.velocities + estimate
+            )
+            self._pending_shares = False
         wind = self.estimator.update(observation)
+        recorder = self.recorder
         if self.observer is not None:
-            self.observer.update(observation.time, observation.velocities, self._applied)
-            if self._applied is not None and self._open is not None and self._open[0][1]:
+            self.observer.update(t, observation.velocities, self._applied)
+            if self._applied is not None and recorder.has_input:
                 # the period that just ended: record the input the double integrator saw
-                model = self.observer.model_inputs(self._applied)
-                for i, robot_open in enumerate(self._open):
-                    robot_open[1][-1] = model[i].copy()
+                recorder.set_last_model_input(self.observer.model_inputs(self._applied))
         if not cfg.ground_frame:
             wind = np.zeros_like(wind)
-        if (
-            cfg.ground_inputs
-            and self._prev_wind is not None
-            and self._open is not None
-            and self._open[0][1]
-        ):
+        if cfg.ground_inputs and self._prev_wind is not None and recorder.has_input:
             # the period that just ended: g = V + w_hat also changed by the change of w_hat
             # (dW/dt of a gust, unmodelled by dg/dt = B_s U); record the input the ground-frame
             # double integrator needed for the g change it saw
-            shift = (wind - self._prev_wind) / (self.problem.input_gain * cfg.control_period)
-            for i, robot_open in enumerate(self._open):
-                robot_open[1][-1] = robot_open[1][-1] + shift[i]
+            recorder.shift_last_model_input(
+                (wind - self._prev_wind) / (problem.input_gain * cfg.control_period)
+            )
         self._prev_wind = wind.copy()
-        z = _ground_frame(observation.positions, observation.velocities, wind, self.problem.goals)
+        z = _ground_frame(observation.positions, observation.velocities, wind, problem.goals)
         self._z_now = z
-        self._park(observation.time, z)
-        if self.learning and cfg.mode == "online":
-            home = (np.linalg.norm(z[:, :2], axis=1) < 1.0) & (
-                np.linalg.norm(z[:, 2:], axis=1) < 0.1
+        self._park(t, z)
+        if self.learning and cfg.mode == "online" and self.arrival.home(t, z):
+            # at rest at the goal the data carry no information: stop learning and probing
+            self.learning = self._probing = False
+            self.reason = (
+                f"home (sensed) since t={self.arrival.home_since:.2f} s, learning "
+                f"stopped; last fit: {self.reason}"
             )
-            self._home_since = (
-                (self._home_since if self._home_since is not None else observation.time)
-                if np.all(home)
-                else None
-            )
-            if self._home_since is not None and observation.time - self._home_since >= 2.0:
-                # at rest at the goal the data carry no information: stop learning and probing
-                self.learning = self._probing = False
-                self.reason = (
-                    f"home (sensed) since t={self._home_since:.2f} s, learning "
-                    f"stopped; last fit: {self.reason}"
-                )
         if self.learning:
-            for i, robot in enumerate(self.robots):
-                robot.time_to_go_now = float(
-                    robot.basis.time_to_go(z[i : i + 1, :2], z[i : i + 1, 2:])[0][0]
-                )
+            self.learner.time_to_go(z, shared=self.law.shared)
             self._record(observation, z)
             if (
                 cfg.mode == "online"
-                and observation.time >= cfg.warmup
-                and observation.time - self._last_fit >= cfg.refit_every - 1e-9
-                and len(self.robots[0].costs) >= 5
+                and t >= cfg.warmup
+                and t - self.learner.last_fit >= cfg.refit_every - 1e-9
+                and self.learner.buffer.count[0] >= cfg.min_intervals
+                and self.learner.refit(t, z, self.arrival.parked)
             ):
-                self._online_fit(observation.time)
-        u = self._inputs(z, observation.time, probing=self._probing)
+                self.learning = self._probing = False
+        u = self.law(z, t, probing=self._probing)
         if self.observer is not None:
-            u = self.observer.compensate(u, self.problem.input_bound)  # cancel d_hat
-        if self.learning and self._open is not None:
-            for i, robot_open in enumerate(self._open):
-                # the model input is replaced at the next observation (observer on)
-                robot_open[1].append(u[i].copy())
-                robot_open[3].append(u[i].copy())
+            u = self.observer.compensate(u, problem.input_bound)  # cancel d_hat
+        if self.learning and recorder.is_open:
+            recorder.add_input(u)  # the model input is replaced at the next observation
         self._applied = u
         self._prev_obs = observation
         return u
 
     def summary(self) -> ControllerReport:
-        """The JSON ``learner`` block."""
-        robots = self.robots if hasattr(self, "robots") else []
-        details = {
-            "iterations": int(self.iterations),
-            "fits": int(self.fits),
-            "accepted": int(self.accepted),
-            "rejected": int(self.rejected),
-            "weight_change": float(self.weight_change),
-            "policy_change": float(self.policy_change),
-            "basis": f"time-to-go {self.config.family}, tau_floor {self.config.tau_floor:g} s",
-            "basis_size": int(sum(r.basis.n_features for r in robots)),
-            "residual": (float(robots[0].last.residual) if robots and robots[0].last else None),
-            "converged_at_s": self.converged_at,
-            "learning_wall_time_s": self.learning_wall,
-            "time_cost": self.running_cost.time_cost if self.running_cost else None,
-            "intervals": int(sum(len(r.costs) for r in robots)),
-            "weights": [None if r.weights is None else r.weights.tolist() for r in robots],
-            "check_costs": list(self.check_costs),
-            "history": list(getattr(self, "history", [])),
-            "initial_policy": self.config.initial_policy,
-            "learn": bool(self.config.learn),
-            "parked_at_s": list(getattr(self, "parked_at", [])),
-            "rejections": dict(getattr(self, "rejections", {})),
-            "disturbance_observer": self._observer_summary(),
-        }
-        return ControllerReport(
-            mode=self.config.mode,
-            converged=bool(self.converged),
-            reason=self.reason,
-            details=details,
-        )
-
-    def _observer_summary(self) -> dict[str, object]:
-        observer = getattr(self, "observer", None)
-        return {
-            "on": bool(self.config.disturbance_observer),
-            "time_constant_s": float(self.config.observer_time_constant),
-            "mean_abs_d_hat": None if observer is None else float(observer.mean_abs),
-            "samples": 0 if observer is None else int(observer.samples),
-        }
+        """The JSON ``learner`` block (:func:`mtepp.irl.report.learner_report`)."""
+        return learner_report(self)
 
     # -- internals ------------------------------------------------------------------------
     def _park(self, t: float, z: np.ndarray) -> None:
-        """The sensed arrival rule: within ``park_radius`` of the goal for ``park_hold`` s.
-
-        A parked robot's learning and probing stop for the rest of the run (its policy is
-        frozen, whatever the wind does); when every robot is parked, learning stops.
+        """The sensed arrival rule (:meth:`mtepp.irl.arrival.Arrival.park`): a parked robot's
+        learning and probing stop for the rest of the run (its policy is frozen, whatever the
+        wind does); when every robot is parked, learning stops.
         """
         cfg = self.config
-        inside = np.linalg.norm(z[:, :2], axis=1) < cfg.park_radius
-        since = self._near_since
-        since[~inside] = np.nan
-        since[inside & np.isnan(since)] = t
-        for i, robot in enumerate(self.robots):
-            if not robot.parked and inside[i] and t - since[i] >= cfg.park_hold - 1e-9:
-                robot.parked = True
-                self.parked_at[i] = float(t)
-        if self.learning and all(r.parked for r in self.robots):
+        if self.arrival.park(t, z) and self.learning:
             self.learning = self._probing = False
             self.reason = (
                 f"every robot parked (within {cfg.park_radius:g} m for "
@@ -380,298 +377,23 @@ class IRLController:
                 f"last fit: {self.reason}"
             )
 
-    def _count(self, verdict: str) -> None:
-        """Tally one fit's verdict by its kind (the words before any number)."""
-        kind = verdict.split(" ")[0] if verdict.startswith(("residual", "predicted")) else verdict
-        self.rejections[kind] = self.rejections.get(kind, 0) + 1
-
-    def _noise(self, t: float) -> np.ndarray:
-        """The probing signal, zero for parked robots, ``(n_robots, 2)``."""
-        noise = self.probe(t)
-        parked = np.array([r.parked for r in self.robots])
-        if np.any(parked):
-            noise = np.where(parked[:, None], 0.0, noise)
-        return noise
-
-    def _inputs(
-        self,
-        z: np.ndarray,
-        t: float,
-        *,
-        probing: bool,
-        weights: list[np.ndarray | None] | None = None,
-    ) -> np.ndarray:
-        u = np.zeros((len(self.robots), 2))
-        noise = self._noise(t) if probing else None
-        for i, robot in enumerate(self.robots):
-            w = robot.weights if weights is None else weights[i]
-            arg = robot.argument(z[i : i + 1], w)[0]
-            if noise is not None:
-                arg = arg + noise[i]
-            u[i] = saturation(arg, robot.bound)
-        if weights is None:
-            u = self._station_keeping(z, u)
-        return u
-
-    def _station_keeping(
-        self, z: np.ndarray, u: np.ndarray, *, argument: bool = False
-    ) -> np.ndarray:
-        """Parked robots hold their goal with a critically damped PD on the ground frame,
-        ``B_s U = -(omega^2 e + 2 omega g)`` (``omega = park_gain``), saturated: stiffer than
-        the time-energy law near the goal, whose gain the gusts' accelerations overcome.
-        Rows of unparked robots (and everything when ``park_gain = 0``) are unchanged.
-        ``argument=True``: ``u`` is the argument of ``phi`` (team), return arguments.
-        """
-        omega = self.config.park_gain
-        parked = np.array([r.parked for r in self.robots])
-        if omega == 0 or not np.any(parked):
-            return u
-        hold = -(omega**2 * z[:, :2] + 2 * omega * z[:, 2:]) / self.problem.input_gain
-        if not argument:
-            hold = saturation(hold, self.problem.input_bound)
-        return np.where(parked[:, None], hold, u)
-
-    def _state_cost(
-        self,
-        robot: _RobotLearner,
-        cost0: float,
-        cost1: float,
-        states: np.ndarray,
-        inputs: np.ndarray,
-    ) -> float:
-        """``int q dt`` over an interval for one robot."""
-        h = self.config.control_period
-        if len(self.robots) == 1:
-            energy = input_cost(np.array(inputs), robot.bound, robot.weight).sum() * h
-            return cost1 - cost0 - energy
-        # several robots: the harness integral is the team's; use the robot's own tanh term
-        width = self.running_cost.goal_width if self.running_cost else 1.0
-        q = self.problem.rho * np.tanh(np.sum(states[:, :2] ** 2, axis=1) / width**2)
-        return float(h * (q[:-1] + q[1:]).sum() / 2)
-
     def _record(self, observation: Observation, z: np.ndarray) -> None:
+        """Fold ``z`` into the open interval; a full one closes into the replay buffer."""
         if self._prev_obs is None:
             return  # no wind estimate yet
-        m = self.config.interval_steps
-        if self._open is not None and len(self._open[0][1]) == m:
-            for i, robot in enumerate(self.robots):
-                states, inputs, cost0, applied = self._open[i]
-                states.append(z[i].copy())
-                s, u = np.array(states), np.array(inputs)
-                robot.add_interval(
-                    s,
-                    u,
-                    self._state_cost(robot, cost0, observation.cost_integral, s, np.array(applied)),
-                )
-            self._open = None
-        if self._open is None:
-            self._open = [
-                [[z[i].copy()], [], observation.cost_integral, []] for i in range(len(self.robots))
-            ]
+        recorder = self.recorder
+        if recorder.full:
+            recorder.add_state(z)
+            states, inputs, applied, cost0 = recorder.close()
+            costs = self.learner.state_costs(
+                np.array([cost0]),
+                np.array([observation.cost_integral]),
+                states[None],
+                applied[None],
+                running_cost_width=self._goal_width(),
+            )
+            self.learner.add(states[None], inputs[None], costs)
+        if recorder.is_open:
+            recorder.add_state(z)
         else:
-            for i in range(len(self.robots)):
-                self._open[i][0].append(z[i].copy())
-
-    def _online_fit(self, t: float) -> None:
-        started = wallclock.perf_counter()
-        self._last_fit = t
-        changes = []
-        policy_changes = []
-        ok_all = True
-        converged_all = True
-        new = []
-        for i, robot in enumerate(self.robots):
-            if robot.parked:
-                new.append(robot.weights)
-                continue
-            res = robot.fit()
-            self.fits += 1
-            self.iterations += res.iterations
-            converged_all &= res.converged
-            w, why = robot.vet(res, self._z_now[i])
-            robot.verdict = why
-            self._count(why)
-            ok_all &= w is not None
-            new.append(w)
-            if w is not None and robot.weights is not None:
-                changes.append(
-                    np.linalg.norm(w - robot.weights) / max(np.linalg.norm(robot.weights), 1e-300)
-                )
-                policy_changes.append(robot.policy_change(robot.weights, w))
-            else:
-                changes.append(np.inf)
-                policy_changes.append(np.inf)
-        if ok_all:
-            for robot, w in zip(self.robots, new):
-                robot.weights = w
-            self.accepted += 1
-            self.weight_change = float(max(changes, default=np.nan))
-            self.policy_change = float(max(policy_changes, default=np.nan))
-            settled = converged_all and self.policy_change < self.config.settle_change
-            self._settle = self._settle + 1 if settled else 0
-            self.reason = f"accepted fit at t={t:.2f} s"
-            self._log_fit(t, accepted=True)
-            self.converged = self._settle >= self.config.settle_fits
-            if self.converged:
-                if self.converged_at is None:
-                    self.converged_at = float(t)
-                self.reason = (
-                    f"converged at t={t:.2f} s: {self._settle} accepted fits in a row "
-                    f"with policy iteration converged and a relative policy change "
-                    f"below {self.config.settle_change:g}"
-                )
-                if self.config.stop_when_settled:
-                    self.learning = self._probing = False
-                    self.reason += "; learning stopped"
-            else:
-                self.converged_at = None
-        else:
-            self.rejected += 1
-            self._settle = 0
-            self.converged = False
-            self.converged_at = None
-            why = "; ".join(
-                getattr(r, "verdict", "")
-                for r in self.robots
-                if getattr(r, "verdict", "accepted") != "accepted"
-            )
-            self.reason = f"fit rejected at t={t:.2f} s ({why})"
-            self._log_fit(t, accepted=False)
-        self.learning_wall += wallclock.perf_counter() - started
-
-    # -- episodic -------------------------------------------------------------------------
-    def _policy_callable(self, weights: list[np.ndarray | None], *, probing: bool):
-        estimator = WindEstimator(time_constant=self.config.wind_time_constant)
-        observer = self._new_observer()
-        applied: list[np.ndarray | None] = [None]
-
-        def policy(observation: Observation) -> np.ndarray:
-            wind = estimator.update(observation)
-            if not self.config.ground_frame:
-                wind = np.zeros_like(wind)
-            z = _ground_frame(
-                observation.positions, observation.velocities, wind, self.problem.goals
-            )
-            u = self._inputs(z, observation.time, probing=probing, weights=weights)
-            if observer is not None:
-                observer.update(observation.time, observation.velocities, applied[0])
-                u = observer.compensate(u, self.problem.input_bound)
-                applied[0] = u
-            return u
-
-        return policy
-
-    def _rollout(self, simulator: Simulator, weights, *, probing: bool, duration: float) -> Rollout:
-        return simulator.rollout(
-            self._policy_callable(weights, probing=probing),
-            duration=duration,
-            control_period=self.control_period,
-            running_cost=self.running_cost,
-        )
-
-    def _add_rollout(self, rollout: Rollout) -> None:
-        m = self.config.interval_steps
-        wind = _wind_track(rollout, self.config.wind_time_constant)
-        if not self.config.ground_frame:
-            wind = np.zeros_like(wind)
-        observer = self._new_observer()
-        model = (
-            rollout.inputs if observer is None else _disturbance_track(rollout, observer)
-        )  # the inputs the model saw
-        if self.config.ground_inputs:  # plus the change of w_hat in g = V + w_hat
-            model = model + (
-                np.diff(wind, axis=0) / (self.problem.input_gain * self.config.control_period)
-            )
-        for i, robot in enumerate(self.robots):
-            z = np.concatenate(
-                [
-                    rollout.positions[:, i] - self.problem.goals[i],
-                    rollout.velocities[:, i] + wind[:, i],
-                ],
-                axis=1,
-            )
-            for start in range(1, len(rollout.times) - m, m):
-                s = z[start : start + m + 1]
-                u = model[start : start + m, i]
-                cost = self._state_cost(
-                    robot,
-                    rollout.cost_integrals[start],
-                    rollout.cost_integrals[start + m],
-                    s,
-                    rollout.inputs[start : start + m, i],
-                )
-                robot.add_interval(s, u, cost)
-
-    def _check(self, rollout: Rollout) -> tuple[bool, float]:
-        """Arrived (sensed: within 1 m, speed over ground < 0.1 m/s at the end) and its cost."""
-        h = np.diff(rollout.times)[:, None, None]
-        ground = np.diff(rollout.positions, axis=0) / h
-        err = np.linalg.norm(rollout.positions[-1] - self.problem.goals, axis=1)
-        ok = bool(np.all(err < 1.0) and np.all(np.linalg.norm(ground[-1], axis=1) < 0.1))
-        return ok, float(rollout.cost_integrals[-1] - rollout.cost_integrals[0])
-
-    def _learn_episodic(self, simulator: Simulator) -> None:
-        cfg = self.config
-        weights: list[np.ndarray | None] = [r.weights for r in self.robots]  # the prior
-        # The initial PD is admissible but slow; it is not checked: the first candidate only
-        # has to arrive within check_duration, later ones must also lower the check cost.
-        best = np.inf
-        self.reason = "no episode run"
-        for episode in range(cfg.episodes):
-            self._add_rollout(
-                self._rollout(simulator, weights, probing=True, duration=cfg.episode_duration)
-            )
-            results = [robot.fit() for robot in self.robots]
-            self.fits += len(results)
-            self.iterations += sum(r.iterations for r in results)
-            candidate = [r.weights for r in results]
-            accepted = False
-            for alpha in (1.0, 0.5, 0.25):
-                if alpha < 1 and weights[0] is None:
-                    break
-                trial = [
-                    c if w is None else (1 - alpha) * w + alpha * c
-                    for w, c in zip(weights, candidate)
-                ]
-                ok, cost = self._check(
-                    self._rollout(simulator, trial, probing=False, duration=cfg.check_duration)
-                )
-                self.check_costs.append(cost)
-                if ok and cost <= best:
-                    accepted = True
-                    break
-            if not accepted:
-                self.rejected += 1
-                self._log_fit(None, accepted=False, cost=float(cost))
-                self.reason = (
-                    f"episode {episode + 1}: no candidate passed the check rollout "
-                    f"(arrive and lower cost than {best:.3f}); kept the last policy"
-                    + (" (converged, accepted earlier)" if self.converged else "")
-                )
-                break
-            self.accepted += 1
-            change = (
-                np.inf
-                if weights[0] is None
-                else max(np.linalg.norm(t - w) / np.linalg.norm(w) for t, w in zip(trial, weights))
-            )
-            weights, best = trial, cost
-            for robot, w in zip(self.robots, weights):
-                robot.weights = w
-            self.weight_change = float(change)
-            self._log_fit(None, accepted=True, cost=float(cost))
-            # the stopping rule: policy iteration converged (weight change below
-            # the tolerance) and the improved policy passed the check rollout
-            self.converged = alpha == 1.0 and all(r.converged for r in results)
-            state = (
-                "policy iteration converged and the check rollout passed"
-                if self.converged
-                else "accepted a blended or unconverged update"
-            )
-            self.reason = (
-                f"episode {episode + 1}: {state} (check cost {cost:.3f}, change "
-                f"from the previous episode {change:.2e})"
-            )
-            if change < cfg.settle_change:
-                self.reason += f"; stopped: change < {cfg.settle_change:g}"
-                break
+            recorder.open(z, observation.cost_integral)

@@ -136,7 +136,7 @@ class PairTerm:
         ``epsilon`` (m/s) regularising ``t*`` and ``s`` when the relative velocity vanishes.
     detour_speed : bool
         Read each robot's own speed preference on the heading the pair term holds
-        (:meth:`mtepp.irl.team.TeamIRLController._detour_speed`): the barrier of the miss distance
+        (:meth:`mtepp.irl.input_law.InputLaw.detour_speed`): the barrier of the miss distance
         only turns the velocity, and the own value, unaware of the detour, otherwise brakes a
         robot held off its goal direction to ``|g_des| cos(theta)`` (a robot crawling around a
         parked neighbour). False restores the plain sum of the two arguments.

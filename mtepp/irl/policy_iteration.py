@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mtepp.irl.basis import Basis
-from mtepp.shapes import input_cost, saturation
+from mtepp.irl.policy_maps import LearnerError, LinearPolicyMap, SaturatedPolicyMap
 
 __all__ = [
     "IntervalData",
@@ -38,65 +38,8 @@ __all__ = [
     "SaturatedPolicyMap",
     "evaluate_policy",
     "policy_iteration",
+    "prepare",
 ]
-
-
-class LearnerError(ValueError):
-    """Invalid learner data or settings."""
-
-
-@dataclass(frozen=True)
-class SaturatedPolicyMap:
-    """The bounded policy of eq. 15 and its cost ``Phi`` (eqs. 5-7).
-
-    Parameters
-    ----------
-    input_bound : (n_u,) array
-        ``U_M``.
-    input_weight : (n_u,) array
-        Diagonal of ``R``.
-    """
-
-    input_bound: np.ndarray
-    input_weight: np.ndarray
-
-    def __post_init__(self) -> None:
-        for name in ("input_bound", "input_weight"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if value.ndim != 1 or not np.all(value > 0):
-                raise LearnerError(f"{name} must be a 1-D array of positive numbers; got {value}")
-            object.__setattr__(self, name, value)
-
-    def inputs(self, b_grad: np.ndarray) -> np.ndarray:
-        """``-phi(1/2 R^-1 B^T dV/dx)`` from ``B^T dV/dx (N, n_u)`` (eq. 15/20)."""
-        return -saturation(0.5 * b_grad / self.input_weight, self.input_bound)
-
-    def cost(self, inputs: np.ndarray) -> np.ndarray:
-        """``Phi(u) (N,)``."""
-        return input_cost(inputs, self.input_bound, self.input_weight)
-
-
-@dataclass(frozen=True)
-class LinearPolicyMap:
-    """The unbounded linear-quadratic case: ``mu = -1/2 R^-1 B^T dV/dx``, cost ``u^T R u``."""
-
-    input_weight: np.ndarray
-
-    def __post_init__(self) -> None:
-        r = np.atleast_2d(np.asarray(self.input_weight, dtype=float))
-        if r.shape[0] != r.shape[1] or np.any(np.linalg.eigvalsh((r + r.T) / 2) <= 0):
-            raise LearnerError(
-                f"input_weight must be a symmetric positive definite matrix; got {r.tolist()}"
-            )
-        object.__setattr__(self, "input_weight", r)
-
-    def inputs(self, b_grad: np.ndarray) -> np.ndarray:
-        """``-1/2 R^-1 B^T dV/dx``."""
-        return -0.5 * np.linalg.solve(self.input_weight, b_grad.T).T
-
-    def cost(self, inputs: np.ndarray) -> np.ndarray:
-        """``u^T R u``."""
-        return np.einsum("ni,ij,nj->n", inputs, self.input_weight, inputs)
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,7 +176,11 @@ class _Prepared:
     b_grad: np.ndarray  # (n, m+1, k, n_u) B^T dpsi/dx at every sub-step boundary
 
 
-def _prepare(basis: Basis, input_matrix: np.ndarray, data: IntervalData) -> _Prepared:
+def prepare(basis: Basis, input_matrix: np.ndarray, data: IntervalData) -> _Prepared:
+    """The basis and ``B^T dpsi/dx`` on every stored state: what every evaluation of the same
+    data reads (pass it as ``prepared=`` to :func:`evaluate_policy` and
+    :func:`policy_iteration` to compute it once).
+    """
     n, m1, dim = data.states.shape
     if dim != basis.dim:
         raise LearnerError(f"data states have dim {dim} but the basis reads {basis.dim}")
@@ -313,6 +260,7 @@ def evaluate_policy(
     ridge: float = 1e-6,
     prior_weights: np.ndarray | None = None,
     prior_ridge: float = 0.0,
+    prepared: _Prepared | None = None,
 ) -> tuple[np.ndarray, float]:
     """Policy evaluation (eq. 17 via the off-policy eq. 19).
 
@@ -331,6 +279,8 @@ def evaluate_policy(
     prior_weights : (n_features,) array, optional
         Centre of the ``prior_ridge`` pull (see :class:`PolicyIterationConfig`).
     prior_ridge : float
+    prepared : optional
+        :func:`prepare` of the same basis, ``input_matrix`` and data (computed if ``None``).
 
     Returns
     -------
@@ -338,7 +288,7 @@ def evaluate_policy(
     residual : float
         Relative least-squares residual.
     """
-    prep = _prepare(basis, input_matrix, data)
+    prep = prepared if prepared is not None else prepare(basis, input_matrix, data)
     a, b = _rows(prep, data, policy_map, weights, initial_policy)
     return _solve(a, b, ridge, prior=prior_weights, prior_ridge=prior_ridge)
 
@@ -353,6 +303,7 @@ def policy_iteration(
     initial_policy: Callable[[np.ndarray], np.ndarray] | None = None,
     config: PolicyIterationConfig | None = None,
     prior_weights: np.ndarray | None = None,
+    prepared: _Prepared | None = None,
 ) -> PolicyIterationResult:
     """Policy iteration (eqs. 17-20) on one batch of interval data.
 
@@ -370,7 +321,7 @@ def policy_iteration(
     config = config or PolicyIterationConfig()
     if initial_weights is None and initial_policy is None:
         raise LearnerError("policy_iteration needs initial_weights or an initial_policy")
-    prep = _prepare(basis, input_matrix, data)
+    prep = prepared if prepared is not None else prepare(basis, input_matrix, data)
     w = None if initial_weights is None else np.asarray(initial_weights, dtype=float)
     if w is not None and w.shape != (basis.n_features,):
         raise LearnerError(f"initial_weights must have shape ({basis.n_features},); got {w.shape}")

@@ -20,13 +20,16 @@ from mtepp.estimation.wind import WindEstimator
 from mtepp.interface import Observation, Rollout
 from mtepp.irl.basis import TimeToGoBasis
 from mtepp.irl.config import IRLConfig
+from mtepp.irl.intervals import ReplayBuffer
 from mtepp.irl.policy_iteration import (
     IntervalData,
     PolicyIterationConfig,
     PolicyIterationResult,
     SaturatedPolicyMap,
+    _Prepared,
     evaluate_policy,
     policy_iteration,
+    prepare,
 )
 from mtepp.problem import TeamProblem
 from mtepp.shapes import saturation
@@ -35,24 +38,57 @@ __all__: list[str] = []  # package internals of mtepp.irl.controller
 
 
 class _Probe:
-    """Sum of six sinusoids per axis with random frequencies and phases."""
+    """A sum of ``sines`` sinusoids per axis with random frequencies in ``band`` (Hz) and random
+    phases, scaled by ``amplitude / sqrt(sines / 2)`` (unit RMS per sinusoid pair).
+    """
 
-    def __init__(self, amplitude: float, rng: np.random.Generator, n_robots: int) -> None:
+    def __init__(
+        self,
+        amplitude: float,
+        rng: np.random.Generator,
+        n_robots: int,
+        *,
+        sines: int = 6,
+        band: tuple[float, float] = (0.3, 3.0),
+    ) -> None:
         self.amplitude = amplitude
-        self.freq = rng.uniform(0.3, 3.0, size=(6, n_robots, 2))
-        self.phase = rng.uniform(0.0, 2 * np.pi, size=(6, n_robots, 2))
+        self.freq = rng.uniform(band[0], band[1], size=(sines, n_robots, 2))
+        self.phase = rng.uniform(0.0, 2 * np.pi, size=(sines, n_robots, 2))
+        self._norm = np.sqrt(sines / 2)
 
     def __call__(self, t: float) -> np.ndarray:
         if self.amplitude == 0:
             return np.zeros(self.freq.shape[1:])
         waves = np.sin(2 * np.pi * self.freq * t + self.phase).sum(axis=0)
-        return self.amplitude * waves / np.sqrt(3.0)
+        return self.amplitude * waves / self._norm
+
+
+class _WeightTable:
+    """Every robot's deployed weights as one ``(n_robots, n_features)`` array and which robots
+    have any (``has``; ``False``: the PD prior acts). The input law reads the table whole.
+    """
+
+    def __init__(self, n_robots: int, n_features: int) -> None:
+        self.values = np.zeros((n_robots, n_features))
+        self.has = np.zeros(n_robots, dtype=bool)
 
 
 class _RobotLearner:
-    """One robot's basis, policy, replay buffer and policy-iteration state."""
+    """One robot's basis, policy, replay buffer and policy-iteration state.
 
-    def __init__(self, problem: TeamProblem, index: int, config: IRLConfig) -> None:
+    The weights live in the team's :class:`_WeightTable` and the intervals in its
+    :class:`mtepp.irl.intervals.ReplayBuffer` (row ``index``); a learner built alone gets its own.
+    """
+
+    def __init__(
+        self,
+        problem: TeamProblem,
+        index: int,
+        config: IRLConfig,
+        *,
+        table: _WeightTable | None = None,
+        buffer: ReplayBuffer | None = None,
+    ) -> None:
         self.config = config
         self.index = index
         gain = problem.input_gain[index]
@@ -74,14 +110,42 @@ class _RobotLearner:
             max_iterations=config.max_iterations,
             prior_ridge=config.prior_ridge,
         )
-        self.parked = False
-        self.weights: np.ndarray | None = None
+        n = problem.n_robots
+        self._table = table or _WeightTable(n, self.basis.n_features)
+        self._buffer = buffer or ReplayBuffer(n, config.interval_steps)
         self.prior: np.ndarray | None = None  # the prior's weights (None: the PD)
         self.time_to_go_now = np.inf
-        self.states: list[np.ndarray] = []
-        self.inputs: list[np.ndarray] = []
-        self.costs: list[float] = []
         self.last: PolicyIterationResult | None = None
+        self.verdict = "accepted"
+        self._prepared: tuple[object, int, _Prepared] | None = None  # (basis, count, features)
+
+    @property
+    def weights(self) -> np.ndarray | None:
+        """The deployed weights ``(n_features,)`` (a copy), or ``None`` for the PD prior."""
+        i = self.index
+        return self._table.values[i].copy() if self._table.has[i] else None
+
+    @weights.setter
+    def weights(self, value: np.ndarray | None) -> None:
+        i = self.index
+        self._table.has[i] = value is not None
+        if value is not None:
+            self._table.values[i] = value
+
+    @property
+    def states(self) -> np.ndarray:
+        """The stored intervals' states, ``(n_intervals, m + 1, 4)``."""
+        return self._buffer.states(self.index)
+
+    @property
+    def inputs(self) -> np.ndarray:
+        """The stored intervals' model inputs, ``(n_intervals, m, 2)``."""
+        return self._buffer.inputs(self.index)
+
+    @property
+    def costs(self) -> np.ndarray:
+        """The stored intervals' ``int q dt``, ``(n_intervals,)``."""
+        return self._buffer.costs(self.index)
 
     def set_prior(self, weights: np.ndarray | None) -> None:
         """Start from (and deploy) the policy of eq. 20 with ``weights`` (``None``: the PD)."""
@@ -111,7 +175,7 @@ class _RobotLearner:
         ``max |xi_new - xi_old| / max(max |xi_old|, U_M)``, with ``xi = 1/2 R^-1 B^T dV/dX``;
         measured before the saturation, which would hide changes where ``|U| = U_M``.
         """
-        z = np.array(self.states)[:, 0]
+        z = self.states[:, 0]
         xi_old, xi_new = self.argument(z, old), self.argument(z, new)
         scale = max(float(np.max(np.abs(xi_old))), float(np.max(self.bound)))
         return float(np.max(np.abs(xi_new - xi_old)) / scale)
@@ -134,30 +198,34 @@ class _RobotLearner:
         return bool(np.max(np.linalg.eigvals(closed).real) < 0)
 
     # -- data ------------------------------------------------------------------------
-    def add_interval(self, states: np.ndarray, inputs: np.ndarray, state_cost: float) -> None:
-        if np.all(np.isfinite(states)) and np.all(np.isfinite(inputs)) and np.isfinite(state_cost):
-            self.states.append(states)
-            self.inputs.append(inputs)
-            self.costs.append(float(state_cost))
-
     def data(self) -> IntervalData:
-        return IntervalData(
-            np.array(self.states),
-            np.array(self.inputs),
-            np.array(self.costs),
-            step=self.config.control_period,
-        )
+        """The stored intervals as eq. 16's data."""
+        return IntervalData(self.states, self.inputs, self.costs, step=self.config.control_period)
+
+    def _features(self, data: IntervalData) -> _Prepared:
+        """The basis on the stored states, computed once per batch of data and basis (the fit
+        and the cost check of :meth:`vet` read the same).
+        """
+        key = self._prepared
+        if key is not None and key[0] is self.basis and key[1] == data.n_intervals:
+            return key[2]
+        prepared = prepare(self.basis, self.input_matrix, data)
+        self._prepared = (self.basis, data.n_intervals, prepared)
+        return prepared
 
     def fit(self) -> PolicyIterationResult:
+        """Policy iteration on every stored interval, from the deployed weights (eqs. 17-20)."""
+        data = self.data()
         self.last = policy_iteration(
             self.basis,
             self.input_matrix,
             self.policy_map,
-            self.data(),
+            data,
             initial_weights=self.weights,
             initial_policy=self.initial_policy,
             config=self.pi_config,
             prior_weights=self.prior,
+            prepared=self._features(data),
         )
         return self.last
 
@@ -173,6 +241,7 @@ class _RobotLearner:
         and its value is averaged over ``states`` ``(N, 4)``. Returns ``(old, new)``.
         """
         data = self.data()
+        prepared = self._features(data)
         values = []
         for weights in (old, new):
             v, _ = evaluate_policy(
@@ -183,6 +252,7 @@ class _RobotLearner:
                 weights=weights,
                 initial_policy=self.initial_policy if weights is None else None,
                 ridge=self.config.ridge,
+                prepared=prepared,
             )
             psi, _ = self.basis.evaluate(states)
             values.append(float(np.mean(psi @ v)))
@@ -213,7 +283,7 @@ class _RobotLearner:
                     return None, "shortened step not locally stable at the goal"
         if cfg.cost_acceptance:
             keep = max(1, int(round(cfg.cost_window / cfg.interval)))
-            recent = np.array([s[0] for s in self.states[-keep:]])
+            recent = self.states[-keep:, 0]
             states = np.vstack([recent, np.asarray(now, dtype=float)[None]])
             old, new = self.predicted_costs(self.weights, w, states)
             if not (np.isfinite(new) and new > 0):  # a cost to go is positive
@@ -226,8 +296,8 @@ class _RobotLearner:
 def _ground_frame(
     positions: np.ndarray, velocities: np.ndarray, wind: np.ndarray, goals: np.ndarray
 ) -> np.ndarray:
-    """``z = (L - L_f, V + w_hat)`` per robot, ``(n_robots, 4)``."""
-    return np.concatenate([positions - goals, velocities + wind], axis=1)
+    """``z = (L - L_f, V + w_hat)`` per robot, ``(..., n_robots, 4)``."""
+    return np.concatenate([positions - goals, velocities + wind], axis=-1)
 
 
 def _wind_track(rollout: Rollout, time_constant: float) -> np.ndarray:

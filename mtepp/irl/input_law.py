@@ -1,0 +1,260 @@
+"""The learner's input law (eq. 15/20) for the whole team at once, as array operations.
+
+:class:`InputLaw` maps the team's ground-frame state ``z`` ``(n_robots, 4)`` and the deployed
+weights (:class:`mtepp.irl.robot._WeightTable`) to bounded inputs ``(n_robots, 2)``:
+
+1. each robot's own argument of ``phi``, ``1/2 R^-1 B^T dV_i/dX`` with ``V_i = w_i^T psi(z_i)``
+   (one basis evaluation for every robot when the robots share a basis), or the PD prior's for a
+   robot without weights;
+2. with a :class:`mtepp.irl.pair_term.PairTerm`: minus the pair terms' argument, over the pairs
+   of neighbours within the term's ``range`` only (:class:`mtepp.irl.neighbours.Neighbours`), and
+   the detour-speed rule;
+3. a parked robot holds its goal with a critically damped PD instead;
+4. the probing signal inside ``phi`` (zero for parked robots), the saturation ``phi``, and an
+   optional explicit :class:`mtepp.irl.safety_filter.SafetyFilter`.
+
+Without a pair term (:class:`mtepp.irl.controller.IRLController`) steps 2 is skipped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mtepp.irl.neighbours import Neighbours
+from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
+from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
+from mtepp.irl.safety_filter import SafetyFilter
+from mtepp.problem import TeamProblem
+from mtepp.shapes import saturation
+
+__all__ = ["InputLaw"]
+
+
+class InputLaw:
+    """Eq. 15/20 for every robot, vectorised over robots and pairs.
+
+    Parameters
+    ----------
+    problem : TeamProblem
+    robots : list of _RobotLearner
+        Their bases, input matrices and PD priors.
+    table : _WeightTable
+        The deployed weights.
+    probe : _Probe
+    initial_gains : (float, float)
+        ``(k_p, k_d)`` of the PD prior.
+    park_gain : float
+        rad/s of a parked robot's PD (0: keep the learned law).
+    pair : PairTerm or None
+        ``None``: no pair term (each robot alone).
+    safety_filter : SafetyFilter or None
+    control_period : float
+    team_product : bool
+        How the own argument sums ``B^T dpsi^T w``: ``True`` as ``(w^T dpsi) B`` (the team
+        learner's), ``False`` as one contraction over features and coordinates (the single
+        learner's); the two differ in the last bits only.
+    """
+
+    def __init__(
+        self,
+        problem: TeamProblem,
+        robots: list[_RobotLearner],
+        table: _WeightTable,
+        probe: _Probe,
+        *,
+        initial_gains: tuple[float, float],
+        park_gain: float,
+        pair: PairTerm | None,
+        safety_filter: SafetyFilter | None,
+        control_period: float,
+        team_product: bool,
+    ) -> None:
+        self.problem = problem
+        self.robots = robots
+        self.table = table
+        self.probe = probe
+        self.gains = initial_gains
+        self.park_gain = park_gain
+        self.pair = pair
+        self.safety_filter = safety_filter
+        self.control_period = control_period
+        self.team_product = team_product
+        self.input_matrix = robots[0].input_matrix if robots else np.zeros((4, 2))
+        self._gain = problem.input_gain
+        self._weight = problem.input_weight
+        self._bound = problem.input_bound
+        self._input_matrices = np.array([r.input_matrix for r in robots])  # (n, 4, 2)
+        self.parked = np.zeros(problem.n_robots, dtype=bool)
+        self.neighbours = (
+            Neighbours(problem, pair) if pair is not None and problem.n_robots > 1 else None
+        )
+        self.filter_periods = 0
+        self.pair_active_periods = 0
+        self.shared = self._shared_basis()
+
+    def reset_counts(self) -> None:
+        """Zero the reported counters (periods the pair term and the filter acted)."""
+        self.filter_periods = 0
+        self.pair_active_periods = 0
+
+    def _shared_basis(self) -> bool:
+        """Whether every robot has the same basis (then one evaluation serves the team)."""
+        first = self.robots[0].basis
+        return all(r.basis == first for r in self.robots[1:])
+
+    def update_bases(self) -> None:
+        """Call after a robot's basis changed (team time shares)."""
+        self.shared = self._shared_basis()
+
+    # -- parts ------------------------------------------------------------------------
+    def own_arguments(
+        self, z: np.ndarray, weights: np.ndarray, has: np.ndarray, *, shared: bool
+    ) -> np.ndarray:
+        """Each robot's own argument of ``phi``, ``(n_robots, 2)``: eq. 20 from its row of
+        ``weights`` ``(n_robots, n_features)`` where ``has``, else the PD prior
+        ``-(k_p e + k_d g)``.
+        """
+        kp, kd = self.gains
+        pd = -(kp * z[:, :2] + kd * z[:, 2:])
+        if not np.any(has):
+            return pd
+        if shared:
+            _, grad = self.robots[0].basis.evaluate(z)  # (n, k, 4)
+            if self.team_product:
+                b_grad = np.matmul(weights[:, None, :], grad)[:, 0] @ self.input_matrix
+            else:
+                b_grad = np.einsum("nkd,ndu,nk->nu", grad, self._input_matrices, weights)
+        else:  # the bases differ (team time shares): one evaluation per robot
+            b_grad = np.zeros_like(pd)
+            for i in np.flatnonzero(has):
+                _, grad = self.robots[i].basis.evaluate(z[i : i + 1])
+                b_grad[i] = np.einsum("kd,du,k->u", grad[0], self._input_matrices[i], weights[i])
+        own = -0.5 * b_grad / self._weight
+        return np.where(has[:, None], own, pd)
+
+    def pair_argument(self, z: np.ndarray) -> np.ndarray:
+        """``1/2 R^-1 B^T dV_pair/dV_i`` per robot, ``(n_robots, 2)`` (to subtract inside phi),
+        over the neighbour pairs within the pair term's range.
+        """
+        n = z.shape[0]
+        out = np.zeros((n, 2))
+        if self.neighbours is None or self.pair.price == 0:
+            return out
+        goals = self.problem.goals
+        positions = z[:, :2] + goals
+        pairs, outer, acceleration = self.neighbours.within_range(positions)
+        if len(pairs) == 0:
+            return out
+        _, dv = pair_values(
+            positions, z[:, 2:], goals, pairs, outer, self.pair, acceleration=acceleration
+        )
+        share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
+        np.add.at(out, pairs[:, 0], share_i[:, None] * dv)
+        np.add.at(out, pairs[:, 1], -share_j[:, None] * dv)
+        if np.any(dv):
+            self.pair_active_periods += 1
+        return 0.5 * out * self._gain / self._weight
+
+    def detour_speed(
+        self,
+        z: np.ndarray,
+        weights: np.ndarray,
+        has: np.ndarray,
+        own: np.ndarray,
+        pair: np.ndarray,
+        *,
+        shared: bool,
+    ) -> np.ndarray:
+        """The own arguments with their along-track part read on the heading the pair term holds.
+
+        The soft barrier prices the predicted miss distance, which depends on the heading of
+        ``q`` only: its gradient turns the velocity and never asks for speed. The own value does
+        not know about the detour: it pulls towards its preferred velocity ``g_des`` (towards the
+        goal), so a robot the barrier holds ``theta`` off its goal direction settles where the
+        turning parts cancel and the along-track part of its own argument vanishes, at
+        ``|g| = |g_des| cos(theta)`` (on the paper layout in a strong wind robot 1 crawled
+        around the parked robot 3 at 1.5-2 m/s with ``|u| ~ 0.1`` for 40 s). Here the
+        along-track part is taken, in proportion ``w`` to how far the pair argument cancels the
+        own turning part (``w = clip(-2 o p / (o^2 + p^2), 0, 1)`` with ``o, p`` the two parts
+        across ``g``, 1 when they cancel) and to ``cos(theta)_+`` (never for a robot heading
+        away from its goal), as the larger of its own value and the own value's along-track
+        part for the same speed pointed at the goal: the detour costs a turn, not speed. The
+        turning parts, and every input without a pair term, are unchanged.
+        """
+        e, g = z[:, :2], z[:, 2:]
+        speed = np.linalg.norm(g, axis=1)
+        dist = np.linalg.norm(e, axis=1)
+        ok = (speed > 1e-3) & (dist > 1e-3)
+        if not np.any(ok):
+            return own
+        gh = g / np.where(ok, speed, 1.0)[:, None]
+        eh = e / np.where(ok, dist, 1.0)[:, None]
+        nh = np.stack([-gh[:, 1], gh[:, 0]], axis=1)
+        op = np.sum(own * nh, axis=1)
+        pp = np.sum(pair * nh, axis=1)
+        w = np.clip(-2 * op * pp / np.maximum(op**2 + pp**2, 1e-12), 0.0, 1.0)
+        h = self.pair.detour_heading
+        w = w * np.clip((-np.sum(gh * eh, axis=1) + h) / (1 + h), 0.0, 1.0) * ok
+        if not np.any(w > 0):
+            return own
+        zr = np.concatenate([e, -speed[:, None] * eh], axis=1)
+        a_goal = -np.sum(self.own_arguments(zr, weights, has, shared=shared) * eh, axis=1)
+        along = np.sum(own * gh, axis=1)
+        new = along + w * (np.maximum(along, a_goal) - along)
+        return own + (new - along)[:, None] * gh
+
+    def hold(self, z: np.ndarray, arguments: np.ndarray) -> np.ndarray:
+        """Parked robots' rows replaced by the argument of their goal-holding PD,
+        ``B_s U = -(omega^2 e + 2 omega g)`` (``omega = park_gain``), ``(n_robots, 2)``.
+        """
+        omega = self.park_gain
+        if omega == 0 or not np.any(self.parked):
+            return arguments
+        hold = -(omega**2 * z[:, :2] + 2 * omega * z[:, 2:]) / self._gain
+        return np.where(self.parked[:, None], hold, arguments)
+
+    def noise(self, t: float) -> np.ndarray:
+        """The probing signal, zero for parked robots, ``(n_robots, 2)``."""
+        noise = self.probe(t)
+        if np.any(self.parked):
+            noise = np.where(self.parked[:, None], 0.0, noise)
+        return noise
+
+    # -- the law ----------------------------------------------------------------------
+    def __call__(
+        self,
+        z: np.ndarray,
+        t: float,
+        *,
+        probing: bool,
+        weights: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
+        """Bounded inputs ``(n_robots, 2)`` at ground-frame states ``z`` ``(n_robots, 4)``.
+
+        ``weights``: ``(values, has)`` to act with instead of the deployed table (episodic
+        rollouts); parked robots then do not hold their goal.
+        """
+        deployed = weights is None
+        values, has = (self.table.values, self.table.has) if deployed else weights
+        shared = self.shared
+        own = self.own_arguments(z, values, has, shared=shared)
+        if self.pair is None:
+            arg = self.hold(z, own) if deployed else own
+            if probing:
+                arg = arg + self.noise(t)
+            return saturation(arg, self._bound)
+        pair = self.pair_argument(z)
+        if self.pair.detour_speed and np.any(pair):
+            own = self.detour_speed(z, values, has, own, -pair, shared=shared)
+        if deployed:
+            own = self.hold(z, own)
+        arg = own - pair
+        if probing:
+            arg = arg + self.noise(t)
+        u = saturation(arg, self._bound)
+        if self.safety_filter is not None:
+            u, changed = self.safety_filter.apply(
+                u, z[:, :2] + self.problem.goals, z[:, 2:], self.problem, self.control_period
+            )
+            self.filter_periods += int(changed)
+        return u

@@ -1,0 +1,72 @@
+"""The pairs of robots close enough for the pair term, found with a spatial index.
+
+The pair term of :mod:`mtepp.irl.pair_term` is zero, with a zero gradient, for a pair whose
+centres are ``range`` or more apart (its barrier and urgency parts are gated by distance); so
+only the pairs of neighbours within ``range`` need evaluating. :class:`Neighbours` finds them with
+a k-d tree (:class:`scipy.spatial.cKDTree`, about ``N log N`` per period) for large teams and by
+the distances of all pairs for small ones, in the order of ``TeamProblem.pairs`` (``i < j``,
+lexicographic) either way, so the sums over pairs are the same as over all pairs. The short-range
+barrier ``near_price`` is not gated by distance: with it on, every pair is kept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from mtepp.irl.pair_term import PairTerm
+from mtepp.problem import TeamProblem
+
+__all__ = ["Neighbours"]
+
+
+class Neighbours:
+    """Neighbour pairs within the pair term's ``range``, with their per-pair constants.
+
+    Parameters
+    ----------
+    problem : TeamProblem
+    term : PairTerm
+    tree_above : int
+        Teams of more robots than this use the k-d tree; smaller ones test every pair.
+    """
+
+    def __init__(self, problem: TeamProblem, term: PairTerm, *, tree_above: int = 32) -> None:
+        self.n_robots = problem.n_robots
+        self.range = float(term.range)
+        self.all_pairs = term.near_price > 0  # the near barrier is not gated by distance
+        self.tree_above = int(tree_above)
+        self._radius = problem.robot_radius
+        self._safety = problem.safety_distance
+        self._margin = term.margin
+        # the acceleration each robot has in any direction (the box bound's smaller side)
+        self._reach = np.min(problem.input_bound * problem.input_gain, axis=1)
+        self._pairs = problem.pairs
+        self._outer, self._acceleration = self._constants(self._pairs)
+
+    def _constants(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        i, j = pairs[:, 0], pairs[:, 1]
+        outer = self._safety + self._margin + self._radius[i] + self._radius[j]
+        return outer, self._reach[i] + self._reach[j]
+
+    def pairs_within(self, positions: np.ndarray) -> np.ndarray:
+        """Pairs ``(i, j)``, ``i < j``, whose centres are closer than ``range``, ``(n, 2)``."""
+        if self.n_robots > self.tree_above:
+            found = cKDTree(positions).query_pairs(self.range, output_type="ndarray")
+            found = np.sort(found, axis=1)
+            order = np.lexsort((found[:, 1], found[:, 0]))
+            found = found[order]
+            p = positions[found[:, 0]] - positions[found[:, 1]]
+            return found[np.linalg.norm(p, axis=1) < self.range]
+        p = positions[self._pairs[:, 0]] - positions[self._pairs[:, 1]]
+        return self._pairs[np.linalg.norm(p, axis=1) < self.range]
+
+    def within_range(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The pairs to evaluate at ``positions`` ``(n_robots, 2)``, their outer distances
+        ``R`` and accelerations ``a_max`` (:func:`mtepp.irl.pair_term.pair_values`).
+        """
+        if self.all_pairs:
+            return self._pairs, self._outer, self._acceleration
+        pairs = self.pairs_within(positions)
+        outer, acceleration = self._constants(pairs)
+        return pairs, outer, acceleration

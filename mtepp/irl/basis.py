@@ -135,35 +135,53 @@ def _check_states(states: np.ndarray, dim: int) -> np.ndarray:
     return states
 
 
+def _bracket(a2: np.ndarray, a1: np.ndarray, a0: np.ndarray) -> np.ndarray:
+    """Fujiwara's bound on the quartic's positive root (the bracket's upper end), vectorised; both
+    root paths read it, so that they agree to the bit.
+    """
+    return 2 * np.maximum(np.maximum(np.sqrt(a2), np.abs(a1) ** (1 / 3)), (a0 / 2) ** 0.25) + 1e-300
+
+
 def _quartic_roots(a2: np.ndarray, a1: np.ndarray, a0: np.ndarray) -> np.ndarray:
     """Unique positive root of ``t^4 - a2 t^2 - a1 t - a0`` (``a0, a2 >= 0``), vectorised.
 
     Bracketed Newton: ``h(0) = -a0 <= 0`` and ``h > 0`` beyond Fujiwara's bound; the start is
-    the closed-form root of ``t^4 = a2 t^2 + a0`` (the quartic without its cross term).
+    the closed-form root of ``t^4 = a2 t^2 + a0`` (the quartic without its cross term). Each
+    state stops at its own convergence, with the arithmetic of :func:`_quartic_root` step by
+    step, so a root does not depend on the other states of the batch and equals the scalar
+    path's.
     """
+    a2, a1, a0 = (np.asarray(a, dtype=float).ravel() for a in (a2, a1, a0))
+    out = np.empty_like(a0)
+    ids = np.arange(a0.size)
     lo = np.zeros_like(a0)
-    hi = 2 * np.maximum.reduce([np.sqrt(a2), np.cbrt(np.abs(a1)), (a0 / 2) ** 0.25]) + 1e-300
-    t = np.sqrt(0.5 * (a2 + np.sqrt(a2**2 + 4 * a0)))
+    hi = _bracket(a2, a1, a0)
+    t = np.sqrt(0.5 * (a2 + np.sqrt(a2 * a2 + 4 * a0)))
     for _ in range(100):
-        h = t**4 - a2 * t**2 - a1 * t - a0
+        t2 = t * t
+        h = t2 * t2 - a2 * t2 - a1 * t - a0
         lo = np.where(h <= 0, t, lo)
         hi = np.where(h >= 0, t, hi)
-        slope = 4 * t**3 - 2 * a2 * t - a1
+        slope = 4 * t2 * t - 2 * a2 * t - a1
+        flat = slope == 0
         with np.errstate(divide="ignore", invalid="ignore"):
-            t_new = t - h / slope
-        inside = (t_new >= lo) & (t_new <= hi) & np.isfinite(t_new)
-        t_new = np.where(inside, t_new, 0.5 * (lo + hi))
-        done = np.all(np.abs(t_new - t) <= 1e-12 * (1.0 + t))
-        t = t_new
-        if done:
-            break
-    return t
+            t_new = np.where(flat, 0.5 * (lo + hi), t - h / np.where(flat, 1.0, slope))
+        outside = ~((lo <= t_new) & (t_new <= hi))
+        t_new = np.where(outside, 0.5 * (lo + hi), t_new)
+        done = np.abs(t_new - t) <= 1e-12 * (1.0 + t)
+        out[ids[done]] = t_new[done]
+        keep = ~done
+        if not np.any(keep):
+            return out
+        ids, t, lo, hi = ids[keep], t_new[keep], lo[keep], hi[keep]
+        a2, a1, a0 = a2[keep], a1[keep], a0[keep]
+    out[ids] = t
+    return out
 
 
-def _quartic_root(a2: float, a1: float, a0: float) -> float:
-    """:func:`_quartic_roots` for one state, in plain floats."""
+def _quartic_root(a2: float, a1: float, a0: float, hi: float) -> float:
+    """:func:`_quartic_roots` for one state, in plain floats (``hi`` from :func:`_bracket`)."""
     lo = 0.0
-    hi = 2 * max(math.sqrt(a2), abs(a1) ** (1 / 3), (a0 / 2) ** 0.25) + 1e-300
     t = math.sqrt(0.5 * (a2 + math.sqrt(a2 * a2 + 4 * a0)))
     for _ in range(100):
         t2 = t * t
@@ -271,8 +289,12 @@ class TimeToGoBasis:
         a1 = self.cross_coefficient * c * np.sum(e * g, axis=-1)
         a0 = 36 * c * np.sum(e * e, axis=-1)
         if a0.shape[0] <= 8:  # the per-step path of a controller: plain floats are faster
+            hi = _bracket(a2, a1, a0)
             t = np.array(
-                [_quartic_root(float(p), float(q), float(r)) for p, q, r in zip(a2, a1, a0)]
+                [
+                    _quartic_root(p, q, r, b)
+                    for p, q, r, b in zip(*(a.tolist() for a in (a2, a1, a0, hi)))
+                ]
             )
         else:
             t = _quartic_roots(a2, a1, a0)
@@ -296,7 +318,15 @@ class TimeToGoBasis:
         psi : (N, n_features) array
         grad : (N, n_features, 4) array
             ``dpsi/d(e, g)``; the policy (eq. 20) reads the ``g`` part.
+
+        Each state's row depends on that state alone (not on the others of the batch), to the
+        bit.
         """
+        _, psi, grad = self.evaluate_with_time(states)
+        return psi, grad
+
+    def evaluate_with_time(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate` and the time to go ``tau`` ``(N,)`` it computed on the way."""
         states = _check_states(states, 4)
         e, g = states[:, :2], states[:, 2:]
         tau, dtau_de, dtau_dg = self.time_to_go(e, g)
@@ -320,7 +350,7 @@ class TimeToGoBasis:
         grad = np.empty((n_states, self.n_features, 4))
         grad[:, :, :2] = m_xi / tt[:, None, None] + scale[:, :, None] * dtt_de[:, None, :]
         grad[:, :, 2:] = m_eta + scale[:, :, None] * dtt_dg[:, None, :]
-        return tt[:, None] * m, grad
+        return tau, tt[:, None] * m, grad
 
     def local_form(self, weights: np.ndarray) -> np.ndarray:
         """The quadratic part of ``sum_k w_k m_k`` in ``(xi_x, xi_y, eta_x, eta_y)``, ``(4, 4)``.

@@ -338,8 +338,13 @@ class IRLController:
                 f"home (sensed) since t={self.arrival.home_since:.2f} s, learning "
                 f"stopped; last fit: {self.reason}"
             )
+        grad = None  # the shared basis at z, for the time to go and the inputs alike
         if self.learning:
-            self.learner.time_to_go(z, shared=self.law.shared)
+            if self.law.shared:
+                tau, _, grad = self.robots[0].basis.evaluate_with_time(z)
+                self.learner.time_to_go(z, tau=tau)
+            else:
+                self.learner.time_to_go(z)
             self._record(observation, z)
             if (
                 cfg.mode == "online"
@@ -349,7 +354,7 @@ class IRLController:
                 and self.learner.refit(t, z, self.arrival.parked)
             ):
                 self.learning = self._probing = False
-        u = self.law(z, t, probing=self._probing)
+        u = self.law(z, t, probing=self._probing, grad=grad)
         if self.observer is not None:
             u = self.observer.compensate(u, problem.input_bound)  # cancel d_hat
         if self.learning and recorder.is_open:

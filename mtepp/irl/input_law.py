@@ -108,18 +108,25 @@ class InputLaw:
 
     # -- parts ------------------------------------------------------------------------
     def own_arguments(
-        self, z: np.ndarray, weights: np.ndarray, has: np.ndarray, *, shared: bool
+        self,
+        z: np.ndarray,
+        weights: np.ndarray,
+        has: np.ndarray,
+        *,
+        shared: bool,
+        grad: np.ndarray | None = None,
     ) -> np.ndarray:
         """Each robot's own argument of ``phi``, ``(n_robots, 2)``: eq. 20 from its row of
         ``weights`` ``(n_robots, n_features)`` where ``has``, else the PD prior
-        ``-(k_p e + k_d g)``.
+        ``-(k_p e + k_d g)``. ``grad``: the shared basis's gradients at ``z`` if known.
         """
         kp, kd = self.gains
         pd = -(kp * z[:, :2] + kd * z[:, 2:])
         if not np.any(has):
             return pd
         if shared:
-            _, grad = self.robots[0].basis.evaluate(z)  # (n, k, 4)
+            if grad is None:
+                _, grad = self.robots[0].basis.evaluate(z)  # (n, k, 4)
             if self.team_product:
                 b_grad = np.matmul(weights[:, None, :], grad)[:, 0] @ self.input_matrix
             else:
@@ -228,16 +235,18 @@ class InputLaw:
         *,
         probing: bool,
         weights: tuple[np.ndarray, np.ndarray] | None = None,
+        grad: np.ndarray | None = None,
     ) -> np.ndarray:
         """Bounded inputs ``(n_robots, 2)`` at ground-frame states ``z`` ``(n_robots, 4)``.
 
         ``weights``: ``(values, has)`` to act with instead of the deployed table (episodic
-        rollouts); parked robots then do not hold their goal.
+        rollouts); parked robots then do not hold their goal. ``grad``: the shared basis's
+        gradients at ``z`` ``(n_robots, n_features, 4)`` if already computed.
         """
         deployed = weights is None
         values, has = (self.table.values, self.table.has) if deployed else weights
         shared = self.shared
-        own = self.own_arguments(z, values, has, shared=shared)
+        own = self.own_arguments(z, values, has, shared=shared, grad=grad)
         if self.pair is None:
             arg = self.hold(z, own) if deployed else own
             if probing:

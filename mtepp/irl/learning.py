@@ -110,13 +110,15 @@ class TeamLearner:
         """
         self.buffer.add(states, inputs, costs)
 
-    def time_to_go(self, z: np.ndarray, *, shared: bool) -> None:
-        """Each robot's time to go at ``z`` ``(n_robots, 4)`` (read by the stability check)."""
-        if shared:
-            tau = self.robots[0].basis.time_to_go(z[:, :2], z[:, 2:])[0]
-        else:
-            tau = [float(r.basis.time_to_go(z[i : i + 1, :2], z[i : i + 1, 2:])[0][0])
-                   for i, r in enumerate(self.robots)]  # fmt: skip
+    def time_to_go(self, z: np.ndarray, *, tau: np.ndarray | None = None) -> None:
+        """Each robot's time to go at ``z`` ``(n_robots, 4)`` (read by the stability check);
+        ``tau`` ``(n_robots,)`` if the shared basis already computed it.
+        """
+        if tau is None:
+            tau = [
+                r.basis.time_to_go(z[i : i + 1, :2], z[i : i + 1, 2:])[0][0]
+                for i, r in enumerate(self.robots)
+            ]
         for robot, value in zip(self.robots, tau):
             robot.time_to_go_now = float(value)
 

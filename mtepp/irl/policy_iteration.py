@@ -174,6 +174,7 @@ class PolicyIterationResult:
 class _Prepared:
     dpsi: np.ndarray  # (n, k) psi(x_t) - psi(x_{t+T})
     b_grad: np.ndarray  # (n, m+1, k, n_u) B^T dpsi/dx at every sub-step boundary
+    psi_start: np.ndarray  # (n, k) psi(x_t)
 
 
 def prepare(basis: Basis, input_matrix: np.ndarray, data: IntervalData) -> _Prepared:
@@ -193,7 +194,7 @@ def prepare(basis: Basis, input_matrix: np.ndarray, data: IntervalData) -> _Prep
     k = psi.shape[1]
     psi = psi.reshape(n, m1, k)
     b_grad = np.einsum("skd,du->sku", grad, b).reshape(n, m1, k, b.shape[1])
-    return _Prepared(dpsi=psi[:, 0] - psi[:, -1], b_grad=b_grad)
+    return _Prepared(dpsi=psi[:, 0] - psi[:, -1], b_grad=b_grad, psi_start=psi[:, 0])
 
 
 def _rows(

@@ -203,14 +203,32 @@ class _RobotLearner:
         return IntervalData(self.states, self.inputs, self.costs, step=self.config.control_period)
 
     def _features(self, data: IntervalData) -> _Prepared:
-        """The basis on the stored states, computed once per batch of data and basis (the fit
-        and the cost check of :meth:`vet` read the same).
+        """The basis on the stored states, kept from fit to fit: only intervals stored since
+        the last fit are evaluated (the basis reads each state alone, so the features do not
+        depend on the batch), all of them again when the basis changed.
         """
-        key = self._prepared
-        if key is not None and key[0] is self.basis and key[1] == data.n_intervals:
-            return key[2]
-        prepared = prepare(self.basis, self.input_matrix, data)
-        self._prepared = (self.basis, data.n_intervals, prepared)
+        cached = self._prepared
+        n = data.n_intervals
+        if cached is not None and cached[0] is self.basis and cached[1] == n:
+            return cached[2]
+        if cached is not None and cached[0] is self.basis and cached[1] < n:
+            start = cached[1]
+            new = prepare(
+                self.basis,
+                self.input_matrix,
+                IntervalData(
+                    data.states[start:], data.inputs[start:], data.state_cost[start:], data.step
+                ),
+            )
+            old = cached[2]
+            prepared = _Prepared(
+                dpsi=np.concatenate([old.dpsi, new.dpsi]),
+                b_grad=np.concatenate([old.b_grad, new.b_grad]),
+                psi_start=np.concatenate([old.psi_start, new.psi_start]),
+            )
+        else:
+            prepared = prepare(self.basis, self.input_matrix, data)
+        self._prepared = (self.basis, n, prepared)
         return prepared
 
     def fit(self) -> PolicyIterationResult:
@@ -230,7 +248,12 @@ class _RobotLearner:
         return self.last
 
     def predicted_costs(
-        self, old: np.ndarray | None, new: np.ndarray, states: np.ndarray
+        self,
+        old: np.ndarray | None,
+        new: np.ndarray,
+        states: np.ndarray,
+        *,
+        features: np.ndarray | None = None,
     ) -> tuple[float, float]:
         """The cost to go each policy is predicted to have, from the data.
 
@@ -238,10 +261,12 @@ class _RobotLearner:
         is evaluated off-policy on every stored interval (eq. 19 as policy evaluation,
         :func:`mtepp.irl.policy_iteration.evaluate_policy`, with the plain ``ridge`` only: a pull
         toward the prior would bias both values toward the same weights and hide their difference),
-        and its value is averaged over ``states`` ``(N, 4)``. Returns ``(old, new)``.
+        and its value is averaged over ``states`` ``(N, 4)`` (``features``: their basis features
+        ``(N, n_features)`` if known). Returns ``(old, new)``.
         """
         data = self.data()
         prepared = self._features(data)
+        psi = self.basis.evaluate(states)[0] if features is None else features
         values = []
         for weights in (old, new):
             v, _ = evaluate_policy(
@@ -254,7 +279,6 @@ class _RobotLearner:
                 ridge=self.config.ridge,
                 prepared=prepared,
             )
-            psi, _ = self.basis.evaluate(states)
             values.append(float(np.mean(psi @ v)))
         return values[0], values[1]
 
@@ -283,9 +307,13 @@ class _RobotLearner:
                     return None, "shortened step not locally stable at the goal"
         if cfg.cost_acceptance:
             keep = max(1, int(round(cfg.cost_window / cfg.interval)))
-            recent = self.states[-keep:, 0]
-            states = np.vstack([recent, np.asarray(now, dtype=float)[None]])
-            old, new = self.predicted_costs(self.weights, w, states)
+            now = np.asarray(now, dtype=float)[None]
+            states = np.vstack([self.states[-keep:, 0], now])
+            # the stored states' features are the fit's (a state's features do not depend on
+            # the batch it is evaluated in)
+            stored = self._features(self.data()).psi_start[-keep:]
+            features = np.vstack([stored, self.basis.evaluate(now)[0]])
+            old, new = self.predicted_costs(self.weights, w, states, features=features)
             if not (np.isfinite(new) and new > 0):  # a cost to go is positive
                 return None, f"predicted cost {new:.3f} not positive (evaluation unreliable)"
             if new > old + cfg.cost_tolerance * abs(old):

@@ -338,10 +338,10 @@ class IRLController:
                 f"home (sensed) since t={self.arrival.home_since:.2f} s, learning "
                 f"stopped; last fit: {self.reason}"
             )
-        grad = None  # the shared basis at z, for the time to go and the inputs alike
+        psi = grad = None  # the shared basis at z, for the learner and the inputs alike
         if self.learning:
             if self.law.shared:
-                tau, _, grad = self.robots[0].basis.evaluate_with_time(z)
+                tau, psi, grad = self.robots[0].basis.evaluate_with_time(z)
                 self.learner.time_to_go(z, tau=tau)
             else:
                 self.learner.time_to_go(z)
@@ -351,7 +351,7 @@ class IRLController:
                 and t >= cfg.warmup
                 and t - self.learner.last_fit >= cfg.refit_every - 1e-9
                 and self.learner.buffer.count[0] >= cfg.min_intervals
-                and self.learner.refit(t, z, self.arrival.parked)
+                and self.learner.refit(t, z, self.arrival.parked, now_features=psi)
             ):
                 self.learning = self._probing = False
         u = self.law(z, t, probing=self._probing, grad=grad)

@@ -142,22 +142,50 @@ class TeamLearner:
         self.rejections[kind] = self.rejections.get(kind, 0) + 1
 
     # -- online refits ------------------------------------------------------------------
-    def refit(self, t: float, z_now: np.ndarray, parked: np.ndarray) -> bool:
+    def _evaluate_pending(self, active: list[int]) -> None:
+        """The features of every active robot's intervals stored since its last fit, in one
+        basis evaluation for the team when the robots share a basis (a state's features do not
+        depend on its batch, so this equals evaluating robot by robot).
+        """
+        robots = [self.robots[i] for i in active]
+        if not robots or any(r.basis != robots[0].basis for r in robots[1:]):
+            return
+        pending = [r.pending_states() for r in robots]
+        sizes = np.array([len(p) for p in pending])
+        if not sizes.sum():
+            return
+        psi, grad = robots[0].basis.evaluate(np.concatenate(pending))
+        ends = np.cumsum(sizes)
+        for robot, size, end in zip(robots, sizes, ends):
+            if size:
+                robot.keep_features((psi[end - size : end], grad[end - size : end]))
+
+    def refit(
+        self,
+        t: float,
+        z_now: np.ndarray,
+        parked: np.ndarray,
+        *,
+        now_features: np.ndarray | None = None,
+    ) -> bool:
         """Fit every unparked robot, vet each fit and deploy by the acceptance rule.
 
+        ``now_features``: the shared basis at ``z_now``, ``(n_robots, n_features)``, if known.
         Returns whether learning should stop (the per-robot rule settled, or the all-or-nothing
         rule settled with ``stop_when_settled``).
         """
         started = wallclock.perf_counter()
         self.last_fit = t
+        active = [int(i) for i in np.flatnonzero(~np.asarray(parked))]
+        self._evaluate_pending(active)
         fitted = []  # (robot, result, weights or None)
-        for i, robot in enumerate(self.robots):
-            if parked[i]:  # frozen: its policy brought it home
-                continue
+        for i in active:  # frozen robots (parked: their policy brought them home) are skipped
+            robot = self.robots[i]
             res = robot.fit()
             self.fits += 1
             self.iterations += res.iterations
-            w, why = robot.vet(res, z_now[i])
+            here = None if now_features is None else now_features[i]
+            w, why = robot.vet(res, z_now[i], now_features=here)
             robot.verdict = why
             self.count(why)
             fitted.append((robot, res, w))

@@ -177,10 +177,17 @@ class _Prepared:
     psi_start: np.ndarray  # (n, k) psi(x_t)
 
 
-def prepare(basis: Basis, input_matrix: np.ndarray, data: IntervalData) -> _Prepared:
+def prepare(
+    basis: Basis,
+    input_matrix: np.ndarray,
+    data: IntervalData,
+    *,
+    features: tuple[np.ndarray, np.ndarray] | None = None,
+) -> _Prepared:
     """The basis and ``B^T dpsi/dx`` on every stored state: what every evaluation of the same
     data reads (pass it as ``prepared=`` to :func:`evaluate_policy` and
-    :func:`policy_iteration` to compute it once).
+    :func:`policy_iteration` to compute it once). ``features``: ``basis.evaluate`` of the
+    states ``(n * (m + 1), dim)`` if already computed.
     """
     n, m1, dim = data.states.shape
     if dim != basis.dim:
@@ -190,7 +197,7 @@ def prepare(basis: Basis, input_matrix: np.ndarray, data: IntervalData) -> _Prep
         raise LearnerError(
             f"input_matrix must have shape ({dim}, {data.inputs.shape[2]}); got {b.shape}"
         )
-    psi, grad = basis.evaluate(data.states.reshape(n * m1, dim))
+    psi, grad = basis.evaluate(data.states.reshape(n * m1, dim)) if features is None else features
     k = psi.shape[1]
     psi = psi.reshape(n, m1, k)
     b_grad = np.einsum("skd,du->sku", grad, b).reshape(n, m1, k, b.shape[1])
@@ -217,11 +224,17 @@ def _rows(
     h = data.step
     a = prep.dpsi.copy()
     b = data.state_cost.copy()
-    for s in range(m1 - 1):
-        u = data.inputs[:, s]
-        for end in (s, s + 1):
-            a += 0.5 * h * np.einsum("nku,nu->nk", prep.b_grad[:, end], u - mu[:, end])
-            b += 0.5 * h * cost_mu[:, end]
+    # the trapezoid over the sub-steps: step s adds its two ends (s and s + 1), in that order
+    ends = np.repeat(np.arange(m1), 2)[1:-1]
+    steps = np.repeat(np.arange(m1 - 1), 2)
+    terms = (
+        0.5
+        * h
+        * np.einsum("njku,nju->jnk", prep.b_grad[:, ends], data.inputs[:, steps] - mu[:, ends])
+    )
+    for j, end in enumerate(ends):
+        a += terms[j]
+        b += 0.5 * h * cost_mu[:, end]
     return a, b
 
 

@@ -118,6 +118,7 @@ class _RobotLearner:
         self.last: PolicyIterationResult | None = None
         self.verdict = "accepted"
         self._prepared: tuple[object, int, _Prepared] | None = None  # (basis, count, features)
+        self._data: IntervalData | None = None
 
     @property
     def weights(self) -> np.ndarray | None:
@@ -199,37 +200,56 @@ class _RobotLearner:
 
     # -- data ------------------------------------------------------------------------
     def data(self) -> IntervalData:
-        """The stored intervals as eq. 16's data."""
-        return IntervalData(self.states, self.inputs, self.costs, step=self.config.control_period)
+        """The stored intervals as eq. 16's data (built once per number of intervals)."""
+        n = int(self._buffer.count[self.index])
+        if self._data is None or self._data.n_intervals != n:
+            self._data = IntervalData(
+                self.states, self.inputs, self.costs, step=self.config.control_period
+            )
+        return self._data
 
-    def _features(self, data: IntervalData) -> _Prepared:
+    def pending_states(self) -> np.ndarray:
+        """The stored states whose features are not kept yet, ``(n_new * (m + 1), 4)``."""
+        data = self.data()
+        cached = self._prepared
+        start = cached[1] if cached is not None and cached[0] is self.basis else 0
+        return data.states[start:].reshape(-1, 4)
+
+    def _features(
+        self, data: IntervalData, *, new: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> _Prepared:
         """The basis on the stored states, kept from fit to fit: only intervals stored since
         the last fit are evaluated (the basis reads each state alone, so the features do not
-        depend on the batch), all of them again when the basis changed.
+        depend on the batch), all of them again when the basis changed. ``new``: the basis's
+        ``(psi, grad)`` on :meth:`pending_states`, if the team evaluated them.
         """
         cached = self._prepared
         n = data.n_intervals
-        if cached is not None and cached[0] is self.basis and cached[1] == n:
+        kept = cached is not None and cached[0] is self.basis and cached[1] <= n
+        if kept and cached[1] == n:
             return cached[2]
-        if cached is not None and cached[0] is self.basis and cached[1] < n:
-            start = cached[1]
-            new = prepare(
-                self.basis,
-                self.input_matrix,
-                IntervalData(
-                    data.states[start:], data.inputs[start:], data.state_cost[start:], data.step
-                ),
-            )
+        start = cached[1] if kept else 0
+        fresh = prepare(
+            self.basis,
+            self.input_matrix,
+            IntervalData(
+                data.states[start:], data.inputs[start:], data.state_cost[start:], data.step
+            ),
+            features=new,
+        )
+        if start:
             old = cached[2]
-            prepared = _Prepared(
-                dpsi=np.concatenate([old.dpsi, new.dpsi]),
-                b_grad=np.concatenate([old.b_grad, new.b_grad]),
-                psi_start=np.concatenate([old.psi_start, new.psi_start]),
+            fresh = _Prepared(
+                dpsi=np.concatenate([old.dpsi, fresh.dpsi]),
+                b_grad=np.concatenate([old.b_grad, fresh.b_grad]),
+                psi_start=np.concatenate([old.psi_start, fresh.psi_start]),
             )
-        else:
-            prepared = prepare(self.basis, self.input_matrix, data)
-        self._prepared = (self.basis, n, prepared)
-        return prepared
+        self._prepared = (self.basis, n, fresh)
+        return fresh
+
+    def keep_features(self, new: tuple[np.ndarray, np.ndarray]) -> None:
+        """Keep the basis's ``(psi, grad)`` on :meth:`pending_states` (evaluated by the team)."""
+        self._features(self.data(), new=new)
 
     def fit(self) -> PolicyIterationResult:
         """Policy iteration on every stored interval, from the deployed weights (eqs. 17-20)."""
@@ -282,13 +302,20 @@ class _RobotLearner:
             values.append(float(np.mean(psi @ v)))
         return values[0], values[1]
 
-    def vet(self, result: PolicyIterationResult, now: np.ndarray) -> tuple[np.ndarray | None, str]:
+    def vet(
+        self,
+        result: PolicyIterationResult,
+        now: np.ndarray,
+        *,
+        now_features: np.ndarray | None = None,
+    ) -> tuple[np.ndarray | None, str]:
         """The weights to deploy from a fit (``None``: keep the deployed policy) and why.
 
         In order: finite; relative eq.-19 residual below ``max_residual``; locally stable
         once the time to go is below ``stability_horizon``; shortened to the ``trust_region``;
         not predicted to cost more than the deployed policy (``cost_acceptance``, over ``now``
-        ``(4,)`` and the states of the last ``cost_window`` seconds).
+        ``(4,)`` and the states of the last ``cost_window`` seconds; ``now_features``: the
+        basis at ``now``, ``(n_features,)``, if known).
         """
         cfg = self.config
         w = np.asarray(result.weights, dtype=float)
@@ -312,7 +339,8 @@ class _RobotLearner:
             # the stored states' features are the fit's (a state's features do not depend on
             # the batch it is evaluated in)
             stored = self._features(self.data()).psi_start[-keep:]
-            features = np.vstack([stored, self.basis.evaluate(now)[0]])
+            here = self.basis.evaluate(now)[0] if now_features is None else now_features[None]
+            features = np.vstack([stored, here])
             old, new = self.predicted_costs(self.weights, w, states, features=features)
             if not (np.isfinite(new) and new > 0):  # a cost to go is positive
                 return None, f"predicted cost {new:.3f} not positive (evaluation unreliable)"

@@ -175,6 +175,9 @@ class _Prepared:
     dpsi: np.ndarray  # (n, k) psi(x_t) - psi(x_{t+T})
     b_grad: np.ndarray  # (n, m+1, k, n_u) B^T dpsi/dx at every sub-step boundary
     psi_start: np.ndarray  # (n, k) psi(x_t)
+    # the rows of eq. 19 by the weights they were built for: a policy iteration warm-started at
+    # the deployed weights and the evaluation of those weights on the same data share them
+    rows: dict = field(default_factory=dict, compare=False)
 
 
 def prepare(
@@ -211,7 +214,25 @@ def _rows(
     weights: np.ndarray | None,
     initial_policy: Callable[[np.ndarray], np.ndarray] | None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Left side ``A (n, k)`` and right side ``b (n,)`` of the off-policy eq. 19."""
+    """Left side ``A (n, k)`` and right side ``b (n,)`` of the off-policy eq. 19 (kept in
+    ``prep`` by the weights; the caller must not modify them).
+    """
+    key = None if weights is None else np.asarray(weights, dtype=float).tobytes()
+    if key is not None and key in prep.rows:
+        return prep.rows[key]
+    a, b = _build_rows(prep, data, policy_map, weights, initial_policy)
+    if key is not None:
+        prep.rows[key] = (a, b)
+    return a, b
+
+
+def _build_rows(
+    prep: _Prepared,
+    data: IntervalData,
+    policy_map,
+    weights: np.ndarray | None,
+    initial_policy: Callable[[np.ndarray], np.ndarray] | None,
+) -> tuple[np.ndarray, np.ndarray]:
     n, m1, _k, n_u = prep.b_grad.shape
     if weights is None:
         if initial_policy is None:

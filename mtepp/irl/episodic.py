@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = ["learn_episodic"]
 
-Weights = list  # per robot: (n_features,) array or None (the PD prior)
+Weights = list[np.ndarray | None]  # per robot: (n_features,) weights, or None (the PD prior)
 
 
 def _table(weights: Weights, n_features: int) -> tuple[np.ndarray, np.ndarray]:
@@ -67,7 +67,7 @@ def _rollout(
     )
 
 
-def add_rollout(ctl: IRLController, rollout: Rollout) -> None:
+def _add_rollout(ctl: IRLController, rollout: Rollout) -> None:
     """Every robot's IRL intervals along ``rollout`` into its replay buffer."""
     cfg = ctl.config
     m = cfg.interval_steps
@@ -120,7 +120,7 @@ def learn_episodic(ctl: IRLController, simulator: Simulator) -> None:
     best = np.inf
     learner.reason = "no episode run"
     for episode in range(cfg.episodes):
-        add_rollout(
+        _add_rollout(
             ctl, _rollout(ctl, simulator, weights, probing=True, duration=cfg.episode_duration)
         )
         results = [robot.fit() for robot in robots]

@@ -13,7 +13,7 @@ weights (:class:`mtepp.irl.robot._WeightTable`) to bounded inputs ``(n_robots, 2
 4. the probing signal inside ``phi`` (zero for parked robots), the saturation ``phi``, and an
    optional explicit :class:`mtepp.irl.safety_filter.SafetyFilter`.
 
-Without a pair term (:class:`mtepp.irl.controller.IRLController`) steps 2 is skipped.
+Without a pair term (:class:`mtepp.irl.controller.IRLController`) step 2 is skipped.
 """
 
 from __future__ import annotations

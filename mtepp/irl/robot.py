@@ -1,8 +1,9 @@
 """One robot's share of the IRL controller: its learner, the probing signal, the ground frame.
 
 :class:`_RobotLearner` holds a robot's time-to-go basis (:mod:`mtepp.irl.basis`), its policies
-(the initial admissible PD and eq. 15/20 from the weights), its replay buffer of IRL intervals
-and the off-policy policy iteration on them
+(the initial admissible PD and eq. 15/20 from the weights), its view of the team's replay buffer
+(:class:`mtepp.irl.intervals.ReplayBuffer`; the basis features of its stored intervals kept from
+fit to fit) and weight table (:class:`_WeightTable`), and the off-policy policy iteration on them
 (:func:`mtepp.irl.policy_iteration.policy_iteration`, eqs. 16-19), with the online acceptance tests
 (policy change, local stability of the goal). :class:`_Probe` is the probing signal ``n(t)`` added
 inside ``phi``; :func:`_ground_frame` and :func:`_wind_track` give the learner's coordinates ``z =

@@ -115,11 +115,14 @@ class InputLaw:
         *,
         shared: bool,
         grad: np.ndarray | None = None,
+        rows: np.ndarray | None = None,
     ) -> np.ndarray:
         """Each robot's own argument of ``phi``, ``(n_robots, 2)``: eq. 20 from its row of
         ``weights`` ``(n_robots, n_features)`` where ``has``, else the PD prior
         ``-(k_p e + k_d g)``. ``grad``: the shared basis's gradients at ``z`` if known.
+        ``rows``: the robots of ``z``'s rows (and of ``weights``, ``has``) when not all of them.
         """
+        robots = np.arange(len(self.robots)) if rows is None else rows
         kp, kd = self.gains
         pd = -(kp * z[:, :2] + kd * z[:, 2:])
         if not np.any(has):
@@ -130,13 +133,15 @@ class InputLaw:
             if self.team_product:
                 b_grad = np.matmul(weights[:, None, :], grad)[:, 0] @ self.input_matrix
             else:
-                b_grad = np.einsum("nkd,ndu,nk->nu", grad, self._input_matrices, weights)
+                matrices = self._input_matrices[robots]
+                b_grad = np.einsum("nkd,ndu,nk->nu", grad, matrices, weights)
         else:  # the bases differ (team time shares): one evaluation per robot
             b_grad = np.zeros_like(pd)
-            for i in np.flatnonzero(has):
-                _, grad = self.robots[i].basis.evaluate(z[i : i + 1])
-                b_grad[i] = np.einsum("kd,du,k->u", grad[0], self._input_matrices[i], weights[i])
-        own = -0.5 * b_grad / self._weight
+            for k in np.flatnonzero(has):
+                i = robots[k]
+                _, grad = self.robots[i].basis.evaluate(z[k : k + 1])
+                b_grad[k] = np.einsum("kd,du,k->u", grad[0], self._input_matrices[i], weights[k])
+        own = -0.5 * b_grad / self._weight[robots]
         return np.where(has[:, None], own, pd)
 
     def pair_argument(self, z: np.ndarray) -> np.ndarray:
@@ -204,9 +209,14 @@ class InputLaw:
         w = w * np.clip((-np.sum(gh * eh, axis=1) + h) / (1 + h), 0.0, 1.0) * ok
         if not np.any(w > 0):
             return own
-        zr = np.concatenate([e, -speed[:, None] * eh], axis=1)
-        a_goal = -np.sum(self.own_arguments(zr, weights, has, shared=shared) * eh, axis=1)
         along = np.sum(own * gh, axis=1)
+        # the own value's along-track part for the same speed pointed at the goal, for the
+        # robots the rule acts on (a row's value does not depend on the others')
+        act = np.flatnonzero(w > 0)
+        zr = np.concatenate([e[act], -speed[act, None] * eh[act]], axis=1)
+        own_r = self.own_arguments(zr, weights[act], has[act], shared=shared, rows=act)
+        a_goal = along.copy()
+        a_goal[act] = -np.sum(own_r * eh[act], axis=1)
         new = along + w * (np.maximum(along, a_goal) - along)
         return own + (new - along)[:, None] * gh
 

@@ -118,9 +118,8 @@ class TeamLearner:
             tau = [
                 r.basis.time_to_go(z[i : i + 1, :2], z[i : i + 1, 2:])[0][0]
                 for i, r in enumerate(self.robots)
-            ]
-        for robot, value in zip(self.robots, tau):
-            robot.time_to_go_now = float(value)
+            ]  # the bases differ (team time shares)
+        self.table.time_to_go[:] = tau
 
     # -- bookkeeping ------------------------------------------------------------------
     def log_fit(self, time: float | None, *, accepted: bool, cost: float | None = None) -> None:

@@ -65,13 +65,15 @@ class _Probe:
 
 
 class _WeightTable:
-    """Every robot's deployed weights as one ``(n_robots, n_features)`` array and which robots
-    have any (``has``; ``False``: the PD prior acts). The input law reads the table whole.
+    """Every robot's deployed weights as one ``(n_robots, n_features)`` array, which robots
+    have any (``has``; ``False``: the PD prior acts) and each robot's time to go at its current
+    state (``time_to_go``, s; read by the stability check). The input law reads the table whole.
     """
 
     def __init__(self, n_robots: int, n_features: int) -> None:
         self.values = np.zeros((n_robots, n_features))
         self.has = np.zeros(n_robots, dtype=bool)
+        self.time_to_go = np.full(n_robots, np.inf)
 
 
 class _RobotLearner:
@@ -115,7 +117,6 @@ class _RobotLearner:
         self._table = table or _WeightTable(n, self.basis.n_features)
         self._buffer = buffer or ReplayBuffer(n, config.interval_steps)
         self.prior: np.ndarray | None = None  # the prior's weights (None: the PD)
-        self.time_to_go_now = np.inf
         self.last: PolicyIterationResult | None = None
         self.verdict = "accepted"
         self._prepared: tuple[object, int, _Prepared] | None = None  # (basis, count, features)
@@ -133,6 +134,15 @@ class _RobotLearner:
         self._table.has[i] = value is not None
         if value is not None:
             self._table.values[i] = value
+
+    @property
+    def time_to_go_now(self) -> float:
+        """The time to go at the robot's current state, s (``inf`` before the first)."""
+        return float(self._table.time_to_go[self.index])
+
+    @time_to_go_now.setter
+    def time_to_go_now(self, value: float) -> None:
+        self._table.time_to_go[self.index] = value
 
     @property
     def states(self) -> np.ndarray:

@@ -56,8 +56,8 @@ class IRLConfig:
     initial_gains : (float, float)
         ``(k_p, k_d)`` of the initial admissible PD on the ground frame.
     probing_amplitude : float
-        Online: amplitude of the probing signal inside ``phi`` (a sum of six sinusoids per
-        axis, 0.3-3 Hz, random phases from ``rng``). Default 0: on the generated scenarios
+        Online: amplitude of the probing signal inside ``phi`` (a sum of ``probe_sines``
+        sinusoids per axis, frequencies in ``probe_band``, random phases from ``rng``). Default 0: on the generated scenarios
         probing cost more than the excitation bought (learned within 1% of its prior on 19 of
         24 layouts without it, 8 of 24 with 0.1; ``docs/results_random_scenarios.md``); the
         ridge toward the prior keeps the weights the data do not excite at the prior's.
@@ -74,8 +74,9 @@ class IRLConfig:
     stop_when_settled : bool
         Online: stop learning and probing once converged. Off by default: on the first
         seconds of data the policy can look settled long before the data cover the trip, so
-        the learner keeps learning until it is home (sensed: within 1 m and below 0.1 m/s over
-        ground for 2 s) and ``converged`` reports the state of the last fits.
+        the learner keeps learning until it is home (sensed: within ``home_radius`` and below
+        ``home_speed`` over ground for ``home_hold``) and ``converged`` reports the state of
+        the last fits.
     max_residual : float
         Online acceptance: relative residual of eq. 19 above which a fit is rejected.
     stability_horizon : float

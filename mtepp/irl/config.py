@@ -58,9 +58,10 @@ class IRLConfig:
     probing_amplitude : float
         Online: amplitude of the probing signal inside ``phi`` (a sum of ``probe_sines``
         sinusoids per axis, frequencies in ``probe_band``, random phases from ``rng``).
-        Default 0: on the generated scenarios probing cost more than the excitation bought (learned within 1% of its prior on 19 of
-        24 layouts without it, 8 of 24 with 0.1; ``docs/results_random_scenarios.md``); the
-        ridge toward the prior keeps the weights the data do not excite at the prior's.
+        Default 0: on the generated scenarios probing cost more than the excitation bought
+        (learned within 1% of its prior on 19 of 24 layouts without it, 8 of 24 with 0.1;
+        ``docs/results_random_scenarios.md``); the ridge toward the prior keeps the weights the
+        data do not excite at the prior's.
     episode_probing_amplitude : float
         Episodic mode: the probing amplitude of the learning rollouts.
     warmup, refit_every : float

@@ -14,6 +14,7 @@ from harness.runner.stepping import (
     SeparationWatch,
     candidate_pairs,
     update_arrivals,
+    update_reached,
 )
 from harness.scenario import load_scenario
 from harness.wind import parse_disturbance
@@ -169,3 +170,27 @@ def test_the_repulsor_is_exactly_zero_beyond_its_reach():
         reach = repulsor_reach(c, sigma)
         assert repulsor(np.array([reach, 2 * reach, 1e6]), c, sigma).tolist() == [0.0] * 3
         assert repulsor(np.array([0.99 * reach]), c, sigma)[0] > 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_goal_drift_equals_a_sample_by_sample_loop(seed):
+    rng = np.random.default_rng(seed)
+    n_robots, substeps = 7, 5
+    reached, drift = np.full(n_robots, np.nan), np.full(n_robots, np.nan)
+    first, farthest = [None] * n_robots, [None] * n_robots
+    for period in range(30):
+        times = period * substeps * 0.01 + 0.01 * np.arange(1, substeps + 1)
+        distance = rng.uniform(0, 5, size=(substeps, n_robots))
+        arrived = (distance < 1.0) & (rng.random((substeps, n_robots)) < 0.3)
+        update_reached(reached, drift, times, distance, arrived)
+        for k in range(substeps):  # the plain reference
+            for robot in range(n_robots):
+                if first[robot] is None and arrived[k, robot]:
+                    first[robot] = times[k]
+                if first[robot] is not None:
+                    farthest[robot] = max(farthest[robot] or 0.0, distance[k, robot])
+        expected_first = np.array([np.nan if t is None else t for t in first])
+        expected_far = np.array([np.nan if d is None else d for d in farthest])
+        np.testing.assert_array_equal(reached, expected_first)
+        np.testing.assert_array_equal(drift, expected_far)
+    assert np.isfinite(reached).any()  # the draws reach some goals

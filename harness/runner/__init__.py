@@ -14,6 +14,7 @@ from harness.runner.episode import run_episode
 from harness.runner.records import (
     ARRIVAL_RADIUS,
     ARRIVAL_SPEED,
+    SETTLE_RADIUS,
     EpisodeResult,
     PeriodSample,
     RunSettings,
@@ -24,6 +25,7 @@ from harness.runner.stepping import ControllerError, HarnessSimulator, PeriodSte
 __all__ = [
     "ARRIVAL_RADIUS",
     "ARRIVAL_SPEED",
+    "SETTLE_RADIUS",
     "ControllerError",
     "EpisodeResult",
     "HarnessSimulator",

@@ -24,6 +24,7 @@ from harness.runner.stepping import (
     checked_setup,
     physics_steps,
     update_arrivals,
+    update_reached,
 )
 from harness.scenario import Scenario
 from harness.wind import DisturbanceSpec, parse_disturbance
@@ -90,15 +91,18 @@ def run_episode(
     n = problem.n_robots
     periods = int(round(settings.duration / setup.control_period))
     held_since = np.full(n, np.nan)
+    reached_at, goal_drift = np.full(n, np.nan), np.full(n, np.nan)
 
     watch = SeparationWatch(monitor, problem.robot_radius, problem.safety_distance)
 
     def after_period(times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
         watch(times, positions)
         offsets = positions - problem.goals  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
-        close = np.sqrt(np.add.reduce(offsets * offsets, axis=2)) <= ARRIVAL_RADIUS
+        distance = np.sqrt(np.add.reduce(offsets * offsets, axis=2))
         slow = np.sqrt(np.add.reduce(ground * ground, axis=2)) < ARRIVAL_SPEED
-        update_arrivals(held_since, times, close & slow)
+        at_goal = (distance <= ARRIVAL_RADIUS) & slow
+        update_arrivals(held_since, times, at_goal)
+        update_reached(reached_at, goal_drift, times, distance, at_goal)
 
     samples: list[PeriodSample] = []
     inputs = np.zeros((periods, n, 2))
@@ -152,6 +156,8 @@ def run_episode(
         disturbance={"spec": spec.text, "coupling": settings.coupling, **wind.describe()},
         robots=problem.robot_names,
         arrival_times=tuple(None if np.isnan(t) else float(t) for t in held_since),
+        reached_times=tuple(None if np.isnan(t) else float(t) for t in reached_at),
+        goal_drift=tuple(None if np.isnan(d) else float(d) for d in goal_drift),
         j_team=j_team,
         j_per_robot=j_per_robot,
         v=float(terms.sum()),

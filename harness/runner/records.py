@@ -11,6 +11,7 @@ from harness.world.safety_report import SafetyReport
 __all__ = [
     "ARRIVAL_RADIUS",
     "ARRIVAL_SPEED",
+    "SETTLE_RADIUS",
     "EpisodeResult",
     "PeriodSample",
     "RunSettings",
@@ -22,6 +23,9 @@ ARRIVAL_RADIUS = 1.0
 """Metres from the goal within which a robot may count as arrived."""
 ARRIVAL_SPEED = 0.1
 """Speed over ground (m/s) below which a robot may count as arrived."""
+SETTLE_RADIUS = 2.0
+"""Metres from the goal a robot that reached it may be pushed afterwards and still count as
+settled (the arrival rule for time-varying winds: :attr:`EpisodeResult.settled`)."""
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,8 @@ class EpisodeResult:
     disturbance: dict[str, object]
     robots: tuple[str, ...]
     arrival_times: tuple[float | None, ...]
+    reached_times: tuple[float | None, ...]
+    goal_drift: tuple[float | None, ...]
     j_team: float
     j_per_robot: float | None
     v: float
@@ -130,6 +136,21 @@ class EpisodeResult:
     def arrived(self) -> tuple[bool, ...]:
         """Per robot, whether it arrived (and stayed) by the harness's rule."""
         return tuple(t is not None for t in self.arrival_times)
+
+    @property
+    def settled(self) -> tuple[bool, ...]:
+        """Per robot, the arrival rule for time-varying winds: it reached its goal (within
+        ``ARRIVAL_RADIUS`` below ``ARRIVAL_SPEED`` at one physics step) and was never more than
+        ``SETTLE_RADIUS`` from it afterwards (gusts keep a held robot from the strict rule's
+        "below 0.1 m/s to the end").
+        """
+        return tuple(d is not None and d <= SETTLE_RADIUS for d in self.goal_drift)
+
+    @property
+    def worst_goal_drift(self) -> float | None:
+        """The largest distance from its goal of any robot after it reached it, m."""
+        drifts = [d for d in self.goal_drift if d is not None]
+        return max(drifts) if drifts else None
 
     @property
     def finite_costs(self) -> bool:
@@ -166,6 +187,11 @@ class EpisodeResult:
             "arrived": list(self.arrived),
             "arrival_times": list(self.arrival_times),
             "all_arrived": all(self.arrived),
+            "reached_times": list(self.reached_times),
+            "goal_drift": list(self.goal_drift),
+            "worst_goal_drift": self.worst_goal_drift,
+            "settled": list(self.settled),
+            "all_settled": all(self.settled),
             "success": self.success,
             "finite_costs": self.finite_costs,
             "J_team": self.j_team,

@@ -29,6 +29,7 @@ __all__ = [
     "checked_setup",
     "physics_steps",
     "update_arrivals",
+    "update_reached",
 ]
 
 
@@ -365,3 +366,38 @@ class HarnessSimulator:
             inputs=inputs,
             cost_integrals=np.array([o.cost_integral for o in observations]),
         )
+
+
+def update_reached(
+    reached_at: np.ndarray,
+    drift: np.ndarray,
+    times: np.ndarray,
+    distance: np.ndarray,
+    arrived: np.ndarray,
+) -> None:
+    """Update in place when each robot first reached its goal and how far from it it has been
+    since (the measure of a robot that arrived and was pushed away again).
+
+    Parameters
+    ----------
+    reached_at : (n_robots,) array
+        The first sample time at its goal (close and slow), ``nan`` until then.
+    drift : (n_robots,) array
+        The largest distance from the goal at any sample from ``reached_at`` on, m (``nan``
+        until reached).
+    times : (n_samples,) array
+        The period's sample times.
+    distance : (n_samples, n_robots) array
+        Each robot's distance from its goal at each sample, m.
+    arrived : (n_samples, n_robots) bool array
+        Whether each robot is at its goal (close and slow) at each sample.
+    """
+    already = ~np.isnan(reached_at)
+    first = np.argmax(arrived, axis=0)
+    new = ~already & arrived.any(axis=0)
+    reached_at[new] = times[first[new]]
+    start = np.where(already, 0, np.where(new, first, len(times)))
+    counted = np.arange(len(times))[:, None] >= start[None, :]
+    if np.any(counted):
+        farthest = np.where(counted, distance, -np.inf).max(axis=0)
+        drift[:] = np.where(already | new, np.fmax(drift, farthest), drift)

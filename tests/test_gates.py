@@ -433,3 +433,33 @@ def test_an_edited_obstacle_count_is_refused(tmp_path: Path, capsys) -> None:
     assert check(str(path)) == 2
     _, err = capsys.readouterr()
     assert "obstacle_collisions 3 > collisions 1" in err and "Traceback" not in err
+
+
+def test_the_goal_drift_gate_names_the_run_that_was_pushed_away(tmp_path: Path, capsys) -> None:
+    records = [
+        {**record(k, 5.0), "worst_goal_drift": 0.3 + 0.01 * k, "all_settled": True}
+        for k in range(20)
+    ]
+    records[7]["worst_goal_drift"] = 175.0  # a parked robot blown away by a gust
+    records[7]["all_settled"] = False
+    summary = gates.summarise(records, runs=20, suite=SUITE)
+    assert summary["worst_goal_drift"] == 175.0 and summary["worst_goal_drift_run"]["run"] == 7
+    assert summary["all_settled_rate"] == 0.95
+    path = write(tmp_path / "summary.json", records)
+    capsys.readouterr()
+    assert check(str(path), "--max-goal-drift", "2") == 1
+    out, err = capsys.readouterr()
+    line = next(row for row in out.splitlines() if row.startswith("worst goal drift"))
+    assert "175.000" in line and line.rstrip().endswith("FAIL") and "Traceback" not in out + err
+    records[7]["worst_goal_drift"] = 1.5
+    assert check(str(write(tmp_path / "ok.json", records)), "--max-goal-drift", "2") == 0
+
+
+def test_an_edited_goal_drift_is_refused(clean: Path, capsys) -> None:
+    summary = json.loads(clean.read_text())
+    summary["worst_goal_drift"] = "far"
+    clean.write_text(json.dumps(summary))
+    capsys.readouterr()
+    assert check(str(clean), "--max-goal-drift", "2") == 2
+    _, err = capsys.readouterr()
+    assert "worst_goal_drift must be a finite number or null" in err and "Traceback" not in err

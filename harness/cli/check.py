@@ -85,6 +85,7 @@ def _check_command(args: argparse.Namespace) -> int:
         min_margin=args.min_margin,
         max_collision_rate=args.max_collision_rate,
         min_success_rate=args.min_success_rate,
+        max_goal_drift=args.max_goal_drift,
         max_errors=args.max_errors,
         allow_incomplete=args.allow_incomplete,
         baseline=baseline,
@@ -157,6 +158,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="P",
         help="95%% Clopper-Pearson lower bound on the success rate at least P (errors count "
         "as failures; 20 successes in 20 runs show 86.1%%)",
+    )
+    parser.add_argument(
+        "--max-goal-drift",
+        type=finite_number,
+        metavar="M",
+        help="no robot more than M metres from its goal after it first reached it, in any run "
+        "(gusts pushing parked robots away)",
     )
     parser.add_argument(
         "--max-errors",

@@ -20,6 +20,9 @@ gate                         holds when
 ``--min-success-rate P``     the exact one-sided 95 % Clopper-Pearson *lower bound* on the
                              success rate is ``>= P`` (errors count as failures; 20 successes in
                              20 runs only show a rate above 86.1 %)
+``--max-goal-drift M``       no robot farther than ``M`` m from its goal after it first reached
+                             it (within 1 m below 0.1 m/s), in any run (``worst_goal_drift``;
+                             holds when no robot reached its goal: the success gate covers that)
 ``--baseline OLD``           worst margin (and worst obstacle margin, when both have one)
                              ``>= OLD - T |OLD|`` (or ``OLD - --margin-tolerance``)
                              and observed success rate ``>= OLD - T``, ``T = --tolerance``
@@ -99,6 +102,7 @@ def evaluate_gates(
     min_margin: float | None = None,
     max_collision_rate: float | None = None,
     min_success_rate: float | None = None,
+    max_goal_drift: float | None = None,
     max_errors: int = 0,
     allow_incomplete: bool = False,
     baseline: Mapping[str, object] | None = None,
@@ -175,6 +179,16 @@ def evaluate_gates(
                 f">= {min_success_rate:.2%}",
                 f"{lower:.2%} ({successes}/{finished} runs)",
                 finished > 0 and lower >= min_success_rate,
+            )
+        )
+    if max_goal_drift is not None:
+        drift = summary.get("worst_goal_drift")
+        gates.append(
+            Gate(
+                "worst goal drift after arrival (m)",
+                f"<= {max_goal_drift:g}",
+                _fmt(drift, ".3f") if "worst_goal_drift" in summary else "not in the summary",
+                "worst_goal_drift" in summary and (drift is None or drift <= max_goal_drift),
             )
         )
     if baseline is not None:

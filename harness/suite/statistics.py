@@ -134,7 +134,10 @@ def summarise(
     ``margin`` is ``min_separation - safety_distance`` per run; ``worst_margin`` is the
     smallest; ``worst_obstacle_margin`` is the smallest ``min_obstacle_clearance -
     safety_distance`` (None when no run has obstacles). The learner's convergence rate
-    counts runs whose ``learner`` block reports ``converged``.
+    counts runs whose ``learner`` block reports ``converged``. ``all_settled_rate`` counts
+    completed runs in which every robot settled (the arrival rule for time-varying winds:
+    reached its goal, then never more than 2 m away); ``worst_goal_drift`` is the farthest any
+    robot was from its goal after reaching it, over the runs.
     """
     latest: dict[int, Mapping[str, object]] = {}
     for record in records:
@@ -167,6 +170,10 @@ def summarise(
         else {"q01": None, "q05": None, "q50": None}
     )
     team_arrival = [max(r["arrival_times"]) for r in ok if r.get("all_arrived")]
+    drifts = [
+        (float(r["worst_goal_drift"]), r) for r in ok if r.get("worst_goal_drift") is not None
+    ]
+    worst_drift = max(drifts, key=lambda item: (item[0], -item[1]["run"])) if drifts else None
     robots = list(ok[0]["robots"]) if ok else []
     per_robot = {
         name: _stats([r["arrival_times"][i] for r in ok if r["arrival_times"][i] is not None])
@@ -195,6 +202,18 @@ def summarise(
             "statement": success_statement(successes, finished),
         },
         "all_arrived_rate": (sum(bool(r.get("all_arrived")) for r in ok) / len(ok)) if ok else None,
+        "all_settled_rate": (sum(bool(r.get("all_settled")) for r in ok) / len(ok)) if ok else None,
+        "worst_goal_drift": worst_drift[0] if worst_drift else None,
+        "worst_goal_drift_run": (
+            {
+                "run": int(worst_drift[1]["run"]),
+                "seed": worst_drift[1]["seed"],
+                "goal_drift": worst_drift[0],
+                "reproduce": worst_drift[1].get("reproduce"),
+            }
+            if worst_drift
+            else None
+        ),
         "collisions": len(collided),
         "collision_rate": len(collided) / len(ok) if ok else None,
         "collision_rate_upper95": upper,

@@ -88,7 +88,13 @@ def validate_summary(data: object, *, source: str = "summary") -> dict[str, obje
             raise SummaryError(
                 f"{source}: {key} must be a whole number >= 0, got {data[key]!r} ({hint})"
             )
-    for key in ("success_rate", "worst_margin", "collision_rate_upper95", "worst_obstacle_margin"):
+    for key in (
+        "success_rate",
+        "worst_margin",
+        "collision_rate_upper95",
+        "worst_obstacle_margin",
+        "worst_goal_drift",
+    ):
         if data.get(key) is not None and not _is_number(data[key]):
             raise SummaryError(
                 f"{source}: {key} must be a finite number or null, got {data[key]!r} ({hint})"

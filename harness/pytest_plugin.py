@@ -9,13 +9,15 @@ Enabled by the ``pytest11`` entry point ``mtepp`` (or ``pytest -p harness.pytest
             disturbance="random-constant:max_speed=2",
             controller="pd",
             seed=0,
+            fault=["latency:2", "degrade:strength=0.7"],  # optional: harness.faults specs
         )
         assert suite.errors == 0
         assert suite.worst_margin > 0
         assert suite.collision_rate_upper95 < 0.2  # 0 collisions in 20 runs: below 13.9 %
 
 Each call runs :func:`harness.suite.run_suite` into a fresh temporary folder (or ``out``);
-keyword arguments are those of :class:`~harness.suite.SuiteConfig` plus ``workers``;
+keyword arguments are those of :class:`~harness.suite.SuiteConfig` plus ``workers``, with
+``fault`` (one spec or a list, like ``mtepp montecarlo --fault``) for its ``faults``;
 the controller defaults to ``mtepp montecarlo``'s (``irl``, the learning planner).
 A collision-rate bound below ``P`` needs about ``3 / P`` collision-free runs
 (:func:`harness.suite.gates.runs_needed`).
@@ -23,7 +25,7 @@ A collision-rate bound below ``P`` needs about ``3 / P`` collision-free runs
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -91,9 +93,9 @@ class SuiteOutcome:
 @pytest.fixture
 def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., SuiteOutcome]:
     """A factory ``mtepp_suite(scenario, *, runs, disturbance, controller="irl", seed=0,
-    duration=80.0, coupling="current", episodes=None, workers=None, out=None, render=None,
-    render_limit=5)`` returning a :class:`SuiteOutcome`; the default controller is the CLI's,
-    :data:`harness.suite.DEFAULT_CONTROLLER`. ``render="worst"|"failures"|"all"`` does as
+    duration=80.0, coupling="current", episodes=None, fault=(), workers=None, out=None,
+    render=None, render_limit=5)`` returning a :class:`SuiteOutcome`; the default controller is
+    the CLI's, :data:`harness.suite.DEFAULT_CONTROLLER`. ``render="worst"|"failures"|"all"`` does as
     ``mtepp montecarlo --render`` (videos, plots and logs in ``out/runs/``, ``out/report.md``).
     """
 
@@ -107,6 +109,7 @@ def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Suite
         duration: float = 80.0,
         coupling: str = "current",
         episodes: int | None = None,
+        fault: str | Sequence[str] = (),
         workers: int | None = None,
         out: str | Path | None = None,
         render: str | None = None,
@@ -121,6 +124,7 @@ def mtepp_suite(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Suite
             duration=duration,
             coupling=coupling,
             episodes=episodes,
+            faults=(fault,) if isinstance(fault, str) else tuple(fault),
         )
         folder = Path(out) if out is not None else tmp_path_factory.mktemp("mtepp-suite")
         summary = run_suite(config, out=folder, workers=workers)

@@ -14,6 +14,7 @@ __all__ = [
     "MAX_DURATION",
     "MAX_SEED",
     "duration",
+    "fault_spec",
     "finite_number",
     "fraction",
     "positive_number",
@@ -99,3 +100,16 @@ def duration(text: str) -> float:
             "trajectory is kept in memory; a paper run is 80 s)"
         )
     return value
+
+
+def fault_spec(text: str) -> str:
+    """A fault spec (:func:`harness.faults.parse_fault`), returned as given; the robot's index
+    is checked against the scenario when the run starts.
+    """
+    from harness.faults import FaultError, parse_fault
+
+    try:
+        parse_fault(text)
+    except FaultError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text

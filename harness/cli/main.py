@@ -121,6 +121,7 @@ ERRORS: tuple[ErrorKind, ...] = (
     ErrorKind("harness.suite.gates", "SummaryError"),
     ErrorKind("harness.cli.outputs", "OutputError"),
     ErrorKind("harness.wind", "DisturbanceError"),
+    ErrorKind("harness.faults", "FaultError"),
     ErrorKind("mtepp.problem", "ProblemError"),
     ErrorKind("harness.world", "CouplingError"),
     ErrorKind("harness.controllers", "UnknownControllerError"),

@@ -11,7 +11,8 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from harness.cli.arguments import duration, positive_number, seed, whole_number
+from harness.cli.arguments import duration, fault_spec, positive_number, seed, whole_number
+from harness.faults import FAULT_HELP
 from harness.suite.config import (
     DEFAULT_CONTROLLER,
     SuiteConfig,
@@ -81,6 +82,7 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
         episodes=args.episodes,
         safety_filter=args.safety_filter,
         learn_disturbance=args.learn_disturbance,
+        faults=tuple(args.fault),
     )
     out = Path(args.out or f"montecarlo-{Path(args.file).stem}-seed{args.seed}")
     summary = run_suite(
@@ -124,12 +126,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(success and collision rates with exact 95% bounds, safety margins, costs). "
         "Exit status: 0 the suite ran (check its gates with mtepp check), 1 every run "
         "raised an error, 2 bad input or a folder that holds another suite or is in use.",
-        epilog=DISTURBANCE_HELP,
+        epilog=f"{DISTURBANCE_HELP}\n\n{FAULT_HELP}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("file", metavar="FILE")
     parser.add_argument("--runs", type=whole_number(1), required=True, metavar="N")
     parser.add_argument("--disturbance", required=True, metavar="SPEC")
+    parser.add_argument(
+        "--fault",
+        type=fault_spec,
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="a fault drawn per run from its seed and recorded in each record, hidden from the "
+        "controller (repeat for several; e.g. noise:position=0.5,velocity=0.1, latency:2, "
+        "degrade:strength=0.7, stop:start=10,end=40)",
+    )
     parser.add_argument("--coupling", default="current", choices=COUPLINGS)
     parser.add_argument(
         "--controller",

@@ -24,9 +24,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
-from harness.cli.arguments import MAX_DURATION, duration, positive_number, seed, whole_number
+from harness.cli.arguments import (
+    MAX_DURATION,
+    duration,
+    fault_spec,
+    positive_number,
+    seed,
+    whole_number,
+)
 from harness.cli.outputs import STDOUT, Output, OutputError, check_outputs
 from harness.controllers import CONTROLLERS, controller_name
+from harness.faults import FAULT_HELP
 from harness.wind import DISTURBANCE_HELP
 
 if TYPE_CHECKING:
@@ -64,12 +72,32 @@ def _short(value: object) -> str:
     return format(value, ".4g") if isinstance(value, float) else str(value)
 
 
+def _fault_line(fault: dict) -> str:
+    """One drawn fault in words: ``degrade:0.7 (robot_2, drawn)``."""
+    drawn = []
+    if "robot_name" in fault:
+        drawn.append(f"{fault['robot_name']}{', drawn' if fault.get('robot_drawn') else ''}")
+    if fault.get("kind") == "stop":
+        stopped = fault.get("stopped_at")
+        drawn.append(
+            f"stops at {fault['time']:.2f} s"
+            + (f", stopped at {stopped:.2f} s" if stopped is not None else ", run ended first")
+        )
+    if fault.get("kind") == "drop":
+        drawn.append(f"{fault['dropped']} observations dropped")
+    return fault["spec"] + (f" ({'; '.join(drawn)})" if drawn else "")
+
+
 def format_result(result: EpisodeResult) -> str:
     """The short table ``mtepp run`` prints."""
     data = result.to_dict()
     lines = [
         f"scenario {data['scenario']}  controller {data['controller']}  "
         f"wind {data['disturbance']['spec']} ({data['disturbance']['coupling']})",
+    ]
+    for fault in data.get("faults", ()):
+        lines.append(f"fault {_fault_line(fault)}")
+    lines += [
         f"{'robot':<12}{'arrived':>8}{'T (s)':>10}",
     ]
     for name, arrived, t in zip(data["robots"], data["arrived"], data["arrival_times"]):
@@ -270,12 +298,15 @@ def run_command(args: argparse.Namespace) -> int:
     _check_before_running(args)
 
     from harness.controllers import ControllerOptions, make_controller
+    from harness.faults import check_fault_robots, parse_faults
     from harness.runner import RunSettings, run_episode
     from harness.scenario import check_control_period, load_scenario
     from harness.wind import parse_disturbance
 
     scenario = load_scenario(args.file)
     spec = parse_disturbance(args.wind) if args.wind else None
+    faults = parse_faults(args.fault)
+    check_fault_robots(faults, scenario.problem.robot_names, scenario.name)  # before the run
     options = ControllerOptions(
         episodes=args.episodes, safety_filter=args.safety_filter, time_cost=args.time_cost
     )
@@ -303,6 +334,7 @@ def run_command(args: argparse.Namespace) -> int:
             scenario,
             controller,
             disturbance=spec,
+            faults=faults,
             settings=settings,
             rng=args.seed,
             episodic=args.episodes is not None,
@@ -362,7 +394,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run one episode of a controller on a scenario and report it.\n"
         "Every output path is checked before the run. --json - writes the JSON to standard\n"
         "output (the table then goes to standard error); progress goes to standard error.",
-        epilog=DISTURBANCE_HELP,
+        epilog=f"{DISTURBANCE_HELP}\n\n{FAULT_HELP}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     run.add_argument("file", metavar="FILE")
@@ -377,6 +409,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     run.add_argument(
         "--wind", metavar="SPEC", help="disturbance (default: the scenario's mtepp_wind)"
+    )
+    run.add_argument(
+        "--fault",
+        type=fault_spec,
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="a fault of the sensors, the link or the motors, hidden from the controller "
+        "(repeat for several; e.g. noise:position=0.5,velocity=0.1, latency:2, "
+        "degrade:strength=0.7, stop:start=10,end=40)",
     )
     run.add_argument("--coupling", default="current", choices=COUPLING_CHOICES)
     run.add_argument(

@@ -7,6 +7,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from harness.faults import FaultSpec, check_fault_robots, draw_faults, parse_faults
 from harness.runner.records import (
     ARRIVAL_RADIUS,
     ARRIVAL_SPEED,
@@ -38,6 +39,7 @@ def run_episode(
     controller: Controller,
     *,
     disturbance: DisturbanceSpec | str | None = None,
+    faults: Sequence[FaultSpec | str] = (),
     settings: RunSettings | None = None,
     rng: int | np.random.Generator | None = None,
     episodic: bool = False,
@@ -52,9 +54,13 @@ def run_episode(
     disturbance : DisturbanceSpec, str or None
         The wind (hidden from the controller); ``None`` takes the scenario's ``mtepp_wind``,
         or no wind.
+    faults : sequence of FaultSpec or str
+        Faults of the sensors, the link and the motors (:mod:`harness.faults`), drawn from
+        their own stream of ``rng`` and hidden from the controller; none by default.
     settings : RunSettings
     rng : int, Generator or None
-        One seed for everything random (the wind draw and the controller), normalised once.
+        One seed for everything random (the wind draw, the controller and the faults),
+        normalised once.
     episodic : bool
         Hand the controller a :class:`HarnessSimulator` so it may learn over episodes first.
     observers : sequence of callables
@@ -73,6 +79,11 @@ def run_episode(
         disturbance = scenario.wind or "none"
     spec = parse_disturbance(disturbance) if isinstance(disturbance, str) else disturbance
     wind = spec.draw(wind_rng)
+    fault_specs = parse_faults(faults)
+    check_fault_robots(fault_specs, scenario.problem.robot_names, scenario.name)
+    # the fault stream is a third child: the wind's and the controller's stay as they were
+    fault_rng = generator.spawn(1)[0] if fault_specs else None
+    run_faults = draw_faults(fault_specs, fault_rng, robot_names=scenario.problem.robot_names)
     problem = scenario.problem
     started = wallclock.perf_counter()
 
@@ -81,6 +92,7 @@ def run_episode(
         controller.reset(problem, rng=controller_rng, simulator=simulator), controller.name
     )
     world = World(scenario, wind, coupling=settings.coupling)
+    run_faults.attach(world)
     substeps = physics_steps(setup.control_period, world.timestep, controller.name)
     episode = PeriodStepper(world, setup.running_cost, RunningCost.from_problem(problem))
     monitor = SafetyMonitor(problem.robot_names, problem.robot_radius, problem.safety_distance)
@@ -152,8 +164,13 @@ def run_episode(
     observation = episode.observation()
     sample(observation, None)
     for k in range(periods):
-        inputs[k] = checked_inputs(
-            controller.act(observation), problem.input_bound, controller.name, world.time
+        inputs[k] = run_faults.actuate(  # the motors deliver this (harness.faults)
+            checked_inputs(
+                controller.act(run_faults.observe(observation)),
+                problem.input_bound,
+                controller.name,
+                world.time,
+            )
         )
         after_period(*episode.period(inputs[k], substeps))
         observation = episode.observation()
@@ -192,4 +209,5 @@ def run_episode(
         learner=checked_report(controller.summary(), controller.name).to_dict(),
         wall_time_s=wallclock.perf_counter() - started,
         trajectory=trajectory,
+        faults=tuple(run_faults.describe()),
     )

@@ -125,6 +125,7 @@ class EpisodeResult:
     learner: dict[str, object]
     wall_time_s: float
     trajectory: Trajectory = field(repr=False)
+    faults: tuple[dict[str, object], ...] = ()  # harness.faults: what was drawn, per fault
 
     @property
     def arrived(self) -> tuple[bool, ...]:
@@ -182,4 +183,5 @@ class EpisodeResult:
             "seed": self.seed,
             "learner": self.learner,
             "wall_time_s": self.wall_time_s,
+            **({"faults": list(self.faults)} if self.faults else {}),  # only a faulty run's
         }

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.controllers import ControllerOptions
+from harness.faults import parse_faults
 from harness.wind import parse_disturbance
 from harness.world import COUPLINGS
 
@@ -64,6 +65,9 @@ class SuiteConfig:
     learn_disturbance : str or None
         Wind of the one learning session of an episodic suite (default: the scenario's
         ``mtepp_wind``, else ``none``).
+    faults : tuple of str
+        Fault specs (:mod:`harness.faults`), drawn per run from its seed like the disturbance;
+        none by default.
     """
 
     scenario: str
@@ -76,6 +80,7 @@ class SuiteConfig:
     episodes: int | None = None
     safety_filter: bool = False
     learn_disturbance: str | None = None
+    faults: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if isinstance(self.runs, bool) or not isinstance(self.runs, (int, np.integer)):
@@ -97,6 +102,13 @@ class SuiteConfig:
         parse_disturbance(self.disturbance)  # DisturbanceError names the problem
         if self.learn_disturbance is not None:
             parse_disturbance(self.learn_disturbance)
+        if isinstance(self.faults, str) or not all(isinstance(f, str) for f in self.faults):
+            raise SuiteError(
+                f"faults must be a sequence of fault specs (text); got {self.faults!r} "
+                "(e.g. faults=('latency:2',))"
+            )
+        object.__setattr__(self, "faults", tuple(self.faults))
+        parse_faults(self.faults)  # FaultError names the problem
 
     @property
     def options(self) -> ControllerOptions:
@@ -112,7 +124,7 @@ class SuiteConfig:
         (:attr:`~harness.suite.source.ScenarioSource.sha256`), ``scenario_files`` is the
         SHA-256 of each included or asset file, to say which one changed.
         """
-        return {
+        identity: dict[str, object] = {
             "format": SUITE_FORMAT,
             "scenario": self.scenario,
             "scenario_sha256": scenario_sha256,
@@ -130,3 +142,6 @@ class SuiteConfig:
                 else parse_disturbance(self.learn_disturbance).canonical
             ),
         }
+        if self.faults:  # a suite without faults keeps the identity it always had
+            identity["faults"] = [spec.canonical for spec in parse_faults(self.faults)]
+        return identity

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.controllers import make_controller
+from harness.faults import check_fault_robots, parse_faults
 from harness.jsondata import jsonable
 from harness.scenario import load_scenario
 from harness.suite.config import SuiteConfig, SuiteError
@@ -118,6 +119,7 @@ def _task(
         duration=config.duration,
         episodic=config.episodes is not None and state is None,
         learned_state=state,
+        faults=config.faults,
     )
 
 
@@ -202,6 +204,8 @@ def run_suite(
     # once, not as an error record in every run
     first_draw = parse_disturbance(config.disturbance).draw(np.random.default_rng(0))
     World(scenario, first_draw, coupling=config.coupling)
+    # a fault's robot that the scenario does not have fails here too
+    check_fault_robots(parse_faults(config.faults), scenario.problem.robot_names, scenario.name)
     identity = config.identity(source.sha256, source.file_hashes())
     check_executor(executor)
     if workers is not None and workers < 1:

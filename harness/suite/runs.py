@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.controllers import ControllerOptions, make_controller
+from harness.faults import draw_faults, parse_faults
 from harness.runner import EpisodeResult, PeriodSample, RunSettings, run_episode
 from harness.suite.source import ScenarioSource
 from harness.wind import parse_disturbance
@@ -24,6 +25,7 @@ from harness.wind import parse_disturbance
 __all__ = [
     "RunTask",
     "drawn_disturbance",
+    "drawn_faults",
     "error_record",
     "execute_run",
     "reproduce_command",
@@ -57,6 +59,7 @@ class RunTask:
     duration: float
     episodic: bool
     learned_state: Mapping[str, object] | None = field(default=None, repr=False)
+    faults: tuple[str, ...] = ()
 
 
 def drawn_disturbance(spec_text: str, seed: int, coupling: str) -> dict[str, object]:
@@ -64,6 +67,16 @@ def drawn_disturbance(spec_text: str, seed: int, coupling: str) -> dict[str, obj
     spec = parse_disturbance(spec_text)
     wind_rng, _ = np.random.default_rng(seed).spawn(2)
     return {"spec": spec.text, "coupling": coupling, **spec.draw(wind_rng).describe()}
+
+
+def drawn_faults(
+    specs: tuple[str, ...], seed: int, robot_names: Sequence[str]
+) -> list[dict[str, object]]:
+    """The faults :func:`run_episode` draws with ``rng=seed`` (its third child stream)."""
+    generator = np.random.default_rng(seed)
+    generator.spawn(2)  # the wind's and the controller's
+    fault_rng = generator.spawn(1)[0]
+    return draw_faults(parse_faults(specs), fault_rng, robot_names=robot_names).describe()
 
 
 def reproduce_command(task: RunTask) -> str:
@@ -83,6 +96,8 @@ def reproduce_command(task: RunTask) -> str:
         "--seed",
         str(task.seed),
     ]
+    for fault in task.faults:
+        words += ["--fault", fault]
     if task.options.episodes is not None:
         words += ["--episodes", str(task.options.episodes)]
     if task.options.safety_filter:
@@ -116,6 +131,7 @@ def run_task(
             scenario,
             controller,
             disturbance=task.disturbance,
+            faults=task.faults,
             settings=RunSettings(duration=task.duration, coupling=task.coupling),
             rng=task.seed,
             episodic=task.episodic,
@@ -133,7 +149,14 @@ def run_task(
             drawn: object = drawn_disturbance(task.disturbance, task.seed, task.coupling)
         except Exception:
             drawn = {"spec": task.disturbance, "coupling": task.coupling}
-        return error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn), None
+        record = error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn)
+        if task.faults:
+            try:
+                names = task.source.load().problem.robot_names
+                record["faults"] = drawn_faults(task.faults, task.seed, names)
+            except Exception:
+                record["faults"] = [{"spec": text} for text in task.faults]
+        return record, None
 
 
 def error_record(task: RunTask, message: str, kind: str, drawn: object) -> dict[str, object]:

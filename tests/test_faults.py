@@ -87,7 +87,7 @@ def test_defaults_are_filled_in():
 
 
 @pytest.mark.parametrize(
-    "text, message",
+    ("text", "message"),
     [
         ("wobble:1", "unknown fault 'wobble' in 'wobble:1' (known: noise, bias, latency"),
         ("noise:sigma=1", "fault 'noise:sigma=1': unknown argument 'sigma' (noise takes"),
@@ -168,9 +168,9 @@ def test_bias_is_a_constant_offset_per_robot_recorded_in_the_record(paper):
     offsets = np.array([o.positions for o in controller.seen]) - truth.positions[:periods]
     drawn = np.array(result.faults[0]["position_bias"])
     assert np.allclose(offsets, drawn[None], atol=1e-9)
-    velocity_offsets = np.array([o.velocities for o in controller.seen]) - truth.velocities[
-        :periods
-    ]
+    velocity_offsets = (
+        np.array([o.velocities for o in controller.seen]) - truth.velocities[:periods]
+    )
     assert np.allclose(velocity_offsets, np.array(result.faults[0]["velocity_bias"]), atol=1e-12)
     assert np.all(np.abs(drawn) > 0) and drawn.shape == (3, 2)
 
@@ -272,7 +272,7 @@ def _mtepp(*argv: str) -> subprocess.CompletedProcess:
     ],
 )
 @pytest.mark.parametrize(
-    "fault, message",
+    ("fault", "message"),
     [
         ("wobble:1", "unknown fault 'wobble'"),
         ("latency:two", "periods must be a number; got 'two'"),
@@ -280,10 +280,12 @@ def _mtepp(*argv: str) -> subprocess.CompletedProcess:
     ],
 )
 def test_the_commands_refuse_a_bad_fault_in_one_line(command, fault, message, tmp_path):
-    done = _mtepp(*command, "--fault", fault, *(["--out", str(tmp_path / "s")] * (len(command) > 2)))
+    out = ["--out", str(tmp_path / "s")] if command[0] == "montecarlo" else []
+    done = _mtepp(*command, "--fault", fault, *out)
     assert done.returncode == 2
-    assert f"argument --fault: fault '{fault}'" in done.stderr or "unknown fault" in done.stderr
-    assert message in done.stderr
+    last = done.stderr.strip().splitlines()[-1]  # argparse: the usage, then one error line
+    assert last.startswith(f"mtepp {command[0]}: error: argument --fault: ")
+    assert message in last and "e.g. '" in last
     assert "Traceback" not in done.stdout + done.stderr
     assert not (tmp_path / "s").exists()
 

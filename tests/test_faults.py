@@ -366,3 +366,57 @@ def test_the_controller_under_faults_keeps_the_contract(paper):
         settings=SHORT,
     )
     assert np.max(np.abs(result.trajectory.inputs[:, 0])) <= 0.5 + 1e-12
+
+
+class _Exploding(PDController):
+    name = "exploding"
+
+    def act(self, observation):
+        if observation.time >= 1.0:
+            raise ZeroDivisionError("the controller divided by zero")
+        return super().act(observation)
+
+
+def test_an_error_record_carries_the_faults_the_run_drew(tmp_path, monkeypatch, paper):
+    from harness.controllers import CONTROLLERS
+
+    monkeypatch.setitem(CONTROLLERS, "exploding", lambda options: _Exploding())
+    faults = ("stop:start=1,end=30", "degrade:0.5")
+    config = SuiteConfig(
+        scenario=PAPER, runs=2, disturbance="none", controller="exploding", faults=faults
+    )
+    run_suite(config, out=tmp_path, workers=1)
+    for record in read_results(tmp_path / "results.jsonl"):
+        assert record["status"] == "error"
+        drawn = drawn_faults(faults, record["seed"], paper.problem.robot_names)
+        assert record["faults"] == drawn
+        assert "--fault stop:start=1,end=30 --fault degrade:0.5" in record["reproduce"]
+
+
+def test_the_pytest_fixture_takes_faults(tmp_path):
+    test_file = tmp_path / "test_user_faults.py"
+    test_file.write_text(
+        "def test_suite(mtepp_suite):\n"
+        "    suite = mtepp_suite('models/paper_three_robots.xml', runs=1, duration=3.0,\n"
+        "                        disturbance='none', controller='pd', workers=1,\n"
+        "                        fault=['latency:2', 'degrade:0.7,robot=1'])\n"
+        "    (record,) = suite.records\n"
+        "    assert [f['kind'] for f in record['faults']] == ['latency', 'degrade']\n"
+        "    assert suite.summary['suite']['faults'][0] == 'latency:periods=2'\n"
+        "    one = mtepp_suite('models/paper_three_robots.xml', runs=1, duration=1.0,\n"
+        "                      disturbance='none', controller='pd', workers=1, fault='drop:0.5')\n"
+        "    assert one.records[0]['faults'][0]['kind'] == 'drop'\n"
+    )
+    from importlib.metadata import entry_points
+
+    registered = any(ep.value == "harness.pytest_plugin" for ep in entry_points(group="pytest11"))
+    plugin = [] if registered else ["-p", "harness.pytest_plugin"]
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *plugin]
+        + [str(test_file), "--rootdir", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0 and "1 passed" in done.stdout, done.stdout + done.stderr

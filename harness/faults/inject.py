@@ -59,6 +59,8 @@ class DrawnFault:
     stopped_at : float or None
         ``stop``: the start of the first control period the robot did not respond in (set as
         the run goes; ``None`` if the run ended first).
+    dropped : int
+        ``drop``: observations lost so far.
     """
 
     spec: FaultSpec

@@ -4,6 +4,8 @@ is recorded, and bad specs are refused with one line and exit status 2."""
 from __future__ import annotations
 
 import json
+import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -420,3 +422,27 @@ def test_the_pytest_fixture_takes_faults(tmp_path):
         timeout=300,
     )
     assert done.returncode == 0 and "1 passed" in done.stdout, done.stdout + done.stderr
+
+
+# --- the user page --------------------------------------------------------------------------
+DOC = ROOT / "docs" / "faults.md"
+
+
+def test_the_pages_syntax_table_is_the_parsers():
+    from harness.faults.spec import _KINDS
+
+    rows = re.findall(r"^\| `([a-z]+)` \| (.*?) \|", DOC.read_text(), re.M)
+    assert [kind for kind, _ in rows] == list(_KINDS)
+    for kind, arguments in rows:
+        shown = arguments.strip("`") if arguments.startswith("`") else arguments
+        assert shown == _KINDS[kind].signature, kind
+
+
+def test_the_pages_error_examples_are_what_the_command_prints():
+    examples = re.findall(r"^\$ mtepp (.*)\n(.*)$", DOC.read_text(), re.M)
+    assert len(examples) == 2
+    for command, expected in examples:
+        done = _mtepp(*shlex.split(command))
+        assert done.returncode == 2
+        assert done.stderr.strip().splitlines()[-1] == expected
+        assert "Traceback" not in done.stderr

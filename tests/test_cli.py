@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from harness.cli import COMMANDS, build_parser, main
-from harness.cli.run import COUPLING_CHOICES, SimulationProgress, render_progress
+from harness.cli.progress import SimulationProgress, render_progress
+from harness.cli.run import COUPLING_CHOICES
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from harness.cli.arguments import seed, whole_number
 from harness.cli.outputs import STDOUT, Output, check_outputs
-from harness.cli.run import write_json
+from harness.cli.results import write_json
 from harness.scenario import load_scenario
 from harness.wind import DISTURBANCE_HELP, DisturbanceError, parse_disturbance
 from mtepp.optimum.reference import ReferenceError, ReferenceUnavailable, solve_reference

@@ -16,13 +16,10 @@ the command runs.
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
-import time as wallclock
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING
 
 from harness.cli.arguments import (
     MAX_DURATION,
@@ -33,22 +30,16 @@ from harness.cli.arguments import (
     whole_number,
 )
 from harness.cli.outputs import STDOUT, Output, OutputError, check_outputs
+from harness.cli.progress import SimulationProgress, render_progress
+from harness.cli.results import format_result, write_json
 from harness.controllers import CONTROLLERS, controller_name
 from harness.faults import FAULT_HELP
 from harness.wind import DISTURBANCE_HELP
 
 if TYPE_CHECKING:
-    from harness.runner import EpisodeResult, PeriodSample
+    pass
 
-__all__ = [
-    "COUPLING_CHOICES",
-    "MAX_VIDEO_FRAMES",
-    "SimulationProgress",
-    "format_result",
-    "register",
-    "render_progress",
-    "write_json",
-]
+__all__ = ["COUPLING_CHOICES", "MAX_VIDEO_FRAMES", "register"]
 
 COUPLING_CHOICES = ("current", "force")
 """``harness.world.COUPLINGS``, spelled out so ``mtepp run --help`` needs no MuJoCo (a test
@@ -59,198 +50,6 @@ VIDEO_FPS = 30
 
 MAX_VIDEO_FRAMES = 108_000
 """Most frames a render may have (an hour of video at 30 fps); more is refused before the run."""
-
-LONG_SIMULATION_S = 5.0
-"""Wall-clock seconds after which a running simulation starts reporting progress on stderr."""
-
-
-def _format_time(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
-
-
-def _short(value: object) -> str:
-    return format(value, ".4g") if isinstance(value, float) else str(value)
-
-
-def _fault_line(fault: dict) -> str:
-    """One drawn fault in words: ``degrade:0.7 (robot_2, drawn)``."""
-    drawn = []
-    if "robot_name" in fault:
-        drawn.append(f"{fault['robot_name']}{', drawn' if fault.get('robot_drawn') else ''}")
-    if fault.get("kind") == "stop":
-        stopped = fault.get("stopped_at")
-        drawn.append(
-            f"stops at {fault['time']:.2f} s"
-            + (f", stopped at {stopped:.2f} s" if stopped is not None else ", run ended first")
-        )
-    if fault.get("kind") == "drop":
-        drawn.append(f"{fault['dropped']} observations dropped")
-    return fault["spec"] + (f" ({'; '.join(drawn)})" if drawn else "")
-
-
-def format_result(result: EpisodeResult) -> str:
-    """The short table ``mtepp run`` prints."""
-    data = result.to_dict()
-    lines = [
-        f"scenario {data['scenario']}  controller {data['controller']}  "
-        f"wind {data['disturbance']['spec']} ({data['disturbance']['coupling']})",
-    ]
-    for fault in data.get("faults", ()):
-        lines.append(f"fault {_fault_line(fault)}")
-    lines += [
-        f"{'robot':<12}{'arrived':>8}{'T (s)':>10}",
-    ]
-    for name, arrived, t in zip(data["robots"], data["arrived"], data["arrival_times"]):
-        lines.append(f"{name:<12}{'yes' if arrived else 'NO':>8}{_format_time(t):>10}")
-
-    def number(value: object, fmt: str = ".2f") -> str:
-        return "-" if value is None else format(value, fmt)
-
-    lines += [
-        f"J_team {number(data['J_team'])}   J_per_robot {number(data['J_per_robot'])}   "
-        f"V {number(data['V'])}   |J-V|/J team {number(data['gap_team'], '.1%')}, "
-        f"per robot {number(data['gap_per_robot'], '.1%')}",
-        f"min separation {number(data['min_separation'])} m (safety distance "
-        f"{data['safety_distance']:g} m, worst margin {number(data['worst_margin'])} m)   "
-        f"violations {data['violations']}",
-    ]
-    if data.get("obstacles"):
-        worst = data["worst_obstacle"]
-        lines.append(
-            f"min obstacle clearance {number(data['min_obstacle_clearance'])} m"
-            + (f" ({worst[0]} at {worst[1]})" if worst else "")
-            + f" of {data['obstacles']} obstacle(s)   obstacle violations "
-            f"{data['obstacle_violations']}"
-        )
-    lines += [
-        f"max |u| {data['max_abs_u']:.3f} (bound {data['input_bound']:g})   "
-        f"wall time {data['wall_time_s']:.2f} s",
-    ]
-    learner = data["learner"]
-    if learner and learner.get("mode") not in (None, "none"):
-        shown = ("mode", "time_cost", "converged", "iterations", "weight_change", "basis_size")
-        fields = [f"{key} {_short(learner[key])}" for key in shown if key in learner]
-        lines.append("learner: " + ", ".join(fields))
-        if learner.get("reason"):
-            lines.append(f"  {learner['reason']}")
-    return "\n".join(lines)
-
-
-def _json_default(value: object) -> object:
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def _clean(value: object) -> object:
-    """Non-finite floats become null so the JSON is standard."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    return value
-
-
-def write_json(path: str | Path, payload: dict) -> None:
-    """Write ``payload`` as standard JSON (``NaN``/``inf`` as null); ``"-"`` is stdout."""
-    text = json.dumps(_clean(payload), indent=2, default=_json_default, allow_nan=False) + "\n"
-    if str(path) == STDOUT:
-        sys.stdout.write(text)
-        sys.stdout.flush()
-    else:
-        Path(path).write_text(text)
-
-
-def _minutes(seconds: float) -> str:
-    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
-
-
-class SimulationProgress:
-    """An observer of :func:`harness.runner.run_episode` that reports a long run on stderr.
-
-    Silent for runs shorter than ``after`` wall-clock seconds; then one line at about every
-    tenth of the simulated duration, and :meth:`finish` says how long it took.
-
-    Parameters
-    ----------
-    label : str
-        What runs (``"paper_three_robots.xml with irl"``).
-    duration : float
-        Simulated seconds of the run.
-    stream : text file
-    clock : callable
-        Wall-clock seconds (``time.monotonic``; tests pass a fake).
-    after : float
-        Wall-clock seconds before the first line.
-    """
-
-    def __init__(
-        self,
-        label: str,
-        duration: float,
-        *,
-        stream: TextIO,
-        clock: Callable[[], float] = wallclock.monotonic,
-        after: float = LONG_SIMULATION_S,
-    ) -> None:
-        self.label = label
-        self.duration = float(duration)
-        self.stream = stream
-        self.clock = clock
-        self.after = after
-        self.started = clock()
-        self.reported = False
-        self._next_time = 0.0
-
-    def say(self, text: str) -> None:
-        """Print one progress line on the stream."""
-        print(f"mtepp: {text}", file=self.stream, flush=True)
-
-    def __call__(self, sample: PeriodSample) -> None:
-        """Observe one control period's sample; print a line when one is due."""
-        elapsed = self.clock() - self.started
-        if elapsed < self.after or sample.time < self._next_time:
-            return
-        self.reported = True
-        share = sample.time / self.duration if self.duration else 1.0
-        left = elapsed * (1 - share) / share if share > 0 else None
-        estimate = f", about {_minutes(left)} left" if left is not None else ""
-        self.say(
-            f"simulating {self.label}: {sample.time:.0f} of {self.duration:g} s "
-            f"({share:.0%}) after {_minutes(elapsed)}{estimate}"
-        )
-        self._next_time = sample.time + self.duration / 10
-
-    def finish(self) -> None:
-        """The closing line, if the run was long enough to report."""
-        if self.reported:
-            elapsed = self.clock() - self.started
-            self.say(f"simulated {self.duration:g} s in {_minutes(elapsed)}")
-
-
-def render_progress(
-    target: str, *, stream: TextIO, clock: Callable[[], float] = wallclock.monotonic
-) -> Callable[[int, int], None]:
-    """A ``progress`` callback for :func:`harness.view.render.render_run` printing on ``stream``."""
-    started = clock()
-
-    def report(done: int, total: int) -> None:
-        if done == 0:
-            print(f"mtepp: rendering {total} frames to {target}", file=stream, flush=True)
-            return
-        elapsed = clock() - started
-        left = elapsed * (total - done) / done
-        tail = f", about {_minutes(left)} left" if done < total else ""
-        print(
-            f"mtepp: rendered {done}/{total} frames ({done / total:.0%}) in "
-            f"{_minutes(elapsed)}{tail}",
-            file=stream,
-            flush=True,
-        )
-
-    return report
 
 
 def _outputs(args: argparse.Namespace) -> list[Output | None]:

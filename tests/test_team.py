@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mtepp.irl.controller import run_exact_episode
-from mtepp.irl.pair_term import conflict_geometry, pair_values, responsibility
+from mtepp.irl.pair_term import SCALED_LENGTHS, conflict_geometry, pair_values, responsibility
 from mtepp.irl.team import PairTerm, PairTermError, SafetyFilter, TeamConfig, TeamIRLController
 from mtepp.problem import TeamProblem
 
@@ -157,11 +157,60 @@ def test_responsibility_shares():
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("price", -1.0), ("bias", 1.0), ("range", 0.0), ("margin", np.nan)]
+    ("field", "value"),
+    [
+        ("price", -1.0),
+        ("bias", 1.0),
+        ("range", 0.0),
+        ("margin", np.nan),
+        ("range_floor", -1.0),
+        ("reference_safety_distance", 0.0),
+    ],
 )
 def test_pair_term_validation(field, value):
     with pytest.raises(PairTermError, match=field):
         PairTerm(**{field: value})
+
+
+def test_the_pair_term_lengths_are_unchanged_at_the_reference_safety_distance():
+    term = PairTerm()
+    at30 = term.at_safety_distance(30.0)
+    for name in SCALED_LENGTHS:
+        assert getattr(at30, name) == getattr(term, name)  # exactly: the factor is 1.0
+    assert at30.reference_safety_distance is None
+    assert at30.at_safety_distance(5.0) is at30  # absolute lengths stay as written
+    absolute = PairTerm(reference_safety_distance=None)
+    assert absolute.at_safety_distance(5.0) is absolute
+
+
+def test_the_pair_term_lengths_scale_with_the_safety_distance():
+    term = PairTerm()
+    at5 = term.at_safety_distance(5.0)
+    assert at5.margin == pytest.approx(4.0) and at5.urgency_margin == pytest.approx(4.0 / 6)
+    assert at5.goal_gate == pytest.approx(5.0 / 6) and at5.yield_gate == pytest.approx(20.0 / 6)
+    assert at5.near_margin == pytest.approx(1.0)
+    # the range is a look-ahead: 250 / 6 is raised to the floor, the fade keeps its ratio
+    assert at5.range == 100.0 and at5.range_fade == pytest.approx(20.0)
+    unfloored = PairTerm(range_floor=0.0).at_safety_distance(5.0)
+    assert unfloored.range == pytest.approx(250.0 / 6)
+    assert unfloored.range_fade == pytest.approx(50.0 / 6)
+    at60 = term.at_safety_distance(60.0)
+    assert at60.margin == 48.0 and at60.range == 500.0 and at60.range_fade == 100.0
+    assert (at5.price, at5.reaction_time, at5.side_speed) == (18.0, 0.5, 1.5)  # not lengths
+    with pytest.raises(PairTermError, match="safety_distance"):
+        term.at_safety_distance(0.0)
+
+
+def test_the_team_law_uses_the_lengths_for_the_problems_safety_distance():
+    problem = TeamProblem(starts=[[0, 0], [40, 0]], goals=[[80, 0], [-40, 0]], safety_distance=5)
+    controller = TeamIRLController()
+    controller.reset(problem, rng=0)
+    assert controller.law.pair == PairTerm().at_safety_distance(5.0)
+    assert controller.law.neighbours.range == 100.0
+    assert controller.law.neighbours._margin == pytest.approx(4.0)
+    pair_term = controller.summary().details["pair_term"]
+    assert pair_term["margin"] == pytest.approx(4.0) and pair_term["range"] == 100.0
+    assert "reference_safety_distance" not in pair_term  # the report gives metres as used
 
 
 def test_team_config_validation():

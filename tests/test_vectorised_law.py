@@ -19,12 +19,13 @@ from mtepp.problem import TeamProblem
 from mtepp.shapes import saturation
 
 
-def _team(n: int, seed: int, spread: float) -> tuple[TeamProblem, np.ndarray]:
-    """A team of ``n`` robots in a square of side ``spread`` and ground-frame states ``z``."""
+def _team(n: int, seed: int, spread: float, **problem: object) -> tuple[TeamProblem, np.ndarray]:
+    """A team of ``n`` robots in a square of side ``spread`` and ground-frame states ``z``
+    (``problem``: more fields of the ``TeamProblem``)."""
     rng = np.random.default_rng(seed)
     starts = rng.uniform(0, spread, (n, 2))
     goals = rng.uniform(0, spread, (n, 2))
-    problem = TeamProblem(starts=starts, goals=goals)
+    problem = TeamProblem(starts=starts, goals=goals, **problem)
     z = np.concatenate([starts - goals, rng.normal(0, 2, (n, 2))], axis=1)
     z[0, :2] = [0.3, -0.2]  # one robot near its goal (parked below)
     return problem, z
@@ -33,7 +34,7 @@ def _team(n: int, seed: int, spread: float) -> tuple[TeamProblem, np.ndarray]:
 def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) -> np.ndarray:
     """The team's input law robot by robot and pair by pair, in plain loops."""
     problem, law, cfg = controller.problem, controller.law, controller.config
-    term = controller.team.pair
+    term = controller.team.pair.at_safety_distance(problem.safety_distance)
     n = problem.n_robots
     goals = problem.goals
     positions = z[:, :2] + goals
@@ -85,9 +86,14 @@ def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) ->
     return out
 
 
-@pytest.mark.parametrize(("n", "spread"), [(3, 200.0), (12, 600.0), (40, 1500.0)])
-def test_the_team_input_law_equals_the_per_robot_reference(n: int, spread: float) -> None:
-    problem, z = _team(n, seed=n, spread=spread)
+@pytest.mark.parametrize(
+    ("n", "spread", "safety_distance"),
+    [(3, 200.0, 30.0), (12, 600.0, 30.0), (40, 1500.0, 30.0), (12, 100.0, 5.0), (40, 250.0, 5.0)],
+)
+def test_the_team_input_law_equals_the_per_robot_reference(
+    n: int, spread: float, safety_distance: float
+) -> None:
+    problem, z = _team(n, seed=n, spread=spread, safety_distance=safety_distance)
     controller = TeamIRLController(probing_amplitude=0.1)
     controller.reset(problem, rng=0)
     rng = np.random.default_rng(1)
@@ -98,6 +104,30 @@ def test_the_team_input_law_equals_the_per_robot_reference(n: int, spread: float
     got = controller.law(z, 3.7, probing=True)
     np.testing.assert_allclose(got, _reference_inputs(controller, z, 3.7), rtol=1e-12, atol=1e-14)
     assert controller.law.pair_active_periods == 1  # the pair term acted on this team
+
+
+@pytest.mark.parametrize("n", [6, 40])
+def test_the_team_input_law_uses_each_robots_own_gains(n: int) -> None:
+    # gains (1, 2) and (2, 1) give the same basis (its energy weight is the mean of R / b^2
+    # over the axes), so the team shares one basis evaluation while B differs robot to robot
+    gains = np.array([[1.0, 2.0] if i % 2 else [2.0, 1.0] for i in range(n)])
+    problem, z = _team(n, seed=n + 1, spread=40.0 * n, input_gain=gains)
+    controller = TeamIRLController(probing_amplitude=0.1)
+    controller.reset(problem, rng=0)
+    assert controller.law.shared and controller.law.input_matrix is None
+    rng = np.random.default_rng(2)
+    for robot in controller.robots[1::2]:
+        robot.weights = robot.weights * rng.uniform(0.7, 1.3, robot.weights.size)
+    controller.law.parked[0] = True
+    got = controller.law(z, 2.1, probing=True)
+    np.testing.assert_allclose(got, _reference_inputs(controller, z, 2.1), rtol=1e-12, atol=1e-14)
+    robot_zero = TeamIRLController(probing_amplitude=0.1)
+    robot_zero.reset(problem, rng=0)
+    robot_zero.law.input_matrix = controller.robots[0].input_matrix  # every robot with B_0
+    for a, b in zip(robot_zero.robots, controller.robots):
+        a.weights = b.weights
+    robot_zero.law.parked[0] = True
+    assert np.max(np.abs(robot_zero.law(z, 2.1, probing=True) - got)) > 1e-3  # B_0 is wrong
 
 
 def test_neighbours_by_tree_are_every_pair_within_range_in_order() -> None:

@@ -216,6 +216,7 @@ class IRLController:
             safety_filter=None if team is None else team.safety_filter,
             control_period=cfg.control_period,
             team_product=team is not None,
+            tree_above=32 if team is None else team.tree_above,
         )
         self.learning = cfg.learn
         self.check_costs: list[float] = []

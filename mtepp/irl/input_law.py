@@ -46,13 +46,19 @@ class InputLaw:
     park_gain : float
         rad/s of a parked robot's PD (0: keep the learned law).
     pair : PairTerm or None
-        ``None``: no pair term (each robot alone).
+        ``None``: no pair term (each robot alone). Its lengths are resolved for the problem's
+        ``r_s`` (:meth:`mtepp.irl.pair_term.PairTerm.at_safety_distance`); :attr:`pair` is
+        the resolved term.
     safety_filter : SafetyFilter or None
     control_period : float
     team_product : bool
-        How the own argument sums ``B^T dpsi^T w``: ``True`` as ``(w^T dpsi) B`` (the team
-        learner's), ``False`` as one contraction over features and coordinates (the single
-        learner's); the two differ in the last bits only.
+        How the own argument sums ``B^T dpsi^T w``: ``True`` as ``(w^T dpsi) B_i`` (the team
+        learner's; one product with the team's ``B`` when every robot has the same gains),
+        ``False`` as one contraction over features and coordinates (the single learner's);
+        the two differ in the last bits only.
+    tree_above : int
+        Teams of more robots than this find the neighbour pairs with a k-d tree
+        (:class:`mtepp.irl.neighbours.Neighbours`).
     """
 
     def __init__(
@@ -68,6 +74,7 @@ class InputLaw:
         safety_filter: SafetyFilter | None,
         control_period: float,
         team_product: bool,
+        tree_above: int = 32,
     ) -> None:
         self.problem = problem
         self.robots = robots
@@ -75,18 +82,26 @@ class InputLaw:
         self.probe = probe
         self.gains = initial_gains
         self.park_gain = park_gain
-        self.pair = pair
+        # the pair term's lengths in metres for this problem's r_s (PairTerm.at_safety_distance)
+        self.pair = None if pair is None else pair.at_safety_distance(problem.safety_distance)
         self.safety_filter = safety_filter
         self.control_period = control_period
         self.team_product = team_product
-        self.input_matrix = robots[0].input_matrix if robots else np.zeros((4, 2))
         self._gain = problem.input_gain
         self._weight = problem.input_weight
         self._bound = problem.input_bound
         self._input_matrices = np.array([r.input_matrix for r in robots])  # (n, 4, 2)
+        # one input matrix for the team when every robot has the same gains (one product)
+        self.input_matrix = (
+            self._input_matrices[0]
+            if len(robots) and np.all(self._input_matrices == self._input_matrices[0])
+            else None
+        )
         self.parked = np.zeros(problem.n_robots, dtype=bool)
         self.neighbours = (
-            Neighbours(problem, pair) if pair is not None and problem.n_robots > 1 else None
+            Neighbours(problem, self.pair, tree_above=tree_above)
+            if self.pair is not None and problem.n_robots > 1
+            else None
         )
         self.filter_periods = 0
         self.pair_active_periods = 0
@@ -131,7 +146,11 @@ class InputLaw:
             if grad is None:
                 _, grad = self.robots[0].basis.evaluate(z)  # (n, k, 4)
             if self.team_product:
-                b_grad = np.matmul(weights[:, None, :], grad)[:, 0] @ self.input_matrix
+                w_grad = np.matmul(weights[:, None, :], grad)[:, 0]  # (n, 4)
+                if self.input_matrix is not None:
+                    b_grad = w_grad @ self.input_matrix
+                else:  # gains differ from robot to robot: each robot's own B
+                    b_grad = np.matmul(w_grad[:, None, :], self._input_matrices[robots])[:, 0]
             else:
                 matrices = self._input_matrices[robots]
                 b_grad = np.einsum("nkd,ndu,nk->nu", grad, matrices, weights)

@@ -27,11 +27,14 @@ class Neighbours:
     ----------
     problem : TeamProblem
     term : PairTerm
+        Its lengths are resolved for the problem's ``r_s``
+        (:meth:`mtepp.irl.pair_term.PairTerm.at_safety_distance`).
     tree_above : int
         Teams of more robots than this use the k-d tree; smaller ones test every pair.
     """
 
     def __init__(self, problem: TeamProblem, term: PairTerm, *, tree_above: int = 32) -> None:
+        term = term.at_safety_distance(problem.safety_distance)  # lengths in metres
         self.n_robots = problem.n_robots
         self.range = float(term.range)
         self.all_pairs = term.near_price > 0  # the near barrier is not gated by distance

@@ -63,11 +63,12 @@ the eight-robot swap they fled 400 m together). Like ``K``, ``K_u`` is a setting
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 __all__ = [
+    "SCALED_LENGTHS",
     "PairTerm",
     "PairTermError",
     "conflict_geometry",
@@ -78,6 +79,18 @@ __all__ = [
 
 class PairTermError(ValueError):
     """A pair-term or team setting is out of range."""
+
+
+SCALED_LENGTHS = (
+    "margin",
+    "goal_gate",
+    "yield_gate",
+    "near_margin",
+    "urgency_margin",
+    "range",
+    "range_fade",
+)
+"""The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``."""
 
 
 def _smoothstep(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,6 +159,18 @@ class PairTerm:
         the angle between the robot's ground velocity and its goal direction. ``0``: only
         while heading towards the goal (``cos(theta) > 0``); ``0.5``: up to 120 degrees off,
         which covers circling a parked neighbour whose tangent is across the goal direction.
+    reference_safety_distance : float or None
+        The ``r_s`` (metres) at which the lengths (``SCALED_LENGTHS``: ``margin``, ``goal_gate``,
+        ``yield_gate``, ``near_margin``, ``urgency_margin``, ``range``, ``range_fade``) are
+        given. A scenario with safety distance ``r_s`` uses each of them times
+        ``r_s / reference_safety_distance`` (:meth:`at_safety_distance`): the defaults were
+        designed at the paper's ``r_s = 30`` m, where the factor is exactly 1. ``None``: the
+        lengths are absolute metres, used as written at every ``r_s`` (the printed form).
+    range_floor : float
+        Metres: the scaled ``range`` is never below this (``range_fade`` keeps its ratio to
+        ``range``). The range is a look-ahead, set by how fast robots close and brake, which
+        does not shrink with ``r_s``; 0 scales it like the other lengths. Unused when
+        ``reference_safety_distance`` is ``None``.
     """
 
     price: float = 18.0
@@ -166,6 +191,8 @@ class PairTerm:
     speed_floor: float = 0.2
     detour_speed: bool = True
     detour_heading: float = 0.0
+    reference_safety_distance: float | None = 30.0
+    range_floor: float = 100.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -179,6 +206,7 @@ class PairTerm:
             "urgency_price",
             "urgency_margin",
             "detour_heading",
+            "range_floor",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -196,6 +224,44 @@ class PairTerm:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
+        ref = self.reference_safety_distance
+        if ref is not None and not (np.isfinite(ref) and ref > 0):
+            raise PairTermError(
+                f"PairTerm.reference_safety_distance must be a positive number of metres or None "
+                f"(absolute lengths); got {ref}"
+            )
+
+    def at_safety_distance(self, safety_distance: float) -> PairTerm:
+        """The term with its lengths in metres for a problem with safety distance ``r_s``.
+
+        Each of ``SCALED_LENGTHS`` is multiplied by ``r_s / reference_safety_distance``
+        (exactly 1, so every length unchanged, when ``r_s`` equals the reference); the range is
+        then raised to ``range_floor`` if below it and ``range_fade`` keeps its ratio to the
+        range. The result has ``reference_safety_distance=None`` (absolute lengths); a term that
+        already has it is returned as is.
+
+        Parameters
+        ----------
+        safety_distance : float
+            ``r_s``, metres.
+
+        Returns
+        -------
+        PairTerm
+        """
+        ref = self.reference_safety_distance
+        if ref is None:
+            return self
+        if not (np.isfinite(safety_distance) and safety_distance > 0):
+            raise PairTermError(
+                f"safety_distance must be a positive number of metres; got {safety_distance}"
+            )
+        factor = float(safety_distance) / float(ref)
+        lengths = {name: getattr(self, name) * factor for name in SCALED_LENGTHS}
+        if lengths["range"] < self.range_floor:
+            lengths["range_fade"] = self.range_fade * (self.range_floor / self.range)
+            lengths["range"] = float(self.range_floor)
+        return replace(self, reference_safety_distance=None, **lengths)
 
 
 def conflict_geometry(

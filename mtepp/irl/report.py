@@ -13,6 +13,7 @@ from mtepp.interface import ControllerReport
 
 if TYPE_CHECKING:
     from mtepp.irl.controller import IRLController
+    from mtepp.irl.pair_term import PairTerm
 
 __all__ = ["learner_report"]
 
@@ -66,7 +67,7 @@ def _team_summary(controller: IRLController, details: dict[str, object]) -> dict
             else details.get("time_cost")
         ),
         "pair_term": {
-            **vars(team.pair),
+            **_pair_lengths(team.pair if law is None or law.pair is None else law.pair),
             "active_periods": int(law.pair_active_periods if law else 0),
         },
     }
@@ -79,6 +80,14 @@ def _team_summary(controller: IRLController, details: dict[str, object]) -> dict
         else {**vars(team.safety_filter), "periods_changed": int(law.filter_periods)}
     )
     return out
+
+
+def _pair_lengths(term: PairTerm) -> dict[str, object]:
+    """The pair term's settings as used: lengths in metres for the run's ``r_s`` (the scaling
+    settings, already applied, are left out).
+    """
+    skip = ("reference_safety_distance", "range_floor")
+    return {k: v for k, v in vars(term).items() if k not in skip}
 
 
 def _observer_summary(controller: IRLController) -> dict[str, object]:

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from mtepp.irl.controller import run_exact_episode
-from mtepp.irl.pair_term import SCALED_LENGTHS, conflict_geometry, pair_values, responsibility
+from mtepp.irl.pair_term import (
+    SCALED_LENGTHS,
+    SCALED_PRICES,
+    conflict_geometry,
+    pair_values,
+    responsibility,
+)
 from mtepp.irl.team import PairTerm, PairTermError, SafetyFilter, TeamConfig, TeamIRLController
 from mtepp.problem import TeamProblem
 
@@ -175,7 +181,7 @@ def test_pair_term_validation(field, value):
 def test_the_pair_term_lengths_are_unchanged_at_the_reference_safety_distance():
     term = PairTerm()
     at30 = term.at_safety_distance(30.0)
-    for name in SCALED_LENGTHS:
+    for name in SCALED_LENGTHS + SCALED_PRICES:
         assert getattr(at30, name) == getattr(term, name)  # exactly: the factor is 1.0
     assert at30.reference_safety_distance is None
     assert at30.at_safety_distance(5.0) is at30  # absolute lengths stay as written
@@ -196,7 +202,9 @@ def test_the_pair_term_lengths_scale_with_the_safety_distance():
     assert unfloored.range_fade == pytest.approx(50.0 / 6)
     at60 = term.at_safety_distance(60.0)
     assert at60.margin == 48.0 and at60.range == 500.0 and at60.range_fade == 100.0
-    assert (at5.price, at5.reaction_time, at5.side_speed) == (18.0, 0.5, 1.5)  # not lengths
+    assert at60.price == 36.0
+    assert at5.price == pytest.approx(3.0) and at5.near_price == 0.0  # weights scale too
+    assert (at5.urgency_price, at5.reaction_time, at5.side_speed) == (150.0, 0.5, 1.5)
     with pytest.raises(PairTermError, match="safety_distance"):
         term.at_safety_distance(0.0)
 

@@ -69,6 +69,7 @@ import numpy as np
 
 __all__ = [
     "SCALED_LENGTHS",
+    "SCALED_PRICES",
     "PairTerm",
     "PairTermError",
     "conflict_geometry",
@@ -91,6 +92,13 @@ SCALED_LENGTHS = (
     "range_fade",
 )
 """The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``."""
+
+SCALED_PRICES = ("price", "near_price")
+"""The barrier weights it scales by the same factor: the gradient of ``K (1 - d^2/R^2)^3`` in
+the velocity is about ``6 K t* (1 - d^2/R^2)^2 d / R^2``, ``K / R`` times a function of ``d / R``
+and ``t*``, so with ``K`` in proportion to ``R`` a conflict the same fraction of ``R`` deep and as
+many seconds away asks for the same swerve at every ``r_s`` (with ``K`` fixed, a smaller disc
+asks for larger inputs, from far-away pairs too)."""
 
 
 def _smoothstep(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -163,9 +171,11 @@ class PairTerm:
         The ``r_s`` (metres) at which the lengths (``SCALED_LENGTHS``: ``margin``, ``goal_gate``,
         ``yield_gate``, ``near_margin``, ``urgency_margin``, ``range``, ``range_fade``) are
         given. A scenario with safety distance ``r_s`` uses each of them times
-        ``r_s / reference_safety_distance`` (:meth:`at_safety_distance`): the defaults were
+        ``r_s / reference_safety_distance`` (:meth:`at_safety_distance`), and so are the
+        barrier weights ``price`` and ``near_price`` (``SCALED_PRICES``: the swerve the barrier
+        asks for at a given time to the conflict then stays the same); the defaults were
         designed at the paper's ``r_s = 30`` m, where the factor is exactly 1. ``None``: the
-        lengths are absolute metres, used as written at every ``r_s`` (the printed form).
+        settings are used as written at every ``r_s`` (absolute metres, the printed form).
     range_floor : float
         Metres: the scaled ``range`` is never below this (``range_fade`` keeps its ratio to
         ``range``). The range is a look-ahead, set by how fast robots close and brake, which
@@ -234,7 +244,8 @@ class PairTerm:
     def at_safety_distance(self, safety_distance: float) -> PairTerm:
         """The term with its lengths in metres for a problem with safety distance ``r_s``.
 
-        Each of ``SCALED_LENGTHS`` is multiplied by ``r_s / reference_safety_distance``
+        Each of ``SCALED_LENGTHS`` and ``SCALED_PRICES`` is multiplied by
+        ``r_s / reference_safety_distance``
         (exactly 1, so every length unchanged, when ``r_s`` equals the reference); the range is
         then raised to ``range_floor`` if below it and ``range_fade`` keeps its ratio to the
         range. The result has ``reference_safety_distance=None`` (absolute lengths); a term that
@@ -257,7 +268,7 @@ class PairTerm:
                 f"safety_distance must be a positive number of metres; got {safety_distance}"
             )
         factor = float(safety_distance) / float(ref)
-        lengths = {name: getattr(self, name) * factor for name in SCALED_LENGTHS}
+        lengths = {name: getattr(self, name) * factor for name in SCALED_PRICES + SCALED_LENGTHS}
         if lengths["range"] < self.range_floor:
             lengths["range_fade"] = self.range_fade * (self.range_floor / self.range)
             lengths["range"] = float(self.range_floor)

@@ -169,7 +169,6 @@ def test_responsibility_shares():
         ("bias", 1.0),
         ("range", 0.0),
         ("margin", np.nan),
-        ("range_floor", -1.0),
         ("reference_safety_distance", 0.0),
     ],
 )
@@ -195,14 +194,9 @@ def test_the_pair_term_lengths_scale_with_the_safety_distance():
     assert at5.margin == pytest.approx(4.0) and at5.urgency_margin == pytest.approx(4.0 / 6)
     assert at5.goal_gate == pytest.approx(5.0 / 6) and at5.yield_gate == pytest.approx(20.0 / 6)
     assert at5.near_margin == pytest.approx(1.0)
-    # the range is a look-ahead: 250 / 6 is raised to the floor, the fade keeps its ratio
-    assert at5.range == 100.0 and at5.range_fade == pytest.approx(20.0)
-    unfloored = PairTerm(range_floor=0.0).at_safety_distance(5.0)
-    assert unfloored.range == pytest.approx(250.0 / 6)
-    assert unfloored.range_fade == pytest.approx(50.0 / 6)
+    assert (at5.range, at5.range_fade) == (250.0, 50.0)  # look-ahead distances, not scaled
     at60 = term.at_safety_distance(60.0)
-    assert at60.margin == 48.0 and at60.range == 500.0 and at60.range_fade == 100.0
-    assert at60.price == 36.0
+    assert at60.margin == 48.0 and at60.price == 36.0 and at60.range == 250.0
     assert at5.price == pytest.approx(3.0) and at5.near_price == 0.0  # weights scale too
     assert (at5.urgency_price, at5.reaction_time, at5.side_speed) == (150.0, 0.5, 1.5)
     with pytest.raises(PairTermError, match="safety_distance"):
@@ -214,10 +208,9 @@ def test_the_team_law_uses_the_lengths_for_the_problems_safety_distance():
     controller = TeamIRLController()
     controller.reset(problem, rng=0)
     assert controller.law.pair == PairTerm().at_safety_distance(5.0)
-    assert controller.law.neighbours.range == 100.0
     assert controller.law.neighbours._margin == pytest.approx(4.0)
     pair_term = controller.summary().details["pair_term"]
-    assert pair_term["margin"] == pytest.approx(4.0) and pair_term["range"] == 100.0
+    assert pair_term["margin"] == pytest.approx(4.0) and pair_term["price"] == pytest.approx(3.0)
     assert "reference_safety_distance" not in pair_term  # the report gives metres as used
 
 

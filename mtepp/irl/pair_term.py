@@ -88,10 +88,10 @@ SCALED_LENGTHS = (
     "yield_gate",
     "near_margin",
     "urgency_margin",
-    "range",
-    "range_fade",
 )
-"""The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``."""
+"""The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``
+(``range`` and ``range_fade`` are look-ahead distances, set by how fast robots close and brake,
+and are not scaled)."""
 
 SCALED_PRICES = ("price", "near_price")
 """The barrier weights it scales by the same factor: the gradient of ``K (1 - d^2/R^2)^3`` in
@@ -168,19 +168,15 @@ class PairTerm:
         while heading towards the goal (``cos(theta) > 0``); ``0.5``: up to 120 degrees off,
         which covers circling a parked neighbour whose tangent is across the goal direction.
     reference_safety_distance : float or None
-        The ``r_s`` (metres) at which the lengths (``SCALED_LENGTHS``: ``margin``, ``goal_gate``,
-        ``yield_gate``, ``near_margin``, ``urgency_margin``, ``range``, ``range_fade``) are
-        given. A scenario with safety distance ``r_s`` uses each of them times
+        The ``r_s`` (metres) at which the lengths (``SCALED_LENGTHS``: ``margin``,
+        ``goal_gate``, ``yield_gate``, ``near_margin``, ``urgency_margin``) are given. A
+        scenario with safety distance ``r_s`` uses each of them times
         ``r_s / reference_safety_distance`` (:meth:`at_safety_distance`), and so are the
         barrier weights ``price`` and ``near_price`` (``SCALED_PRICES``: the swerve the barrier
-        asks for at a given time to the conflict then stays the same); the defaults were
-        designed at the paper's ``r_s = 30`` m, where the factor is exactly 1. ``None``: the
-        settings are used as written at every ``r_s`` (absolute metres, the printed form).
-    range_floor : float
-        Metres: the scaled ``range`` is never below this (``range_fade`` keeps its ratio to
-        ``range``). The range is a look-ahead, set by how fast robots close and brake, which
-        does not shrink with ``r_s``; 0 scales it like the other lengths. Unused when
-        ``reference_safety_distance`` is ``None``.
+        asks for at a given time to the conflict then stays the same); ``range`` and
+        ``range_fade`` (look-ahead distances) are used as written. The defaults were designed
+        at the paper's ``r_s = 30`` m, where the factor is exactly 1. ``None``: every setting
+        is used as written at every ``r_s`` (absolute metres, the printed form).
     """
 
     price: float = 18.0
@@ -202,7 +198,6 @@ class PairTerm:
     detour_speed: bool = True
     detour_heading: float = 0.0
     reference_safety_distance: float | None = 30.0
-    range_floor: float = 100.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -216,7 +211,6 @@ class PairTerm:
             "urgency_price",
             "urgency_margin",
             "detour_heading",
-            "range_floor",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -245,11 +239,10 @@ class PairTerm:
         """The term with its lengths in metres for a problem with safety distance ``r_s``.
 
         Each of ``SCALED_LENGTHS`` and ``SCALED_PRICES`` is multiplied by
-        ``r_s / reference_safety_distance``
-        (exactly 1, so every length unchanged, when ``r_s`` equals the reference); the range is
-        then raised to ``range_floor`` if below it and ``range_fade`` keeps its ratio to the
-        range. The result has ``reference_safety_distance=None`` (absolute lengths); a term that
-        already has it is returned as is.
+        ``r_s / reference_safety_distance`` (exactly 1, so every setting unchanged, when
+        ``r_s`` equals the reference); ``range`` and ``range_fade`` are kept. The result has
+        ``reference_safety_distance=None`` (absolute lengths); a term that already has it is
+        returned as is.
 
         Parameters
         ----------
@@ -269,9 +262,6 @@ class PairTerm:
             )
         factor = float(safety_distance) / float(ref)
         lengths = {name: getattr(self, name) * factor for name in SCALED_PRICES + SCALED_LENGTHS}
-        if lengths["range"] < self.range_floor:
-            lengths["range_fade"] = self.range_fade * (self.range_floor / self.range)
-            lengths["range"] = float(self.range_floor)
         return replace(self, reference_safety_distance=None, **lengths)
 
 

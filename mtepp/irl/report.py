@@ -86,8 +86,7 @@ def _pair_lengths(term: PairTerm) -> dict[str, object]:
     """The pair term's settings as used: lengths in metres for the run's ``r_s`` (the scaling
     settings, already applied, are left out).
     """
-    skip = ("reference_safety_distance", "range_floor")
-    return {k: v for k, v in vars(term).items() if k not in skip}
+    return {k: v for k, v in vars(term).items() if k != "reference_safety_distance"}
 
 
 def _observer_summary(controller: IRLController) -> dict[str, object]:

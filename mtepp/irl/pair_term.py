@@ -63,11 +63,13 @@ the eight-robot swap they fled 400 m together). Like ``K``, ``K_u`` is a setting
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 __all__ = [
+    "SCALED_LENGTHS",
+    "SCALED_PRICES",
     "PairTerm",
     "PairTermError",
     "conflict_geometry",
@@ -78,6 +80,25 @@ __all__ = [
 
 class PairTermError(ValueError):
     """A pair-term or team setting is out of range."""
+
+
+SCALED_LENGTHS = (
+    "margin",
+    "goal_gate",
+    "yield_gate",
+    "near_margin",
+    "urgency_margin",
+)
+"""The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``
+(``range`` and ``range_fade`` are look-ahead distances, set by how fast robots close and brake,
+and are not scaled)."""
+
+SCALED_PRICES = ("price", "near_price")
+"""The barrier weights it scales by the same factor: the gradient of ``K (1 - d^2/R^2)^3`` in
+the velocity is about ``6 K t* (1 - d^2/R^2)^2 d / R^2``, ``K / R`` times a function of ``d / R``
+and ``t*``, so with ``K`` in proportion to ``R`` a conflict the same fraction of ``R`` deep and as
+many seconds away asks for the same swerve at every ``r_s`` (with ``K`` fixed, a smaller disc
+asks for larger inputs, from far-away pairs too)."""
 
 
 def _smoothstep(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,6 +167,16 @@ class PairTerm:
         the angle between the robot's ground velocity and its goal direction. ``0``: only
         while heading towards the goal (``cos(theta) > 0``); ``0.5``: up to 120 degrees off,
         which covers circling a parked neighbour whose tangent is across the goal direction.
+    reference_safety_distance : float or None
+        The ``r_s`` (metres) at which the lengths (``SCALED_LENGTHS``: ``margin``,
+        ``goal_gate``, ``yield_gate``, ``near_margin``, ``urgency_margin``) are given. A
+        scenario with safety distance ``r_s`` uses each of them times
+        ``r_s / reference_safety_distance`` (:meth:`at_safety_distance`), and so are the
+        barrier weights ``price`` and ``near_price`` (``SCALED_PRICES``: the swerve the barrier
+        asks for at a given time to the conflict then stays the same); ``range`` and
+        ``range_fade`` (look-ahead distances) are used as written. The defaults were designed
+        at the paper's ``r_s = 30`` m, where the factor is exactly 1. ``None``: every setting
+        is used as written at every ``r_s`` (absolute metres, the printed form).
     """
 
     price: float = 18.0
@@ -166,6 +197,7 @@ class PairTerm:
     speed_floor: float = 0.2
     detour_speed: bool = True
     detour_heading: float = 0.0
+    reference_safety_distance: float | None = 30.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -196,6 +228,41 @@ class PairTerm:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
+        ref = self.reference_safety_distance
+        if ref is not None and not (np.isfinite(ref) and ref > 0):
+            raise PairTermError(
+                f"PairTerm.reference_safety_distance must be a positive number of metres or None "
+                f"(absolute lengths); got {ref}"
+            )
+
+    def at_safety_distance(self, safety_distance: float) -> PairTerm:
+        """The term with its lengths in metres for a problem with safety distance ``r_s``.
+
+        Each of ``SCALED_LENGTHS`` and ``SCALED_PRICES`` is multiplied by
+        ``r_s / reference_safety_distance`` (exactly 1, so every setting unchanged, when
+        ``r_s`` equals the reference); ``range`` and ``range_fade`` are kept. The result has
+        ``reference_safety_distance=None`` (absolute lengths); a term that already has it is
+        returned as is.
+
+        Parameters
+        ----------
+        safety_distance : float
+            ``r_s``, metres.
+
+        Returns
+        -------
+        PairTerm
+        """
+        ref = self.reference_safety_distance
+        if ref is None:
+            return self
+        if not (np.isfinite(safety_distance) and safety_distance > 0):
+            raise PairTermError(
+                f"safety_distance must be a positive number of metres; got {safety_distance}"
+            )
+        factor = float(safety_distance) / float(ref)
+        lengths = {name: getattr(self, name) * factor for name in SCALED_PRICES + SCALED_LENGTHS}
+        return replace(self, reference_safety_distance=None, **lengths)
 
 
 def conflict_geometry(

@@ -21,6 +21,20 @@ with ``|U| <= U_M`` cannot follow ORCA's instant velocity changes, so the separa
 below ``2 * radius`` (keep a radius margin); perfectly symmetric encounters (an antipodal swap)
 deadlock unless the preferred velocities are perturbed (``perturbation``).
 
+Obstacles (the scenario's map, ``TeamProblem.obstacles``) are RVO2 obstacles: each
+:class:`~mtepp.geometry.Obstacle` becomes a convex polygon, counter-clockwise, that
+*circumscribes* the obstacle inflated by ``r_s / 2 + obstacle_margin - radius_margin``
+(:func:`obstacle_polygon`; the polygon's sides are tangent to the inflated shape, so it holds
+it). RVO2 keeps an agent's *centre* at least its radius ``r_s / 2 + robot_radius +
+radius_margin`` from the polygon, which puts the robot's bounding disc at least ``r_s +
+obstacle_margin`` from the obstacle's surface (the harness's obstacle violation is a clearance
+below ``r_s``). ORCA is local: a robot whose goal is behind a wall pushes into the wall and
+stops. With obstacles the preferred velocity therefore points at the next corner of the
+shortest path over a *roadmap* (a visibility graph on points just outside each inflated
+obstacle, distances to each goal by Dijkstra, visibility by RVO2's ``queryVisibility`` with
+the agent's radius), as in RVO2's own roadmap example; once the goal is in sight it is the
+braking law above. Without obstacles nothing changes.
+
 References
 ----------
 .. [vandenBerg2011] J. van den Berg, S. J. Guy, M. Lin, D. Manocha, "Reciprocal n-body collision
@@ -29,6 +43,8 @@ References
 
 from __future__ import annotations
 
+import heapq
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -37,10 +53,11 @@ import numpy as np
 from harness.controllers.peers import import_peer
 from mtepp.cost import RunningCost
 from mtepp.estimation.wind import WindEstimator
+from mtepp.geometry import Obstacle
 from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Simulator
 from mtepp.problem import ProblemError, TeamProblem
 
-__all__ = ["ORCAController", "ORCAParameters"]
+__all__ = ["ORCAController", "ORCAParameters", "obstacle_polygon"]
 
 _STALL_SPEED = 0.1
 """Ground speed (m/s) below which a robot away from its goal counts as stalled."""
@@ -77,6 +94,22 @@ class ORCAParameters:
     perturbation : float
         Standard deviation (m/s) of a random perturbation added to each preferred velocity
         away from the goal, the usual remedy for symmetric deadlocks; 0 disables it.
+    obstacle_margin : float
+        Metres beyond ``r_s`` (surfaces) that ORCA keeps from each obstacle; like
+        ``radius_margin`` it covers the tracking loop's lag behind ORCA's velocities.
+    obstacle_time_horizon : float
+        Seconds over which ORCA's velocities are collision-free with respect to obstacles
+        (``timeHorizonObst``).
+    obstacle_sides : int
+        Sides of each obstacle's circumscribed polygon (a multiple of 4, so that a box keeps
+        its faces).
+    roadmap_clearance : float
+        Metres beyond an agent's radius at which roadmap points sit outside each inflated
+        obstacle.
+    yield_wait, yield_distance, yield_speed : float
+        The give-way rule with obstacles (:meth:`ORCAController._give_way`): seconds of
+        crawling before a robot gives way, the centre distance (m) within which it gives way
+        to a robot of lower index and until which it backs away, and its speed (m/s) backing.
     """
 
     radius_margin: float = 1.0
@@ -88,9 +121,20 @@ class ORCAParameters:
     approach_deceleration: float = 0.5
     capture_gain: float | None = None
     perturbation: float = 0.0
+    obstacle_margin: float = 4.0
+    obstacle_time_horizon: float = 5.0
+    obstacle_sides: int = 32
+    roadmap_clearance: float = 2.0
+    yield_wait: float = 3.0
+    yield_distance: float = 80.0
+    yield_speed: float = 3.0
 
     def __post_init__(self) -> None:
         for name in (
+            "obstacle_time_horizon",
+            "yield_wait",
+            "yield_distance",
+            "yield_speed",
             "time_horizon",
             "neighbor_distance",
             "max_speed",
@@ -114,11 +158,186 @@ class ORCAParameters:
             )
         if not self.perturbation >= 0:
             raise ProblemError(f"ORCAParameters.perturbation must be >= 0; got {self.perturbation}")
+        for name in ("obstacle_margin", "roadmap_clearance"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ProblemError(f"ORCAParameters.{name} must be >= 0; got {value}")
+        sides = self.obstacle_sides
+        if not (isinstance(sides, int) and sides >= 8 and sides % 4 == 0):
+            raise ProblemError(
+                f"ORCAParameters.obstacle_sides must be a multiple of 4, at least 8; got {sides}"
+            )
 
     @property
     def capture(self) -> float:
         """The capture gain ``c`` in use (1/s)."""
         return self.capture_gain if self.capture_gain is not None else self.tracking_gain / 4
+
+
+def _support(obstacle: Obstacle, directions: np.ndarray) -> np.ndarray:
+    """``h(d) = max_{x in obstacle} d . x`` for unit ``directions`` ``(m, 2)``, ``(m,)``."""
+    local = directions @ obstacle._rotation()  # the directions in the obstacle's frame
+    centre = directions @ np.asarray(obstacle.centre)
+    sizes = obstacle.sizes
+    if obstacle.kind == "disc":
+        return centre + sizes[0]
+    if obstacle.kind == "box":
+        return centre + np.abs(local) @ np.asarray(sizes)
+    if obstacle.kind == "capsule":
+        return centre + sizes[0] * np.abs(local[:, 0]) + sizes[1]
+    return centre + np.hypot(sizes[0] * local[:, 0], sizes[1] * local[:, 1])
+
+
+def obstacle_polygon(obstacle: Obstacle, inflation: float, sides: int = 32) -> np.ndarray:
+    """A convex polygon that holds ``obstacle`` grown by ``inflation`` metres, counter-clockwise.
+
+    The polygon is the intersection of the half-planes ``d_k . x <= h(d_k) + inflation`` over
+    ``sides`` directions ``d_k`` evenly spaced from the obstacle's own x axis (``h`` the
+    support function of the shape), so its sides are tangent to the grown shape and a box keeps
+    its faces; a grown disc of radius ``rho`` is overshot by at most ``rho (1/cos(pi/sides) -
+    1)``.
+
+    Parameters
+    ----------
+    obstacle : Obstacle
+    inflation : float
+        Metres, ``>= 0``.
+    sides : int
+
+    Returns
+    -------
+    (sides, 2) array
+        Vertices in RVO2's order (counter-clockwise).
+    """
+    if not (math.isfinite(inflation) and inflation >= 0):
+        raise ProblemError(f"obstacle_polygon: inflation must be >= 0 m; got {inflation}")
+    if not (isinstance(sides, int) and sides >= 3):
+        raise ProblemError(f"obstacle_polygon: sides must be an integer >= 3; got {sides}")
+    theta = obstacle.angle + 2 * np.pi * np.arange(sides) / sides
+    normals = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    offsets = _support(obstacle, normals) + inflation
+    # vertex k: where side k meets side k + 1 (a 2x2 solve per vertex)
+    following = np.roll(normals, -1, axis=0)
+    rhs = np.stack([offsets, np.roll(offsets, -1)], axis=1)
+    det = normals[:, 0] * following[:, 1] - normals[:, 1] * following[:, 0]
+    x = (rhs[:, 0] * following[:, 1] - rhs[:, 1] * normals[:, 1]) / det
+    y = (normals[:, 0] * rhs[:, 1] - following[:, 0] * rhs[:, 0]) / det
+    return np.stack([x, y], axis=1)
+
+
+class _Roadmap:
+    """Shortest paths around the inflated obstacles to each robot's goal (module docstring)."""
+
+    def __init__(self, orca: Any, problem: TeamProblem, parameters: ORCAParameters) -> None:
+        from mtepp.geometry import clearance
+
+        self._orca = orca
+        p = parameters
+        inflation = problem.safety_distance / 2 + p.obstacle_margin - p.radius_margin
+        self.radius = (
+            problem.safety_distance / 2 + float(problem.robot_radius.max()) + (p.radius_margin)
+        )
+        out = inflation + self.radius + p.roadmap_clearance
+        candidates = np.concatenate(
+            [obstacle_polygon(o, out, 8) for o in problem.obstacles], axis=0
+        )
+        room, _ = clearance(problem.obstacles, candidates)
+        self.nodes = candidates[room >= inflation + self.radius + 0.5 * p.roadmap_clearance]
+        n = len(self.nodes)
+        node_list = [tuple(v) for v in self.nodes.tolist()]
+        visible = np.zeros((n, n), dtype=bool)
+        for a in range(n):
+            for b in range(a + 1, n):
+                visible[a, b] = visible[b, a] = orca.query_visibility(
+                    node_list[a], node_list[b], self.radius
+                )
+        length = np.linalg.norm(self.nodes[:, None] - self.nodes[None], axis=2)
+        self.to_goal = np.full((problem.n_robots, n), np.inf)
+        for i, goal in enumerate(problem.goals):
+            seen = [orca.query_visibility(tuple(goal.tolist()), v, self.radius) for v in node_list]
+            start = np.where(seen, np.linalg.norm(self.nodes - goal, axis=1), np.inf)
+            self.to_goal[i] = _dijkstra(start, np.where(visible, length, np.inf))
+        self._node_list = node_list
+
+        self._blockers: dict[int, np.ndarray] = {}
+        self._visible, self._length, self._goals = visible, length, problem.goals
+
+    def avoid(self, index: int, blockers: np.ndarray, clearance: float) -> None:
+        """Replan robot ``index``'s paths around ``blockers`` ``(m, 2)`` (robots parked at
+        their goals), discs of radius ``clearance``: no leg may pass closer to one.
+        """
+        self._blockers[index] = (np.asarray(blockers, dtype=float), float(clearance))
+        goal = self._goals[index]
+        free = self._visible & ~_crossing(self.nodes, self.nodes, blockers, clearance)
+        seen = (
+            np.array(
+                [
+                    self._orca.query_visibility(tuple(goal.tolist()), v, self.radius)
+                    for v in self._node_list
+                ]
+            )
+            & ~_crossing(goal[None], self.nodes, blockers, clearance)[0]
+        )
+        start = np.where(seen, np.linalg.norm(self.nodes - goal, axis=1), np.inf)
+        self.to_goal[index] = _dijkstra(start, np.where(free, self._length, np.inf))
+
+    def waypoint(self, position: tuple[float, float], goal: tuple[float, float], index: int):
+        """``None`` when the goal is in sight, else the next roadmap point and the path length."""
+        blockers, clear = self._blockers.get(index, (np.zeros((0, 2)), 0.0))
+        here = np.asarray(position)[None]
+        if (
+            self._orca.query_visibility(position, goal, self.radius)
+            and not _crossing(here, np.asarray(goal)[None], blockers, clear)[0, 0]
+        ):
+            return None
+        open_legs = ~_crossing(here, self.nodes, blockers, clear)[0]
+        for radius in (self.radius, 0.0):
+            best, best_length = None, math.inf
+            for k, node in enumerate(self._node_list):
+                rest = self.to_goal[index, k]
+                if not math.isfinite(rest) or not open_legs[k]:
+                    continue
+                length = math.dist(position, node) + rest
+                if length < best_length and self._orca.query_visibility(position, node, radius):
+                    best, best_length = node, length
+            if best is not None:
+                return np.asarray(best), best_length
+        return None
+
+
+def _crossing(
+    starts: np.ndarray, ends: np.ndarray, centres: np.ndarray, radius: float
+) -> np.ndarray:
+    """``(len(starts), len(ends))``: whether segment ``starts[a] -> ends[b]`` passes within
+    ``radius`` of any of ``centres`` ``(m, 2)``.
+    """
+    out = np.zeros((len(starts), len(ends)), dtype=bool)
+    for centre in centres:
+        d = ends[None] - starts[:, None]  # (a, b, 2)
+        w = centre - starts[:, None]
+        t = np.clip(np.sum(w * d, axis=2) / np.maximum(np.sum(d * d, axis=2), 1e-12), 0, 1)
+        gap = w - t[..., None] * d
+        out |= np.hypot(gap[..., 0], gap[..., 1]) < radius
+    return out
+
+
+def _dijkstra(start: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Shortest distances given ``start`` distances and an edge-weight matrix (``inf``: none)."""
+    distance = start.copy()
+    queue = [(d, k) for k, d in enumerate(distance) if math.isfinite(d)]
+    heapq.heapify(queue)
+    done = np.zeros(len(distance), dtype=bool)
+    while queue:
+        d, k = heapq.heappop(queue)
+        if done[k]:
+            continue
+        done[k] = True
+        through = d + weights[k]
+        better = through < distance
+        for m in np.flatnonzero(better):
+            distance[m] = through[m]
+            heapq.heappush(queue, (through[m], int(m)))
+    return distance
 
 
 class ORCAController:
@@ -158,6 +377,8 @@ class ORCAController:
         self.running_cost: RunningCost
         self._simulator: Any = None
         self._rng = np.random.default_rng()
+        self._roadmap: _Roadmap | None = None
+        self._yields = 0
         self._stalled_time = np.zeros(0)
         self._limited_periods = 0
         self._periods = 0
@@ -189,6 +410,20 @@ class ORCAController:
                 p.max_speed,
                 (0.0, 0.0),
             )
+        inflation = problem.safety_distance / 2 + p.obstacle_margin - p.radius_margin
+        for obstacle in problem.obstacles:
+            polygon = obstacle_polygon(obstacle, inflation, p.obstacle_sides)
+            orca.add_obstacle([tuple(v) for v in polygon.tolist()])
+        self._roadmap = None
+        self._crawl = np.zeros(problem.n_robots)
+        self._yielding = np.full(problem.n_robots, -1)
+        self._yields = 0
+        self._replanned: set[int] = set()
+        if problem.obstacles:
+            orca.process_obstacles()
+            for i in range(problem.n_robots):
+                orca.set_agent_time_horizon_obst(i, p.obstacle_time_horizon)
+            self._roadmap = _Roadmap(orca, problem, p)
         self._simulator = orca
         self._stalled_time = np.zeros(problem.n_robots)
         self._limited_periods = 0
@@ -207,11 +442,65 @@ class ORCAController:
             p.capture * distance,
         )
         preferred = -speed * error / np.maximum(distance, 1e-12)
+        if self._roadmap is not None:
+            goals = self.problem.goals.tolist()
+            for i, position in enumerate(positions.tolist()):
+                found = self._roadmap.waypoint(tuple(position), tuple(goals[i]), i)
+                if found is None:
+                    continue
+                waypoint, length = found
+                heading = waypoint - positions[i]
+                run = max(float(np.hypot(*heading)), 1e-12)
+                cruise = min(p.max_speed, math.sqrt(2 * p.approach_deceleration * length))
+                preferred[i] = min(cruise, p.capture * length) * heading / run
         if p.perturbation > 0:
             away = distance[:, 0] > 2 * p.max_speed / max(p.capture, 1e-12)
             noise = self._rng.normal(scale=p.perturbation, size=preferred.shape)
             preferred[away] += noise[away]
         return preferred
+
+    def _give_way(
+        self, positions: np.ndarray, ground: np.ndarray, preferred: np.ndarray
+    ) -> np.ndarray:
+        """Priority rule against deadlock at a bottleneck (with obstacles only).
+
+        A robot that has crawled (ground speed below ``yield_speed / 4``) away from its goal for
+        ``yield_wait`` seconds gives way to the first robot of lower index within
+        ``yield_distance`` that is not home: it backs away from that robot at ``yield_speed``
+        until the two are farther apart than ``yield_distance`` or the other is home. A robot
+        crawling with nobody to give way to is blocked by robots parked at their goals: its
+        roadmap is replanned once with them as discs of twice the agent radius (no leg of its
+        path may pass closer), which may send it round the far side of an obstacle.
+        """
+        p, problem = self.parameters, self.problem
+        error = positions - problem.goals
+        away = np.hypot(error[:, 0], error[:, 1]) > 5.0
+        crawling = away & (np.hypot(ground[:, 0], ground[:, 1]) < p.yield_speed / 4)
+        self._crawl = np.where(crawling, self._crawl + self.control_period, 0.0)
+        reach = p.yield_distance
+        offsets = positions[:, None] - positions[None]
+        apart = np.hypot(offsets[..., 0], offsets[..., 1])
+        out = preferred.copy()
+        for i in range(problem.n_robots):
+            j = self._yielding[i]
+            if j >= 0 and (apart[i, j] > reach or not away[j]):
+                self._yielding[i] = j = -1
+            if j < 0 and self._crawl[i] >= p.yield_wait:
+                ahead = [k for k in range(i) if away[k] and apart[i, k] <= reach]
+                if ahead:
+                    self._yielding[i] = j = ahead[0]
+                    self._yields += 1
+            if j < 0 and self._crawl[i] >= p.yield_wait and i not in self._replanned:
+                # nobody to give way to: a robot parked at its goal blocks the path; go round it
+                parked = ~away
+                parked[i] = False
+                if np.any(parked):
+                    clear = 2 * self._roadmap.radius
+                    self._roadmap.avoid(i, positions[parked], clear)
+                    self._replanned.add(i)
+            if j >= 0:
+                out[i] = p.yield_speed * offsets[i, j] / max(apart[i, j], 1e-9)
+        return out
 
     def act(self, observation: Observation) -> np.ndarray:
         """Bounded inputs ``(n_robots, 2)`` for one control period."""
@@ -220,6 +509,8 @@ class ORCAController:
         problem, p, orca = self.problem, self.parameters, self._simulator
         ground = observation.velocities + self.wind.update(observation)
         preferred = self.preferred_velocities(observation.positions)
+        if self._roadmap is not None:
+            preferred = self._give_way(observation.positions, ground, preferred)
         # plain floats: pyrvo converts tuples of Python floats fastest
         rows = zip(observation.positions.tolist(), ground.tolist(), preferred.tolist())
         for i, (position, velocity, wanted) in enumerate(rows):
@@ -249,5 +540,8 @@ class ORCAController:
             "saturated_periods": self._limited_periods,
             "periods": self._periods,
             "stalled_time_s": [round(float(t), 3) for t in self._stalled_time],
+            "obstacles": len(self.problem.obstacles) if self.problem is not None else 0,
+            "give_way_events": self._yields,
+            "replanned_robots": sorted(int(i) for i in getattr(self, "_replanned", ())),
         }
         return ControllerReport(mode="none", details=details)

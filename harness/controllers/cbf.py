@@ -24,10 +24,25 @@ is linear in the inputs. Each control period the filter solves
     \\quad \\text{s.t.}\\quad \\hat n^T (B_i U_i - B_j U_j) + \\delta_{ij} \\ge b_{ij},
     \\quad |U| \\le U_M,
 
-with every row divided by ``2 |p|`` (units m/s^2, ``n = p / |p|``). The slack ``delta`` makes
-the QP always feasible; the linear penalty ``M`` is exact (``delta = 0`` whenever the hard
-problem is feasible and ``M`` exceeds its multipliers), so a positive slack means the barrier
-condition could not be met within ``|U| <= U_M``: such periods are counted in ``summary()``.
+with every row divided by ``2 |p|`` (units m/s^2, ``n = p / |p|``).
+
+Obstacles (``TeamProblem.obstacles``, the map) add one row per robot ``i`` and obstacle ``k``
+whose clearance is within ``activation_distance`` of ``r_s``: with the signed distance
+``d_k(L_i)`` to the obstacle's surface and its unit gradient ``n_k`` (:mod:`mtepp.geometry`),
+
+.. math::
+
+    h = d_k(L_i) - r_s - \\mathrm{radius}_i, \\qquad \\dot h = n_k^T g_i, \\qquad
+    \\ddot h = g_i^T \\nabla^2 d_k\\, g_i + n_k^T B_i U_i \\ge n_k^T B_i U_i,
+
+since the distance to a convex set is convex outside it; the row ``n_k^T B_i U_i \\ge -(\\alpha_1
++ \\alpha_2) \\dot h - \\alpha_1 \\alpha_2 h`` (m/s^2) drops the curvature term, which only makes
+it stricter. The robot counts as its bounding disc (``TeamProblem.robot_radius``).
+
+The slack ``delta`` makes the QP always feasible; the linear penalty ``M`` is exact
+(``delta = 0`` whenever the hard problem is feasible and ``M`` exceeds its multipliers), so a
+positive slack means the barrier condition could not be met within ``|U| <= U_M``: such periods
+are counted in ``summary()``.
 
 ``osqp`` is fast but stops at ``eps_abs = eps_rel = 1e-3`` by default, so constraints slip by
 about that much (``max_constraint_slip``); ``clarabel`` (interior point) is exact to ~1e-8.
@@ -232,6 +247,46 @@ class CBFController:
         rows[active_rows, j] = -normal * gain[j]
         return rows.reshape(-1, 2 * n), bounds / (2 * distance), barriers
 
+    def obstacle_constraints(
+        self, positions: np.ndarray, ground_velocities: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The CBF rows of the robot-obstacle pairs within ``activation_distance`` of ``r_s``.
+
+        Parameters
+        ----------
+        positions, ground_velocities : (n_robots, 2) arrays
+
+        Returns
+        -------
+        rows : (n_active, 2 * n_robots) array
+            ``row @ U.ravel() >= bound`` (module docstring), m/s^2.
+        bounds : (n_active,) array
+        barriers : (n_active,) array
+            ``h = d - r_s - radius_i`` (m) of each active robot-obstacle pair.
+        """
+        if self.problem is None:
+            raise RuntimeError("CBFController used before reset(problem)")
+        problem, par = self.problem, self.parameters
+        n = problem.n_robots
+        rows, bounds, barriers = [], [], []
+        reach = problem.safety_distance + problem.robot_radius
+        for obstacle in problem.obstacles:
+            distance, normal = obstacle.distance_and_gradient(positions)
+            barrier = distance - reach
+            active = np.flatnonzero(barrier <= par.activation_distance)
+            for i in active:
+                row = np.zeros((n, 2))
+                row[i] = normal[i] * problem.input_gain[i]
+                rate = float(normal[i] @ ground_velocities[i])
+                rows.append(row.ravel())
+                bounds.append(
+                    -(par.alpha_1 + par.alpha_2) * rate - par.alpha_1 * par.alpha_2 * barrier[i]
+                )
+                barriers.append(barrier[i])
+        if not rows:
+            return np.zeros((0, 2 * n)), np.zeros(0), np.zeros(0)
+        return np.array(rows), np.array(bounds), np.array(barriers)
+
     def act(self, observation: Observation) -> np.ndarray:
         """The filtered inputs ``(n_robots, 2)``, ``|U| <= U_M``."""
         if self.problem is None:
@@ -244,6 +299,15 @@ class CBFController:
         stats.periods += 1
         if barriers.size:
             stats.min_barrier = min(stats.min_barrier, float(barriers.min()))
+        if problem.obstacles:
+            more, more_bounds, obstacle_barriers = self.obstacle_constraints(
+                observation.positions, ground
+            )
+            rows, bounds = np.vstack([rows, more]), np.concatenate([bounds, more_bounds])
+            if obstacle_barriers.size:
+                stats.min_obstacle_barrier = min(
+                    stats.min_obstacle_barrier, float(obstacle_barriers.min())
+                )
         if rows.shape[0] == 0 or np.all(rows @ nominal.ravel() >= bounds):
             return np.clip(nominal, -problem.input_bound, problem.input_bound)
         started = time.perf_counter()
@@ -328,4 +392,5 @@ class _Statistics:
     max_condition_shortfall: float = 0.0
     max_box_slip: float = 0.0
     min_barrier: float = float("inf")
+    min_obstacle_barrier: float = float("inf")
     solve_time_s: float = 0.0

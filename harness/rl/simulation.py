@@ -2,8 +2,9 @@
 
 :class:`TeamSimulation` is what :mod:`harness.rl.parallel` and :mod:`harness.rl.single` wrap. It
 uses the harness's own pieces (:class:`~harness.world.World` for physics and the hidden wind,
-the runner's period bookkeeping for the running cost, :class:`~harness.world.SafetyMonitor`), so
-a policy sees here exactly what it would see under ``mtepp run``.
+the runner's period bookkeeping for the running cost, :class:`~harness.world.SafetyMonitor` built
+like the runner's, with robot shapes and obstacles), so a policy sees here exactly what it would
+see under ``mtepp run``.
 """
 
 from __future__ import annotations
@@ -38,12 +39,16 @@ class PeriodOutcome:
         Smallest surface distance of any pair during the period, m (``inf`` for one robot).
     violations : int
         Stretches of ``separation < r_s`` so far in the episode.
+    obstacle_violations : int
+        Stretches of a robot's clearance from an obstacle below ``r_s`` so far in the episode
+        (0 without obstacles).
     """
 
     cost: float
     home: np.ndarray
     min_separation: float
     violations: int
+    obstacle_violations: int = 0
 
 
 class TeamSimulation:
@@ -89,10 +94,8 @@ class TeamSimulation:
         wind = self.spec.draw(rng)
         self.world = World(self.scenario, wind, coupling=self.coupling)
         self._stepper = PeriodStepper(self.world, self.running_cost, self._paper_cost)
-        problem = self.problem
-        self._monitor = SafetyMonitor(
-            problem.robot_names, problem.robot_radius, problem.safety_distance
-        )
+        # the runner's monitor: robot shapes and the scenario's obstacles measured too
+        self._monitor = SafetyMonitor.for_scenario(self.scenario)
         self._monitor.update(0.0, self.world.positions)
         return self.observation()
 
@@ -114,13 +117,15 @@ class TeamSimulation:
             (self._monitor.update(float(t), p) for t, p in zip(times, positions)), default=np.inf
         )
         offsets = positions - self.problem.goals
+        report = self._monitor.report(float(times[-1]))
         close = np.sqrt((offsets * offsets).sum(axis=2)) <= ARRIVAL_RADIUS
         slow = np.sqrt((ground * ground).sum(axis=2)) < ARRIVAL_SPEED
         return PeriodOutcome(
             cost=self._stepper.cost_integral - before,
             home=np.all(close & slow, axis=0),
             min_separation=float(nearest),
-            violations=len(self._monitor.report(float(times[-1])).violations),
+            violations=len(report.violations),
+            obstacle_violations=len(report.obstacle_violations),
         )
 
     @property

@@ -178,6 +178,24 @@ def _separations(problem: TeamProblem, wind: np.ndarray, times, pos, vel, inp, s
     return float(exact.min()), float(sampled.min()), float(np.max(sampled - exact))
 
 
+def _obstacle_clearance(problem: TeamProblem, wind: np.ndarray, times, pos, vel, inp) -> float:
+    """Smallest surface clearance of any robot from any obstacle along the solution (each
+    interval sampled at 16 points of the exact quadratic path), m; ``inf`` without obstacles.
+    """
+    if not problem.obstacles:
+        return math.inf
+    from mtepp.geometry import clearance
+
+    h = np.diff(times)[:, None, None]
+    ground = vel[:-1] + wind
+    acc = 0.5 * problem.input_gain * inp
+    points = [pos[:-1] + ground * (h * s) + acc * (h * s) ** 2 for s in np.linspace(0, 1, 17)]
+    flat = np.concatenate([p.reshape(-1, 2) for p in points])
+    distance, _ = clearance(problem.obstacles, flat)
+    radius = np.tile(problem.robot_radius, len(flat) // problem.n_robots)
+    return float(np.min(distance - radius))
+
+
 def _result(
     build: _Structure,
     accounting: str,
@@ -217,6 +235,11 @@ def _result(
         "collision_substeps": substeps,
         "max_interval_s": float(h.max()),
         "worst_between_node_dip_m": dip,
+        "min_obstacle_clearance_m": (
+            None
+            if not problem.obstacles
+            else _obstacle_clearance(problem, wind, times, pos, vel, inp)
+        ),
         "collision_avoidance": build.collision_avoidance,
         **extra_grid,
     }

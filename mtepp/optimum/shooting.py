@@ -16,6 +16,14 @@ decision variable through the phase durations), ``|U| <= U_M`` are box bounds,
 inside every interval (:mod:`mtepp.optimum.result` evaluates the exact separation between
 those points afterwards).
 
+Obstacles (``TeamProblem.obstacles``) add, at the same points, one smooth constraint per robot
+and obstacle that keeps the robot's centre outside a smooth set holding the obstacle grown by
+``D = r_s + radius_i`` (:func:`obstacle_barrier`, ``>= 1``): a disc grown by ``D`` (exact);
+a box as the superellipse ``||(q_x / (h_x + D), q_y / (h_y + D))||_16`` (exact on the box's
+axes, its corners scaled out until it holds the rounded box); a capsule as the box that holds
+it; an ellipse scaled by ``1 + D / min(a, b)`` (conservative along its long axis). The exact
+clearance along the solution is evaluated afterwards (:mod:`mtepp.optimum.result`).
+
 This module holds the decision vector's layout, the CasADi NLP shared by all starts on one grid
 (with the optional passing-side constraints), the box bounds, the initial guesses and the exact
 resampling of a coarse solution onto a finer grid. CasADi is imported lazily, only when a solve
@@ -38,7 +46,9 @@ import numpy as np
 
 from mtepp.problem import TeamProblem
 
-__all__ = ["ReferenceUnavailable"]
+__all__ = ["ReferenceUnavailable", "obstacle_barrier"]
+
+_SUPERELLIPSE = 16  # the even power of the box's smooth outline
 
 _INSTALL_HINT = "the offline optimum needs CasADi: pip install 'mtepp[reference]'"
 
@@ -190,6 +200,24 @@ def _build_nlp(
             collision += separations(lk + (vk + wind_flat) * sh + 0.5 * acc * sh**2)
     for k in range(k_total + 1):
         collision += separations(node(pos, k))
+    if build.collision_avoidance and problem.obstacles:
+        barriers = [
+            (i, obstacle_barrier(obstacle, problem.safety_distance + radius[i], ca))
+            for obstacle in problem.obstacles
+            for i in range(layout.n_robots)
+        ]
+
+        def clearances(points: Any) -> list[Any]:
+            return [barrier(points[2 * i : 2 * i + 2]) for i, barrier in barriers]
+
+        for k in range(k_total):
+            h = tau[int(steps[k])] / counts[steps[k]]
+            lk, vk, acc = node(pos, k), node(vel, k), gain * node(inp, k)
+            for s in range(1, substeps + 1):
+                sh = h * s / (substeps + 1)
+                collision += clearances(lk + (vk + wind_flat) * sh + 0.5 * acc * sh**2)
+        for k in range(k_total + 1):
+            collision += clearances(node(pos, k))
     sides = []
     for i, j, k, normal in side_nodes:
         lk = node(pos, k)
@@ -206,6 +234,69 @@ def _build_nlp(
         n_collision=len(collision),
         side_limits=np.asarray(limits, dtype=float),
     )
+
+
+def obstacle_barrier(obstacle: Any, distance: float, ca: Any = None):
+    """A smooth function of a point, ``>= 1`` outside a set that holds ``obstacle`` grown by
+    ``distance`` metres (module docstring).
+
+    Parameters
+    ----------
+    obstacle : mtepp.geometry.Obstacle
+    distance : float
+        ``D``, m.
+    ca : module, optional
+        CasADi (the function then takes and returns CasADi expressions); ``None``: numpy,
+        for points ``(n, 2)``.
+
+    Returns
+    -------
+    callable
+    """
+    cosine, sine = np.cos(obstacle.angle), np.sin(obstacle.angle)
+    cx, cy = obstacle.centre
+    sizes = obstacle.sizes
+
+    def local(point: Any) -> tuple[Any, Any]:
+        if ca is None:
+            point = np.asarray(point, dtype=float)
+            x, y = point[..., 0] - cx, point[..., 1] - cy
+        else:
+            x, y = point[0] - cx, point[1] - cy
+        return cosine * x + sine * y, -sine * x + cosine * y
+
+    if obstacle.kind == "disc":
+        reach = sizes[0] + distance
+        return lambda point: _square_sum(*local(point)) / reach**2
+    if obstacle.kind == "ellipse":
+        scale = 1 + distance / min(sizes)
+        a, b = sizes[0] * scale, sizes[1] * scale
+        return lambda point: _square_sum(local(point)[0] / a, local(point)[1] / b)
+    if obstacle.kind == "box":
+        half = (sizes[0] + distance, sizes[1] + distance)
+    else:  # capsule: the box that holds it
+        half = (sizes[0] + sizes[1] + distance, sizes[1] + distance)
+    power = _SUPERELLIPSE
+
+    def norm(qx: Any, qy: Any) -> Any:
+        return ((qx / half[0]) ** power + (qy / half[1]) ** power) ** (1.0 / power)
+
+    # scale the superellipse out until it holds the exactly grown shape: the points
+    # support(u) + D u over directions u, in the obstacle's frame
+    phi = np.linspace(0.0, 2 * np.pi, 1440, endpoint=False)
+    ux, uy = np.cos(phi), np.sin(phi)
+    if obstacle.kind == "box":
+        gx = np.sign(ux) * sizes[0] + distance * ux
+        gy = np.sign(uy) * sizes[1] + distance * uy
+    else:
+        gx = np.sign(ux) * sizes[0] + (sizes[1] + distance) * ux
+        gy = (sizes[1] + distance) * uy
+    fit = max(1.0, float(np.max(norm(gx, gy))) * (1 + 1e-9))
+    return lambda point: norm(*local(point)) / fit
+
+
+def _square_sum(x: Any, y: Any) -> Any:
+    return x * x + y * y
 
 
 def _variable_bounds(

@@ -279,7 +279,8 @@ def obstacle_barrier(obstacle: Any, distance: float, ca: Any = None):
     power = _SUPERELLIPSE
 
     def norm(qx: Any, qy: Any) -> Any:
-        return ((qx / half[0]) ** power + (qy / half[1]) ** power) ** (1.0 / power)
+        # + 1e-6: smooth at the centre too (a straight guess through a wall's middle)
+        return ((qx / half[0]) ** power + (qy / half[1]) ** power + 1e-6) ** (1.0 / power)
 
     # scale the superellipse out until it holds the exactly grown shape: the points
     # support(u) + D u over directions u, in the obstacle's frame

@@ -1,0 +1,147 @@
+"""The obstacle scenarios by controller: home, pair and obstacle violations, clearance, cost.
+
+Run ``python bench/obstacles.py`` (one run of each controller on each scenario, its own wind,
+seed 0, 200 s) or ``python bench/obstacles.py --suite RUNS`` (RUNS seeds each under a random
+constant wind, ``--wind``, default ``random-constant:max_speed=1``). ``--controllers`` picks
+from ``orca``, ``cbf``, ``irl`` (the learner as shipped, blind to the map) and ``irl-map``
+(the learner with the obstacle argument of :mod:`mtepp.irl.obstacle_term` subtracted inside phi
+next to the pair argument: the one-line wiring its module docstring describes, done here by a
+subclass until the team controller carries it). Prints a Markdown table (docs/obstacles.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from harness.runner import RunSettings, run_episode  # noqa: E402
+from harness.scenario import load_scenario  # noqa: E402
+
+SCENARIOS = ("doorway_swap", "corridor_head_on", "cluttered_field")
+CONTROLLERS = ("orca", "cbf", "irl", "irl-map")
+
+
+def make(name: str):
+    """A fresh controller by bench name."""
+    if name == "orca":
+        from harness.controllers.orca import ORCAController
+
+        return ORCAController()
+    if name == "cbf":
+        from harness.controllers.cbf import CBFController
+
+        return CBFController()
+    from mtepp.irl.team import TeamConfig, TeamIRLController
+
+    if name == "irl":
+        return TeamIRLController(team=TeamConfig(time_accounting="per-robot"))
+    if name != "irl-map":
+        raise SystemExit(f"bench/obstacles.py: unknown controller {name!r} (one of {CONTROLLERS})")
+    from mtepp.irl.obstacle_term import ObstacleTerm, obstacle_argument
+
+    class MappedIRL(TeamIRLController):
+        """The team learner with the obstacle argument next to the pair argument."""
+
+        def __init__(self) -> None:
+            super().__init__(team=TeamConfig(time_accounting="per-robot"))
+            self.obstacle = ObstacleTerm()
+            self.name = "irl-map"
+
+        def _pair_argument(self, z: np.ndarray) -> np.ndarray:
+            goals = self.problem.goals
+            return super()._pair_argument(z) + obstacle_argument(
+                z[:, :2] + goals, z[:, 2:], self.problem, self.obstacle
+            )
+
+    return MappedIRL()
+
+
+def measure(scenario, name: str, *, wind: str | None, seed: int, duration: float) -> dict:
+    """One run: every robot home, violations, clearances, J_per_robot, wall time."""
+    started = time.perf_counter()
+    result = run_episode(
+        scenario, make(name), disturbance=wind, settings=RunSettings(duration=duration), rng=seed
+    )
+    safety = result.safety
+    return {
+        "home": sum(result.arrived),
+        "robots": len(result.arrived),
+        "pair": len(safety.violations),
+        "obstacle": len(safety.obstacle_violations),
+        "separation": safety.min_separation,
+        "clearance": safety.min_obstacle_clearance,
+        "j": result.j_per_robot,
+        "wall": time.perf_counter() - started,
+    }
+
+
+def _number(value: float | None, digits: int = 1) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", type=int, default=0, metavar="RUNS")
+    parser.add_argument("--wind", default="random-constant:max_speed=1")
+    parser.add_argument("--duration", type=float, default=200.0)
+    parser.add_argument("--controllers", default="orca,cbf,irl,irl-map")
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS))
+    args = parser.parse_args(argv)
+    names = [c for c in args.controllers.split(",") if c]
+    for name in names:
+        if name not in CONTROLLERS:
+            parser.error(f"--controllers: unknown {name!r} (one of {', '.join(CONTROLLERS)})")
+    if args.suite < 0:
+        parser.error(f"--suite must be >= 0 runs; got {args.suite}")
+    single = args.suite == 0
+    if single:
+        print(
+            "| scenario | controller | home | pair viol. | obstacle viol. | min sep. (m) "
+            "| min clearance (m) | J_per_robot |"
+        )
+        print("|---|---|---|---|---|---|---|---|")
+    else:
+        print(f"{args.suite} runs each, wind {args.wind}, {args.duration:g} s")
+        print(
+            "| scenario | controller | runs all home | runs with pair viol. "
+            "| runs with obstacle viol. | worst min clearance (m) | mean J_per_robot |"
+        )
+        print("|---|---|---|---|---|---|---|")
+    for scenario_name in [s for s in args.scenarios.split(",") if s]:
+        scenario = load_scenario(ROOT / "models" / f"{scenario_name}.xml")
+        for name in names:
+            if single:
+                row = measure(scenario, name, wind=None, seed=0, duration=args.duration)
+                print(
+                    f"| {scenario_name} | {name} | {row['home']}/{row['robots']} | {row['pair']} "
+                    f"| {row['obstacle']} | {_number(row['separation'])} "
+                    f"| {_number(row['clearance'])} | {_number(row['j'])} |",
+                    flush=True,
+                )
+                continue
+            rows = [
+                measure(scenario, name, wind=args.wind, seed=seed, duration=args.duration)
+                for seed in range(args.suite)
+            ]
+            costs = [r["j"] for r in rows if r["j"] is not None]
+            print(
+                f"| {scenario_name} | {name} "
+                f"| {sum(r['home'] == r['robots'] for r in rows)}/{len(rows)} "
+                f"| {sum(r['pair'] > 0 for r in rows)} | {sum(r['obstacle'] > 0 for r in rows)} "
+                f"| {_number(min(r['clearance'] for r in rows))} "
+                f"| {_number(float(np.mean(costs)) if costs else None)} |",
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

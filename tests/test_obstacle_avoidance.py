@@ -41,7 +41,7 @@ SHAPES = [
 
 
 def wall_scenario(path: Path) -> Path:
-    """One robot from (-100, 10) to (100, 10) behind a wall at x = 0, off its middle (r_s = 10 m)."""
+    """One robot from (-100, 10) to (100, 10) behind a wall at x = 0, off its middle (r_s 10 m)."""
     path.write_text(
         '<mujoco model="wall"><option timestep="0.01" integrator="RK4" gravity="0 0 0"/>'
         '<custom><numeric name="mtepp_safety_distance" data="10"/>'

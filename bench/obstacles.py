@@ -132,6 +132,13 @@ def main(argv: list[str] | None = None) -> int:
                 for seed in range(args.suite)
             ]
             costs = [r["j"] for r in rows if r["j"] is not None]
+            failed = [
+                seed
+                for seed, r in enumerate(rows)
+                if r["home"] < r["robots"] or r["pair"] or r["obstacle"]
+            ]
+            if failed:
+                print(f"  {scenario_name} {name}: seeds not a success: {failed}", file=sys.stderr)
             print(
                 f"| {scenario_name} | {name} "
                 f"| {sum(r['home'] == r['robots'] for r in rows)}/{len(rows)} "

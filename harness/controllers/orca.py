@@ -465,14 +465,12 @@ class ORCAController:
         """Priority rule against deadlock at a bottleneck (with obstacles only).
 
         A robot that has crawled (ground speed below ``yield_speed / 4``) away from its goal for
-        ``yield_wait`` seconds is blocked: it gives way to the first robot of lower index within
-        ``yield_distance`` that is not home, and every robot of higher index within that
-        distance that is not home gives way to it. A robot giving way backs away from the other
-        at ``yield_speed`` until the two are farther apart than ``yield_distance`` or the other
-        is home. A blocked robot with no moving robot near but one parked at its goal within
-        ``yield_distance`` has its roadmap replanned once around the parked robots (discs of
-        twice the agent radius: no leg of its path may pass closer), which may send it round the
-        far side of an obstacle.
+        ``yield_wait`` seconds gives way to the first robot of lower index within
+        ``yield_distance`` that is not home: it backs away from that robot at ``yield_speed``
+        until the two are farther apart than ``yield_distance`` or the other is home. A robot
+        crawling with nobody to give way to is blocked by robots parked at their goals: its
+        roadmap is replanned once with them as discs of twice the agent radius (no leg of its
+        path may pass closer), which may send it round the far side of an obstacle.
         """
         p, problem = self.parameters, self.problem
         error = positions - problem.goals
@@ -483,36 +481,23 @@ class ORCAController:
         offsets = positions[:, None] - positions[None]
         apart = np.hypot(offsets[..., 0], offsets[..., 1])
         out = preferred.copy()
-        n = problem.n_robots
-        for i in range(n):  # release
+        for i in range(problem.n_robots):
             j = self._yielding[i]
             if j >= 0 and (apart[i, j] > reach or not away[j]):
-                self._yielding[i] = -1
-        for i in range(n):
-            if self._crawl[i] < p.yield_wait:
-                continue
-            near = away & (apart[i] <= reach)
-            near[i] = False
-            if self._yielding[i] < 0:
-                ahead = np.flatnonzero(near[:i])
-                if ahead.size:  # give way to the first robot of lower index
-                    self._yielding[i] = int(ahead[0])
+                self._yielding[i] = j = -1
+            if j < 0 and self._crawl[i] >= p.yield_wait:
+                ahead = [k for k in range(i) if away[k] and apart[i, k] <= reach]
+                if ahead:
+                    self._yielding[i] = j = ahead[0]
                     self._yields += 1
-            # and every robot of higher index near a blocked robot gives way to it
-            for k in np.flatnonzero(near):
-                if k > i and self._yielding[k] < 0:
-                    self._yielding[k] = i
-                    self._yields += 1
-            parked = ~away & (apart[i] <= reach)
-            parked[i] = False
-            if not near.any() and parked.any() and i not in self._replanned:
-                # blocked by robots parked at their goals: go round them
-                self._roadmap.avoid(
-                    i, positions[~away & (np.arange(n) != i)], 2 * self._roadmap.radius
-                )
-                self._replanned.add(i)
-        for i in range(n):
-            j = self._yielding[i]
+            if j < 0 and self._crawl[i] >= p.yield_wait and i not in self._replanned:
+                # nobody to give way to: a robot parked at its goal blocks the path; go round it
+                parked = ~away
+                parked[i] = False
+                if np.any(parked):
+                    clear = 2 * self._roadmap.radius
+                    self._roadmap.avoid(i, positions[parked], clear)
+                    self._replanned.add(i)
             if j >= 0:
                 out[i] = p.yield_speed * offsets[i, j] / max(apart[i, j], 1e-9)
         return out

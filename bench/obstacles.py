@@ -5,8 +5,8 @@ seed 0, 200 s) or ``python bench/obstacles.py --suite RUNS`` (RUNS seeds each un
 constant wind, ``--wind``, default ``random-constant:max_speed=1``). ``--controllers`` picks
 from ``orca``, ``cbf``, ``irl`` (the learner as shipped, blind to the map) and ``irl-map``
 (the learner with the obstacle argument of :mod:`mtepp.irl.obstacle_term` subtracted inside phi
-next to the pair argument: the one-line wiring its module docstring describes, done here by a
-subclass until the team controller carries it). Prints a Markdown table (docs/obstacles.md).
+next to the pair argument: the setting ``TeamConfig.obstacle_term``, off in the shipped irl).
+Prints a Markdown table (docs/obstacles.md).
 """
 
 from __future__ import annotations
@@ -45,23 +45,13 @@ def make(name: str):
         return TeamIRLController(team=TeamConfig(time_accounting="per-robot"))
     if name != "irl-map":
         raise SystemExit(f"bench/obstacles.py: unknown controller {name!r} (one of {CONTROLLERS})")
-    from mtepp.irl.obstacle_term import ObstacleTerm, obstacle_argument
+    from mtepp.irl.obstacle_term import ObstacleTerm
 
-    class MappedIRL(TeamIRLController):
-        """The team learner with the obstacle argument next to the pair argument."""
-
-        def __init__(self) -> None:
-            super().__init__(team=TeamConfig(time_accounting="per-robot"))
-            self.obstacle = ObstacleTerm()
-            self.name = "irl-map"
-
-        def _pair_argument(self, z: np.ndarray) -> np.ndarray:
-            goals = self.problem.goals
-            return super()._pair_argument(z) + obstacle_argument(
-                z[:, :2] + goals, z[:, 2:], self.problem, self.obstacle
-            )
-
-    return MappedIRL()
+    controller = TeamIRLController(
+        team=TeamConfig(time_accounting="per-robot", obstacle_term=ObstacleTerm())
+    )
+    controller.name = "irl-map"
+    return controller
 
 
 def measure(scenario, name: str, *, wind: str | None, seed: int, duration: float) -> dict:

@@ -314,3 +314,20 @@ def test_the_rl_simulation_counts_obstacle_violations(tmp_path):
         if outcome.obstacle_violations:
             break
     assert outcome is not None and outcome.obstacle_violations == 1
+
+
+def test_the_learner_with_its_obstacle_term_goes_round_a_wall(tmp_path):
+    # TeamConfig.obstacle_term (off by default): blind, the learner drives through the wall;
+    # with the term, it goes round it and still arrives
+    from mtepp.irl.team import TeamConfig, TeamIRLController
+
+    scenario = load_scenario(wall_scenario(tmp_path / "wall.xml"))
+    settings = RunSettings(duration=120)
+    blind = run_episode(scenario, TeamIRLController(), settings=settings, rng=0).to_dict()
+    mapped = TeamIRLController(team=TeamConfig(obstacle_term=ObstacleTerm()))
+    seeing = run_episode(scenario, mapped, settings=settings, rng=0).to_dict()
+    assert blind["obstacle_violations"] == 1 and blind["min_obstacle_clearance"] < 0
+    assert "obstacle_term" not in blind["learner"]
+    assert seeing["all_arrived"] and seeing["obstacle_violations"] == 0
+    assert seeing["min_obstacle_clearance"] > 10.0  # r_s
+    assert seeing["learner"]["obstacle_term"] == vars(ObstacleTerm())

@@ -14,6 +14,7 @@ import numpy as np
 
 from mtepp.cost import TimeCost
 from mtepp.irl.basis import Family
+from mtepp.irl.obstacle_term import ObstacleTerm
 from mtepp.irl.pair_term import PairTerm, PairTermError
 from mtepp.irl.safety_filter import SafetyFilter
 
@@ -309,6 +310,11 @@ class TeamConfig:
     tree_above : int
         Teams of more robots than this find the pairs within the pair term's range with a k-d
         tree (:mod:`mtepp.irl.neighbours`); smaller teams test every pair.
+    obstacle_term : ObstacleTerm or None
+        The obstacle value of the known map (:mod:`mtepp.irl.obstacle_term`), its argument
+        subtracted inside phi next to the pair argument; ``None`` (default): the learner is
+        blind to obstacles (experimental: with it, robots do not yet get through the shipped
+        obstacle scenarios, see ``docs/obstacles.md``).
     """
 
     pair: PairTerm = field(default_factory=PairTerm)
@@ -319,6 +325,7 @@ class TeamConfig:
     share_bisections: int = 200
     share_floor: float = 1e-3
     tree_above: int = 32
+    obstacle_term: ObstacleTerm | None = None
 
     def __post_init__(self) -> None:
         if self.time_accounting not in ("per-robot", "team"):

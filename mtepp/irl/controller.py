@@ -217,6 +217,7 @@ class IRLController:
             control_period=cfg.control_period,
             team_product=team is not None,
             tree_above=32 if team is None else team.tree_above,
+            obstacle=None if team is None else team.obstacle_term,
         )
         self.learning = cfg.learn
         self.check_costs: list[float] = []

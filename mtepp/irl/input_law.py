@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from mtepp.irl.neighbours import Neighbours
+from mtepp.irl.obstacle_term import ObstacleTerm, obstacle_argument
 from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
 from mtepp.irl.safety_filter import SafetyFilter
@@ -59,6 +60,9 @@ class InputLaw:
     tree_above : int
         Teams of more robots than this find the neighbour pairs with a k-d tree
         (:class:`mtepp.irl.neighbours.Neighbours`).
+    obstacle : ObstacleTerm or None
+        The obstacle value (:mod:`mtepp.irl.obstacle_term`); its argument is subtracted with
+        the pair argument. ``None``, or a problem without obstacles: no obstacle term.
     """
 
     def __init__(
@@ -75,6 +79,7 @@ class InputLaw:
         control_period: float,
         team_product: bool,
         tree_above: int = 32,
+        obstacle: ObstacleTerm | None = None,
     ) -> None:
         self.problem = problem
         self.robots = robots
@@ -85,6 +90,7 @@ class InputLaw:
         # the pair term's lengths in metres for this problem's r_s (PairTerm.at_safety_distance)
         self.pair = None if pair is None else pair.at_safety_distance(problem.safety_distance)
         self.safety_filter = safety_filter
+        self.obstacle = obstacle if problem.obstacles else None
         self.control_period = control_period
         self.team_product = team_product
         self._gain = problem.input_gain
@@ -186,6 +192,13 @@ class InputLaw:
             self.pair_active_periods += 1
         return 0.5 * out * self._gain / self._weight
 
+    def obstacle_argument(self, z: np.ndarray) -> np.ndarray:
+        """``1/2 R^-1 B^T dV_obstacle/dg`` per robot, ``(n_robots, 2)``
+        (:func:`mtepp.irl.obstacle_term.obstacle_argument`).
+        """
+        goals = self.problem.goals
+        return obstacle_argument(z[:, :2] + goals, z[:, 2:], self.problem, self.obstacle)
+
     def detour_speed(
         self,
         z: np.ndarray,
@@ -278,10 +291,14 @@ class InputLaw:
         own = self.own_arguments(z, values, has, shared=shared, grad=grad)
         if self.pair is None:
             arg = self.hold(z, own) if deployed else own
+            if self.obstacle is not None:
+                arg = arg - self.obstacle_argument(z)
             if probing:
                 arg = arg + self.noise(t)
             return saturation(arg, self._bound)
         pair = self.pair_argument(z)
+        if self.obstacle is not None:
+            pair = pair + self.obstacle_argument(z)
         if self.pair.detour_speed and np.any(pair):
             own = self.detour_speed(z, values, has, own, -pair, shared=shared)
         if deployed:

@@ -57,18 +57,12 @@ deceleration needed to stop the approach before the disc of radius ``D`` is
 robot has in any direction. Its gradient brakes the normal component only: a robot slides along
 a wall. ``V_i = sum_k (V^b_ik + V^u_ik)``.
 
-**Wiring** (for the team controller, :mod:`mtepp.irl.team`): the obstacle argument
-``1/2 R^-1 B^T dV/dg_i`` is subtracted inside ``phi`` exactly like the pair argument, i.e. in
-``TeamIRLController._inputs``::
-
-    pair = self._pair_argument(z) + obstacle_argument(
-        z[:, :2] + self.problem.goals, z[:, 2:], self.problem, self.team.obstacle
-    )
-
-(``arg = own - pair``; the robot's own value gradient is unchanged) with a
-``TeamConfig.obstacle: ObstacleTerm`` field and ``{**vars(obstacle)}`` in the summary, as the
-pair term's settings are reported. :func:`obstacle_argument` returns zeros without obstacles,
-so scenarios without obstacles are unchanged.
+**Use**: ``TeamConfig(obstacle_term=ObstacleTerm())`` (off by default). The team's input law
+(:class:`mtepp.irl.input_law.InputLaw`) subtracts the obstacle argument
+``1/2 R^-1 B^T dV/dg_i`` inside ``phi`` with the pair argument (``arg = own - pair -
+obstacle``; the robot's own value gradient is unchanged), and the run's ``learner`` block
+reports the settings. :func:`obstacle_argument` returns zeros without obstacles, so scenarios
+without obstacles are unchanged.
 """
 
 from __future__ import annotations

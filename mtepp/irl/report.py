@@ -74,6 +74,8 @@ def _team_summary(controller: IRLController, details: dict[str, object]) -> dict
     if problem is not None:
         out["time_shares"] = [float(s) for s in controller.learner.time_shares]
         out["team_time_s"] = controller.team_time
+    if team.obstacle_term is not None:
+        out["obstacle_term"] = vars(team.obstacle_term)
     out["safety_filter"] = (
         None
         if team.safety_filter is None

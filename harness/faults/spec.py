@@ -51,6 +51,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from harness.wind.spec import spec_arguments
+
 __all__ = [
     "FAULT_HELP",
     "MAX_LATENCY",
@@ -226,38 +228,6 @@ def _within(text: str, kind: _Kind, key: str, value: float, low: float, high: fl
         raise _error(text, f"{key} = {value:g} is out of range: [{low:g}, {high:g}]", kind)
 
 
-def _values(text: str, kind: _Kind, arguments: str) -> dict[str, str]:
-    """The raw arguments by key (positional ones matched to ``kind.keys``)."""
-    raw: dict[str, str] = {}
-    seen_keyword = False
-    items = [item.strip() for item in arguments.split(",")] if arguments.strip() else []
-    for position, item in enumerate(items):
-        if not item:
-            raise _error(text, f"argument {position + 1} is empty", kind)
-        key, equals, value = item.partition("=")
-        if equals:
-            key, value = key.strip().lower(), value.strip()
-            if key not in kind.keys:
-                raise _error(text, f"unknown argument '{key}'", kind)
-            if key in raw:
-                raise _error(text, f"argument '{key}' given twice", kind)
-            seen_keyword = True
-        else:
-            value = key
-            if seen_keyword:
-                raise _error(text, f"positional argument '{value}' after a key=value one", kind)
-            if position >= len(kind.keys):
-                raise _error(
-                    text, f"too many arguments: {len(items)} given, at most {len(kind.keys)}", kind
-                )
-            key = kind.keys[position]
-        raw[key] = value
-    missing = [key for key in kind.keys if key not in raw and key not in kind.defaults]
-    if missing:
-        raise _error(text, f"missing {', '.join(missing)}", kind)
-    return raw
-
-
 def parse_fault(text: str) -> FaultSpec:
     """Parse a fault spec ``kind[:args]`` (grammar and ranges in the module docstring).
 
@@ -286,7 +256,9 @@ def parse_fault(text: str) -> FaultSpec:
             f"(known: {_KNOWN}; e.g. 'noise:position=0.5,velocity=0.1')"
         )
     kind = _KINDS[name]
-    raw = _values(text, kind, arguments)
+    raw = spec_arguments(
+        arguments, kind.keys, kind.defaults, lambda problem: _error(text, problem, kind)
+    )
     params: dict[str, object] = {}
     for key in kind.keys:
         value = raw.get(key)

@@ -57,7 +57,7 @@ sequence.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -80,6 +80,7 @@ __all__ = [
     "MIN_VORTEX_CORE",
     "DisturbanceSpec",
     "parse_disturbance",
+    "spec_arguments",
 ]
 
 
@@ -301,6 +302,48 @@ def _check_ranges(text: str, kind: _Kind, params: Mapping[str, float]) -> None:
             )
 
 
+def spec_arguments(
+    arguments: str,
+    keys: Sequence[str],
+    defaults: Mapping[str, object],
+    fail: Callable[[str], Exception],
+) -> dict[str, str]:
+    """The arguments of a spec ``kind:args`` by key, as text (the grammar of the module
+    docstring, shared by the fault specs of :mod:`harness.faults`).
+
+    ``arguments`` is the text after the colon: comma-separated values by position (in the order
+    of ``keys``) and then ``key=value`` pairs; keys are case-insensitive. ``fail(problem)``
+    builds the exception raised for an empty, unknown, repeated or missing argument (not in
+    ``defaults``), a positional one after a keyword one, or too many.
+    """
+    raw: dict[str, str] = {}
+    seen_keyword = False
+    items = [item.strip() for item in arguments.split(",")] if arguments.strip() else []
+    for position, item in enumerate(items):
+        if not item:
+            raise fail(f"argument {position + 1} is empty")
+        key, equals, value = item.partition("=")
+        if equals:
+            key, value = key.strip().lower(), value.strip()
+            if key not in keys:
+                raise fail(f"unknown argument '{key}'")
+            if key in raw:
+                raise fail(f"argument '{key}' given twice")
+            seen_keyword = True
+        else:
+            value = key
+            if seen_keyword:
+                raise fail(f"positional argument '{value}' after a key=value one")
+            if position >= len(keys):
+                raise fail(f"too many arguments: {len(items)} given, at most {len(keys)}")
+            key = keys[position]
+        raw[key] = value
+    missing = [key for key in keys if key not in raw and key not in defaults]
+    if missing:
+        raise fail(f"missing {', '.join(missing)}")
+    return raw
+
+
 def parse_disturbance(text: str) -> DisturbanceSpec:
     """Parse a disturbance spec ``kind[:args]`` (grammar in the module docstring).
 
@@ -334,40 +377,18 @@ def parse_disturbance(text: str) -> DisturbanceSpec:
             f"(known: {_KNOWN}; e.g. 'constant:2,2')"
         )
     kind = _KINDS[name]
+    raw = spec_arguments(
+        arguments, kind.keys, kind.defaults, lambda problem: _error(text, problem, kind)
+    )
     values: dict[str, float] = {}
-    seen_keyword = False
-    items = [item.strip() for item in arguments.split(",")] if arguments.strip() else []
-    for position, item in enumerate(items):
-        if not item:
-            raise _error(text, f"argument {position + 1} is empty", kind)
-        key, equals, raw = item.partition("=")
-        if equals:
-            key = key.strip().lower()
-            raw = raw.strip()
-            if key not in kind.keys:
-                raise _error(text, f"unknown argument '{key}'", kind)
-            if key in values:
-                raise _error(text, f"argument '{key}' given twice", kind)
-            seen_keyword = True
-        else:
-            raw = key
-            if seen_keyword:
-                raise _error(text, f"positional argument '{raw}' after a key=value one", kind)
-            if position >= len(kind.keys):
-                raise _error(
-                    text, f"too many arguments: {len(items)} given, at most {len(kind.keys)}", kind
-                )
-            key = kind.keys[position]
+    for key, item in raw.items():
         try:
-            value = float(raw)
+            value = float(item)
         except ValueError:
-            raise _error(text, f"{key} must be a number; got '{raw}'", kind) from None
+            raise _error(text, f"{key} must be a number; got '{item}'", kind) from None
         if not math.isfinite(value):
-            raise _error(text, f"{key} must be finite; got '{raw}'", kind)
+            raise _error(text, f"{key} must be finite; got '{item}'", kind)
         values[key] = value
-    missing = [key for key in kind.keys if key not in values and key not in kind.defaults]
-    if missing:
-        raise _error(text, f"missing {', '.join(missing)}", kind)
     params = {key: values.get(key, kind.defaults.get(key)) for key in kind.keys}
     for key in kind.non_negative:
         if params[key] < 0:

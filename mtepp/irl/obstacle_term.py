@@ -170,7 +170,7 @@ def _table(obstacles: Sequence[Obstacle]) -> tuple[np.ndarray, ...]:
 
 
 def support(obstacles: Sequence[Obstacle], directions: np.ndarray) -> np.ndarray:
-    """The support functions ``h_k(u) = max_{x in obstacle k} u . x``.
+    """The support functions ``h_k(u) = max_{x in obstacle k} u^T x``.
 
     Parameters
     ----------

@@ -183,7 +183,7 @@ def test_bad_settings_name_the_setting():
 @needs_pyrvo
 @pytest.mark.parametrize("obstacle", SHAPES, ids=lambda o: o.kind)
 def test_the_orca_polygon_is_counter_clockwise_and_holds_the_grown_shape(obstacle):
-    from harness.controllers.orca import obstacle_polygon
+    from harness.controllers.orca_map import obstacle_polygon
 
     polygon = obstacle_polygon(obstacle, 6.0, 32)
     edges = np.roll(polygon, -1, axis=0) - polygon
@@ -202,7 +202,7 @@ def test_the_orca_polygon_is_counter_clockwise_and_holds_the_grown_shape(obstacl
 
 @needs_pyrvo
 def test_orca_polygon_refuses_a_negative_inflation():
-    from harness.controllers.orca import obstacle_polygon
+    from harness.controllers.orca_map import obstacle_polygon
     from mtepp.problem import ProblemError
 
     with pytest.raises(ProblemError, match="inflation must be >= 0 m; got -1"):

@@ -5,7 +5,6 @@ obstacles to each robot's goal (:class:`Roadmap`), as in RVO2's own roadmap exam
 
 from __future__ import annotations
 
-import heapq
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -155,19 +154,17 @@ def _crossing(
 
 
 def _dijkstra(start: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Shortest distances given ``start`` distances and an edge-weight matrix (``inf``: none)."""
-    distance = start.copy()
-    queue = [(d, k) for k, d in enumerate(distance) if math.isfinite(d)]
-    heapq.heapify(queue)
-    done = np.zeros(len(distance), dtype=bool)
-    while queue:
-        d, k = heapq.heappop(queue)
-        if done[k]:
-            continue
-        done[k] = True
-        through = d + weights[k]
-        better = through < distance
-        for m in np.flatnonzero(better):
-            distance[m] = through[m]
-            heapq.heappush(queue, (through[m], int(m)))
-    return distance
+    """Shortest distances given ``start`` distances ``(n,)`` and an edge-weight matrix
+    ``(n, n)`` (``inf``: no edge), by :func:`scipy.sparse.csgraph.dijkstra` from a virtual
+    source joined to each node by its start distance.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    n = len(start)
+    graph = np.full((n + 1, n + 1), np.inf)
+    graph[:n, :n] = weights
+    graph[n, :n] = start
+    rows, cols = np.nonzero(np.isfinite(graph))
+    edges = csr_matrix((graph[rows, cols], (rows, cols)), shape=(n + 1, n + 1))
+    return dijkstra(edges, directed=True, indices=n)[:n]

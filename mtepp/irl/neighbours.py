@@ -12,7 +12,6 @@ barrier ``near_price`` is not gated by distance: with it on, every pair is kept.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from mtepp.irl.pair_term import PairTerm
 from mtepp.problem import TeamProblem
@@ -55,6 +54,8 @@ class Neighbours:
     def pairs_within(self, positions: np.ndarray) -> np.ndarray:
         """Pairs ``(i, j)``, ``i < j``, whose centres are closer than ``range``, ``(n, 2)``."""
         if self.n_robots > self.tree_above:
+            from scipy.spatial import cKDTree  # only large teams pay for importing it
+
             found = cKDTree(positions).query_pairs(self.range, output_type="ndarray")
             found = np.sort(found, axis=1)
             order = np.lexsort((found[:, 1], found[:, 0]))

@@ -34,7 +34,7 @@ from harness.world.safety import SafetyMonitor
 from mtepp.cost import RunningCost, arrival_cost
 from mtepp.interface import Controller, Observation
 
-__all__ = ["run_episode"]
+__all__ = ["EpisodeRun", "run_episode"]
 
 
 def run_episode(
@@ -74,118 +74,186 @@ def run_episode(
     -------
     EpisodeResult
     """
-    settings = settings or RunSettings()
-    seed = rng if isinstance(rng, (int, np.integer)) else None
-    generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    wind_rng, controller_rng = generator.spawn(2)
-    if disturbance is None:
-        disturbance = scenario.wind or "none"
-    spec = parse_disturbance(disturbance) if isinstance(disturbance, str) else disturbance
-    wind = spec.draw(wind_rng)
-    fault_specs = parse_faults(faults)
-    check_fault_robots(fault_specs, scenario.problem.robot_names, scenario.name)
-    # the fault stream is a third child: the wind's and the controller's stay as they were
-    fault_rng = generator.spawn(1)[0] if fault_specs else None
-    run_faults = draw_faults(fault_specs, fault_rng, robot_names=scenario.problem.robot_names)
-    problem = scenario.problem
-    started = wallclock.perf_counter()
-
-    simulator = HarnessSimulator(scenario, wind, coupling=settings.coupling) if episodic else None
-    setup = checked_setup(
-        controller.reset(problem, rng=controller_rng, simulator=simulator), controller.name
+    run = EpisodeRun(
+        scenario,
+        controller,
+        disturbance=disturbance,
+        faults=faults,
+        settings=settings,
+        rng=rng,
+        episodic=episodic,
+        observers=observers,
     )
-    world = World(scenario, wind, coupling=settings.coupling)
-    run_faults.attach(world)
-    substeps = physics_steps(setup.control_period, world.timestep, controller.name)
-    episode = PeriodStepper(world, setup.running_cost, RunningCost.from_problem(problem))
-    monitor = SafetyMonitor.for_scenario(scenario)
+    for _ in range(run.periods):
+        run.advance(controller.act(run.observed()))
+    return run.finish()
 
-    n = problem.n_robots
-    periods = int(round(settings.duration / setup.control_period))
-    held_since = np.full(n, np.nan)
-    reached_at, goal_drift = np.full(n, np.nan), np.full(n, np.nan)
 
-    watch = SeparationWatch(monitor, problem.robot_radius, problem.safety_distance)
+class EpisodeRun:
+    """One episode, period by period: what :func:`run_episode` drives, and what
+    :func:`harness.runner.batch.run_batch` drives for several runs in lockstep.
 
-    def after_period(times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
-        watch(times, positions)
+    The constructor does everything before the first control period (the draws, the
+    controller's ``reset``, the world, the first sample); :meth:`observed` is what the
+    controller gets now; :meth:`advance` checks the controller's inputs, applies them for one
+    control period and measures it; :meth:`finish` is the result. The parameters are
+    :func:`run_episode`'s.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        controller: Controller,
+        *,
+        disturbance: DisturbanceSpec | str | None = None,
+        faults: Sequence[FaultSpec | str] = (),
+        settings: RunSettings | None = None,
+        rng: int | np.random.Generator | None = None,
+        episodic: bool = False,
+        observers: Sequence[Callable[[PeriodSample], None]] = (),
+    ) -> None:
+        settings = settings or RunSettings()
+        self.scenario, self.controller, self.settings = scenario, controller, settings
+        self.seed = rng if isinstance(rng, (int, np.integer)) else None
+        generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        wind_rng, controller_rng = generator.spawn(2)
+        if disturbance is None:
+            disturbance = scenario.wind or "none"
+        spec = parse_disturbance(disturbance) if isinstance(disturbance, str) else disturbance
+        self.spec = spec
+        wind = spec.draw(wind_rng)
+        self.wind = wind
+        fault_specs = parse_faults(faults)
+        check_fault_robots(fault_specs, scenario.problem.robot_names, scenario.name)
+        # the fault stream is a third child: the wind's and the controller's stay as they were
+        fault_rng = generator.spawn(1)[0] if fault_specs else None
+        self.faults = draw_faults(fault_specs, fault_rng, robot_names=scenario.problem.robot_names)
+        problem = self.problem = scenario.problem
+        self.started = wallclock.perf_counter()
+
+        simulator = (
+            HarnessSimulator(scenario, wind, coupling=settings.coupling) if episodic else None
+        )
+        setup = checked_setup(
+            controller.reset(problem, rng=controller_rng, simulator=simulator), controller.name
+        )
+        world = self.world = World(scenario, wind, coupling=settings.coupling)
+        self.faults.attach(world)
+        self.substeps = physics_steps(setup.control_period, world.timestep, controller.name)
+        self.stepper = PeriodStepper(world, setup.running_cost, RunningCost.from_problem(problem))
+        self.monitor = SafetyMonitor.for_scenario(scenario)
+
+        n = problem.n_robots
+        self.periods = int(round(settings.duration / setup.control_period))
+        self.held_since = np.full(n, np.nan)
+        self.reached_at, self.goal_drift = np.full(n, np.nan), np.full(n, np.nan)
+        self.watch = SeparationWatch(self.monitor, problem.robot_radius, problem.safety_distance)
+        self.samples: list[PeriodSample] = []
+        self.inputs = np.zeros((self.periods, n, 2))
+        self.observers = tuple(observers)
+        self.k = 0
+
+        self.monitor.update(0.0, world.positions)
+        self.observation = self.stepper.observation()
+        self._sample(self.observation, None)
+
+    @property
+    def done(self) -> bool:
+        """Whether every control period has run."""
+        return self.k >= self.periods
+
+    def observed(self) -> Observation:
+        """What the controller gets now (after the sensor and link faults)."""
+        return self.faults.observe(self.observation)
+
+    def advance(self, inputs: object) -> None:
+        """Check the controller's ``inputs`` (:func:`checked_inputs`), deliver them through the
+        motor faults for one control period and measure it.
+        """
+        k, world = self.k, self.world
+        self.inputs[k] = self.faults.actuate(  # the motors deliver this (harness.faults)
+            checked_inputs(inputs, self.problem.input_bound, self.controller.name, world.time)
+        )
+        self._after_period(*self.stepper.period(self.inputs[k], self.substeps))
+        self.observation = self.stepper.observation()
+        self._sample(self.observation, self.inputs[k])
+        self.k = k + 1
+
+    def _after_period(self, times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
+        problem = self.problem
+        self.watch(times, positions)
         offsets = positions - problem.goals  # np.sqrt(np.add.reduce(...)) is np.linalg.norm
         distance = np.sqrt(np.add.reduce(offsets * offsets, axis=2))
         slow = np.sqrt(np.add.reduce(ground * ground, axis=2)) < ARRIVAL_SPEED
         at_goal = (distance <= ARRIVAL_RADIUS) & slow
-        update_arrivals(held_since, times, at_goal)
-        update_reached(reached_at, goal_drift, times, distance, at_goal)
+        update_arrivals(self.held_since, times, at_goal)
+        update_reached(self.reached_at, self.goal_drift, times, distance, at_goal)
 
-    samples: list[PeriodSample] = []
-    inputs = np.zeros((periods, n, 2))
-
-    def sample(observation: Observation, applied: np.ndarray | None) -> None:
-        samples.append(
+    def _sample(self, observation: Observation, applied: np.ndarray | None) -> None:
+        world, stepper = self.world, self.stepper
+        self.samples.append(
             PeriodSample(
-                index=len(samples),
+                index=len(self.samples),
                 time=observation.time,
                 positions=observation.positions,
                 velocities=observation.velocities,
                 ground_velocities=world.ground_velocities,
                 wind=world.wind_at_robots(),
                 inputs=applied,
-                separations=episode.separations(observation.positions),
-                cost_terms=episode.paper_terms.copy(),
+                separations=stepper.separations(observation.positions),
+                cost_terms=stepper.paper_terms.copy(),
             )
         )
-        for observer in observers:
-            observer(samples[-1])
+        for observer in self.observers:
+            observer(self.samples[-1])
 
-    monitor.update(0.0, world.positions)
-    observation = episode.observation()
-    sample(observation, None)
-    for k in range(periods):
-        inputs[k] = run_faults.actuate(  # the motors deliver this (harness.faults)
-            checked_inputs(
-                controller.act(run_faults.observe(observation)),
-                problem.input_bound,
-                controller.name,
-                world.time,
-            )
+    def finish(self, *, wall_time_s: float | None = None) -> EpisodeResult:
+        """The result (after the last period; ``wall_time_s``: the run's wall time if not the
+        time since it started, e.g. its share of a batch's).
+        """
+        problem, samples, inputs, settings = self.problem, self.samples, self.inputs, self.settings
+        controller, held_since = self.controller, self.held_since
+        times = np.array([s.time for s in samples])
+        j_team, j_per_robot = arrival_cost(
+            times, inputs, held_since, rho=problem.rho, energy_weight=problem.energy_weight
         )
-        after_period(*episode.period(inputs[k], substeps))
-        observation = episode.observation()
-        sample(observation, inputs[k])
-
-    times = np.array([s.time for s in samples])
-    j_team, j_per_robot = arrival_cost(
-        times, inputs, held_since, rho=problem.rho, energy_weight=problem.energy_weight
-    )
-    trajectory = Trajectory(
-        times=times,
-        positions=np.array([s.positions for s in samples]),
-        velocities=np.array([s.velocities for s in samples]),
-        ground_velocities=np.array([s.ground_velocities for s in samples]),
-        wind=np.array([s.wind for s in samples]),
-        inputs=inputs,
-        separations=np.array([s.separations for s in samples]),
-        cost_terms=np.array([s.cost_terms for s in samples]),
-    )
-    terms = episode.paper_terms
-    return EpisodeResult(
-        scenario=scenario.name,
-        controller=controller.name,
-        disturbance={"spec": spec.text, "coupling": settings.coupling, **wind.describe()},
-        robots=problem.robot_names,
-        arrival_times=tuple(None if np.isnan(t) else float(t) for t in held_since),
-        reached_times=tuple(None if np.isnan(t) else float(t) for t in reached_at),
-        goal_drift=tuple(None if np.isnan(d) else float(d) for d in goal_drift),
-        j_team=j_team,
-        j_per_robot=j_per_robot,
-        v=float(terms.sum()),
-        cost_terms={name: float(v) for name, v in zip(("time", "energy", "collision"), terms)},
-        safety=monitor.report(world.time),
-        max_abs_u=float(np.max(np.abs(inputs))) if periods else 0.0,
-        input_bound=float(np.max(problem.input_bound)),
-        duration=settings.duration,
-        seed=int(seed) if seed is not None else None,
-        learner=checked_report(controller.summary(), controller.name).to_dict(),
-        wall_time_s=wallclock.perf_counter() - started,
-        trajectory=trajectory,
-        faults=tuple(run_faults.describe()),
-    )
+        trajectory = Trajectory(
+            times=times,
+            positions=np.array([s.positions for s in samples]),
+            velocities=np.array([s.velocities for s in samples]),
+            ground_velocities=np.array([s.ground_velocities for s in samples]),
+            wind=np.array([s.wind for s in samples]),
+            inputs=inputs,
+            separations=np.array([s.separations for s in samples]),
+            cost_terms=np.array([s.cost_terms for s in samples]),
+        )
+        terms = self.stepper.paper_terms
+        seed = self.seed
+        return EpisodeResult(
+            scenario=self.scenario.name,
+            controller=controller.name,
+            disturbance={
+                "spec": self.spec.text,
+                "coupling": settings.coupling,
+                **self.wind.describe(),
+            },
+            robots=problem.robot_names,
+            arrival_times=tuple(None if np.isnan(t) else float(t) for t in held_since),
+            reached_times=tuple(None if np.isnan(t) else float(t) for t in self.reached_at),
+            goal_drift=tuple(None if np.isnan(d) else float(d) for d in self.goal_drift),
+            j_team=j_team,
+            j_per_robot=j_per_robot,
+            v=float(terms.sum()),
+            cost_terms={name: float(v) for name, v in zip(("time", "energy", "collision"), terms)},
+            safety=self.monitor.report(self.world.time),
+            max_abs_u=float(np.max(np.abs(inputs))) if self.periods else 0.0,
+            input_bound=float(np.max(problem.input_bound)),
+            duration=settings.duration,
+            seed=int(seed) if seed is not None else None,
+            learner=checked_report(controller.summary(), controller.name).to_dict(),
+            wall_time_s=(
+                wallclock.perf_counter() - self.started if wall_time_s is None else wall_time_s
+            ),
+            trajectory=trajectory,
+            faults=tuple(self.faults.describe()),
+        )

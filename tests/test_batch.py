@@ -1,0 +1,169 @@
+"""Lockstep batches: a run's record is the same alone or in a batch (every field but wall time)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from harness.controllers import ControllerOptions, make_controller
+from harness.runner import RunSettings, run_episode
+from harness.runner.batch import BatchError, batch_group, run_batch
+from harness.scenario import load_scenario
+
+PAPER = "models/paper_three_robots.xml"
+WINDS = ["constant:2,2", "random-constant:max_speed=2", "none", "constant:-1.5,0.5"]
+SEEDS = [11, 12, 13, 14]
+
+
+def _without_wall_times(value: object) -> object:
+    """The record without its wall-time fields (``wall_time_s``, ``learning_wall_time_s``)."""
+    if isinstance(value, dict):
+        return {
+            k: _without_wall_times(v) for k, v in value.items() if not k.endswith("wall_time_s")
+        }
+    if isinstance(value, list):
+        return [_without_wall_times(v) for v in value]
+    return value
+
+
+def _record(result) -> str:
+    return json.dumps(_without_wall_times(result.to_dict()), sort_keys=True)
+
+
+def _same(alone, together) -> None:
+    assert not isinstance(together, Exception), together
+    assert _record(alone) == _record(together)
+    for name in alone.trajectory.__dataclass_fields__:
+        a, b = getattr(alone.trajectory, name), getattr(together.trajectory, name)
+        assert a.shape == b.shape and np.array_equal(a, b, equal_nan=True), name
+
+
+def _singles(scenario, controller, settings, faults=()):
+    return [
+        run_episode(
+            scenario,
+            make_controller(controller, ControllerOptions()),
+            disturbance=wind,
+            faults=faults,
+            settings=settings,
+            rng=seed,
+        )
+        for wind, seed in zip(WINDS, SEEDS)
+    ]
+
+
+def _batch(scenario, controller, settings, faults=(), *, batched=True):
+    return run_batch(
+        scenario,
+        [make_controller(controller, ControllerOptions()) for _ in SEEDS],
+        disturbances=WINDS,
+        faults=[faults] * len(SEEDS),
+        settings=settings,
+        rngs=SEEDS,
+        batched=batched,
+    )
+
+
+@pytest.mark.parametrize("controller", ["pd", "irl"])
+@pytest.mark.parametrize("batched", [False, True])
+def test_batch_records_equal_single_runs(controller: str, batched: bool) -> None:
+    scenario = load_scenario(PAPER)
+    settings = RunSettings(duration=30.0)
+    singles = _singles(scenario, controller, settings)
+    together = _batch(scenario, controller, settings, batched=batched)
+    for alone, member in zip(singles, together):
+        _same(alone, member)
+
+
+@pytest.mark.parametrize("controller", ["pd", "irl"])
+def test_batch_with_faults_equals_single_runs(controller: str) -> None:
+    scenario = load_scenario(PAPER)
+    settings = RunSettings(duration=20.0)
+    faults = ("noise:position=0.3,velocity=0.05", "stop:start=5,end=15")
+    singles = _singles(scenario, controller, settings, faults)
+    together = _batch(scenario, controller, settings, faults)
+    for alone, member in zip(singles, together):
+        _same(alone, member)
+        assert member.faults
+
+
+def test_runs_of_different_lengths_leave_the_batch_when_done() -> None:
+    scenario = load_scenario(PAPER)
+    durations = [5.0, 12.0, 8.0]
+    together = run_batch(
+        scenario,
+        [make_controller("irl", ControllerOptions()) for _ in durations],
+        disturbances=["constant:1,1"] * 3,
+        settings=[RunSettings(duration=d) for d in durations],
+        rngs=[1, 2, 3],
+    )
+    for d, seed, member in zip(durations, [1, 2, 3], together):
+        alone = run_episode(
+            scenario,
+            make_controller("irl", ControllerOptions()),
+            disturbance="constant:1,1",
+            settings=RunSettings(duration=d),
+            rng=seed,
+        )
+        _same(alone, member)
+
+
+def test_a_failing_run_leaves_the_batch_and_the_others_finish() -> None:
+    scenario = load_scenario(PAPER)
+
+    class Broken:
+        name = "broken"
+
+        def __init__(self, inner):
+            self.inner = inner
+
+        def reset(self, problem, *, rng=None, simulator=None):
+            return self.inner.reset(problem, rng=rng, simulator=simulator)
+
+        def act(self, observation):
+            if observation.time > 2.0:
+                return np.full((3, 2), np.nan)
+            return self.inner.act(observation)
+
+        def summary(self):
+            return self.inner.summary()
+
+    from mtepp.pd import PDController
+
+    controllers = [PDController(), Broken(PDController()), PDController()]
+    out = run_batch(
+        scenario,
+        controllers,
+        disturbances=["constant:1,0"] * 3,
+        settings=RunSettings(duration=6.0),
+        rngs=[4, 5, 6],
+    )
+    assert isinstance(out[1], Exception) and "non-finite inputs" in str(out[1])
+    alone = run_episode(
+        scenario,
+        PDController(),
+        disturbance="constant:1,0",
+        settings=RunSettings(duration=6.0),
+        rng=6,
+    )
+    _same(alone, out[2])
+
+
+def test_mismatched_arguments_are_refused() -> None:
+    scenario = load_scenario(PAPER)
+    with pytest.raises(BatchError, match="rngs has 1 entries for 2 controllers"):
+        run_batch(
+            scenario,
+            [make_controller("pd", ControllerOptions()) for _ in range(2)],
+            disturbances=["none", "none"],
+            rngs=[1],
+        )
+
+
+def test_mixed_controller_classes_act_one_by_one() -> None:
+    from mtepp.pd import PDController
+
+    irl = make_controller("irl", ControllerOptions())
+    assert batch_group([PDController(), irl]) is None

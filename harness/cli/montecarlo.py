@@ -14,6 +14,7 @@ from pathlib import Path
 from harness.cli.arguments import duration, fault_spec, positive_number, seed, whole_number
 from harness.faults import FAULT_HELP
 from harness.suite.config import (
+    DEFAULT_BATCH,
     DEFAULT_CONTROLLER,
     SuiteConfig,
     SuiteError,
@@ -94,6 +95,7 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
         retry_errors=args.retry_errors,
         relearn=args.relearn,
         policy_cache=args.policy_cache,
+        batch=args.batch,
     )
     print(format_summary(summary))
     print(f"wrote {out / 'results.jsonl'} and {out / 'summary.json'}")
@@ -163,6 +165,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "1 runs in this process)",
     )
     parser.add_argument("--executor", default="local", metavar="local|dask://HOST:PORT")
+    parser.add_argument(
+        "--batch",
+        type=whole_number(1),
+        default=DEFAULT_BATCH,
+        metavar="B",
+        help=f"runs a worker steps together in lockstep (default {DEFAULT_BATCH}; 1: each run "
+        "alone); the records are the same for every B, only the throughput changes",
+    )
     parser.add_argument(
         "--episodes",
         type=whole_number(1),

@@ -45,9 +45,7 @@ class BatchError(ValueError):
 class BatchGroup(Protocol):
     """What a controller class's ``batch(controllers)`` returns: one object acting for all."""
 
-    def act(
-        self, members: Sequence[int], observations: Sequence[Observation]
-    ) -> list[np.ndarray]:
+    def act(self, members: Sequence[int], observations: Sequence[Observation]) -> list[np.ndarray]:
         """Inputs ``(n_robots, 2)`` of the runs ``members`` (indices into the controllers the
         group was made from), for their ``observations``, in that order.
         """

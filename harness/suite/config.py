@@ -21,10 +21,12 @@ from harness.wind import parse_disturbance
 from harness.world import COUPLINGS
 
 __all__ = [
+    "DEFAULT_BATCH",
     "DEFAULT_CONTROLLER",
     "SUITE_FORMAT",
     "SuiteConfig",
     "SuiteError",
+    "check_batch",
 ]
 
 SUITE_FORMAT = 1
@@ -33,8 +35,24 @@ DEFAULT_CONTROLLER = "irl"
 """The controller of a suite when none is named (``mtepp montecarlo``, the pytest fixture)."""
 
 
+DEFAULT_BATCH = 8
+"""Runs stepped together in lockstep by one worker (``mtepp montecarlo --batch``): a batch's
+records are the runs' records alone, so this changes the throughput only
+(``bench/montecarlo.py`` measures it)."""
+
+
 class SuiteError(ValueError):
     """A suite cannot start or resume (bad argument, unwritable folder, different suite)."""
+
+
+def check_batch(batch: object) -> int:
+    """``batch`` as the number of runs per lockstep batch, or a :class:`SuiteError`."""
+    if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+        raise SuiteError(
+            f"--batch must be a whole number >= 1 (runs stepped together); got {batch!r} "
+            "(e.g. --batch 8; 1 runs each run alone)"
+        )
+    return int(batch)
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,10 @@
 """Monte Carlo executors: where the runs of a suite execute.
 
-``make_executor`` picks one from ``--workers`` and ``--executor``: ``_InProcess`` (one run after
+``make_executor`` picks one from ``--workers`` and ``--executor``: ``_InProcess`` (one batch after
 another in the driver), ``_LocalPool`` (a spawn-context process pool that survives a dead
-worker) or ``_DaskPool`` (an existing Dask scheduler). Each yields the runs' records as they
-finish, in any order; only the driver writes files.
+worker) or ``_DaskPool`` (an existing Dask scheduler). The unit of work is a batch of runs
+(:func:`~harness.suite.runs.execute_batch`, one run for ``--batch 1``); each executor yields the
+runs' records as their batches finish, in any order; only the driver writes files.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import signal
 from collections.abc import Iterator, Sequence
 
 from harness.suite.config import SuiteError
-from harness.suite.runs import RunTask, drawn_disturbance, error_record, execute_run
+from harness.suite.runs import RunTask, drawn_disturbance, error_record, execute_batch
 
 __all__ = [
     "check_executor",
@@ -65,9 +66,9 @@ def _ignore_interrupts() -> None:
 class _InProcess:
     """``--workers 1``: runs in the driver, one after another (no process start-up)."""
 
-    def map_unordered(self, tasks: Sequence[RunTask]) -> Iterator[dict[str, object]]:
-        for task in tasks:
-            yield execute_run(task)
+    def map_unordered(self, batches: Sequence[Sequence[RunTask]]) -> Iterator[dict[str, object]]:
+        for batch in batches:
+            yield from execute_batch(batch)
 
     def close(self) -> None:
         pass
@@ -91,28 +92,30 @@ class _LocalPool:
             initializer=_ignore_interrupts,
         )
 
-    def map_unordered(self, tasks: Sequence[RunTask]) -> Iterator[dict[str, object]]:
-        queue = list(reversed(tasks))
+    def map_unordered(self, batches: Sequence[Sequence[RunTask]]) -> Iterator[dict[str, object]]:
+        queue = [list(batch) for batch in reversed(batches)]
         breaks: dict[int, int] = {}
-        in_flight: dict[cf.Future, RunTask] = {}
+        in_flight: dict[cf.Future, list[RunTask]] = {}
         limit = 4 * self.workers
         while queue or in_flight:
             while queue and len(in_flight) < limit:
-                task = queue.pop()
-                in_flight[self.pool.submit(execute_run, task)] = task
+                batch = queue.pop()
+                in_flight[self.pool.submit(execute_batch, batch)] = batch
             done, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
             broken: list[RunTask] = []
             for future in done:
-                task = in_flight.pop(future)
+                batch = in_flight.pop(future)
                 try:
-                    yield future.result()
+                    yield from future.result()
                 except cf.process.BrokenProcessPool:
-                    broken.append(task)
+                    broken += batch
             if broken:
-                broken += list(in_flight.values())
+                for batch in in_flight.values():
+                    broken += batch
                 in_flight.clear()
                 self.pool.shutdown(wait=False, cancel_futures=True)
                 self.pool = self._start()
+                # the runs of a broken batch go again one by one, to find the run that breaks
                 for task in broken:
                     breaks[task.run] = breaks.get(task.run, 0) + 1
                     if breaks[task.run] >= 2:
@@ -124,7 +127,7 @@ class _LocalPool:
                             drawn_disturbance(task.disturbance, task.seed, task.coupling),
                         )
                     else:
-                        queue.append(task)
+                        queue.append([task])
 
     def close(self) -> None:
         self.pool.shutdown(wait=False, cancel_futures=True)
@@ -151,32 +154,33 @@ class _DaskPool:
             ) from None
         self.limit = max(4, 4 * sum(self.client.nthreads().values()))
 
-    def map_unordered(self, tasks: Sequence[RunTask]) -> Iterator[dict[str, object]]:
+    def map_unordered(self, batches: Sequence[Sequence[RunTask]]) -> Iterator[dict[str, object]]:
         from distributed import as_completed
 
-        queue = list(reversed(tasks))
-        by_key: dict[str, RunTask] = {}
+        queue = [list(batch) for batch in reversed(batches)]
+        by_key: dict[str, list[RunTask]] = {}
 
         def submit() -> object:
-            task = queue.pop()
-            future = self.client.submit(execute_run, task, pure=False)
-            by_key[future.key] = task
+            batch = queue.pop()
+            future = self.client.submit(execute_batch, batch, pure=False)
+            by_key[future.key] = batch
             return future
 
         pending = as_completed(
             [submit() for _ in range(min(self.limit, len(queue)))], loop=self.client.loop
         )
         for future in pending:
-            task = by_key.pop(future.key)
+            batch = by_key.pop(future.key)
             try:
-                yield future.result()
+                yield from future.result()
             except Exception as exc:
-                yield error_record(
-                    task,
-                    f"{type(exc).__name__}: {exc}",
-                    type(exc).__name__,
-                    drawn_disturbance(task.disturbance, task.seed, task.coupling),
-                )
+                for task in batch:
+                    yield error_record(
+                        task,
+                        f"{type(exc).__name__}: {exc}",
+                        type(exc).__name__,
+                        drawn_disturbance(task.disturbance, task.seed, task.coupling),
+                    )
             if queue:
                 pending.add(submit())
 

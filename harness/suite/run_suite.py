@@ -24,7 +24,7 @@ from harness.controllers import make_controller
 from harness.faults import check_fault_robots, parse_faults
 from harness.jsondata import jsonable
 from harness.scenario import load_scenario
-from harness.suite.config import SuiteConfig, SuiteError
+from harness.suite.config import DEFAULT_BATCH, SuiteConfig, SuiteError, check_batch
 from harness.suite.executors import check_executor, make_executor, worker_count
 from harness.suite.learning import default_policy_cache, learn_once
 from harness.suite.progress import make_progress
@@ -158,6 +158,7 @@ def run_suite(
     relearn: bool = False,
     policy_cache: str | Path | None = None,
     on_record: Callable[[Mapping[str, object]], None] | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> dict[str, object]:
     """Run (or resume) a suite into folder ``out``; return the final summary.
 
@@ -181,6 +182,11 @@ def run_suite(
         Folder of learned states (default ``$XDG_CACHE_HOME/mtepp/policies``).
     on_record : callable or None
         Called with each new record after it is written.
+    batch : int
+        Runs a worker steps together in lockstep (:func:`harness.runner.batch.run_batch`),
+        >= 1; the records are the same for every value (but for the timing fields). The
+        missing runs are cut into batches in run order, no larger than needed to give every
+        local worker one.
 
     Returns
     -------
@@ -208,6 +214,7 @@ def run_suite(
     check_fault_robots(parse_faults(config.faults), scenario.problem.robot_names, scenario.name)
     identity = config.identity(source.sha256, source.file_hashes())
     check_executor(executor)
+    batch = check_batch(batch)
     if workers is not None and workers < 1:
         raise SuiteError(f"--workers must be at least 1; got {workers}")
     pool = None if executor == "local" else make_executor(executor, 0)  # a cluster: reach it now
@@ -253,12 +260,16 @@ def run_suite(
             return summary
 
         tasks = [_task(config, source, state, k) for k in missing]
+        size = batch
+        if executor == "local" and tasks:  # every worker gets a batch
+            size = max(1, min(batch, -(-len(tasks) // max(1, getattr(pool, "workers", 1)))))
+        batches = [tasks[k : k + size] for k in range(0, len(tasks), size)]
         display = make_progress(records, config.runs, progress and bool(missing))
         last_summary = wallclock.monotonic()
         try:
             write_summary()
             with open(results_path, "a") as results:
-                for record in pool.map_unordered(tasks):
+                for record in pool.map_unordered(batches):
                     results.write(result_line(record))
                     results.flush()
                     os.fsync(results.fileno())

@@ -4,6 +4,8 @@
 needs for one run (picklable), and ``execute_run`` runs it, in the driver or in a worker, turning
 any exception into an ``"error"`` record (``error_record``) that carries the disturbance the
 run would have drawn (``drawn_disturbance``) and the ``mtepp run`` command that replays it.
+``execute_batch`` runs several tasks of one suite in lockstep
+(:func:`harness.runner.batch.run_batch`): the same records, one per task.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from harness.controllers import ControllerOptions, make_controller
 from harness.faults import draw_faults, parse_faults
 from harness.runner import EpisodeResult, PeriodSample, RunSettings, run_episode
+from harness.runner.batch import run_batch
 from harness.suite.source import ScenarioSource
 from harness.wind import parse_disturbance
 
@@ -27,6 +30,7 @@ __all__ = [
     "drawn_disturbance",
     "drawn_faults",
     "error_record",
+    "execute_batch",
     "execute_run",
     "reproduce_command",
     "run_seed",
@@ -145,18 +149,81 @@ def run_task(
         }
         return record, result
     except Exception as exc:
+        return failed_record(task, exc), None
+
+
+def failed_record(task: RunTask, exc: BaseException) -> dict[str, object]:
+    """The ``"error"`` record of ``task`` ended by ``exc``: the disturbance and the faults the
+    run drew (or their specs, if drawing fails too), the message and ``reproduce``.
+    """
+    try:
+        drawn: object = drawn_disturbance(task.disturbance, task.seed, task.coupling)
+    except Exception:
+        drawn = {"spec": task.disturbance, "coupling": task.coupling}
+    record = error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn)
+    if task.faults:
         try:
-            drawn: object = drawn_disturbance(task.disturbance, task.seed, task.coupling)
+            names = task.source.load().problem.robot_names
+            record["faults"] = drawn_faults(task.faults, task.seed, names)
         except Exception:
-            drawn = {"spec": task.disturbance, "coupling": task.coupling}
-        record = error_record(task, f"{type(exc).__name__}: {exc}", type(exc).__name__, drawn)
-        if task.faults:
-            try:
-                names = task.source.load().problem.robot_names
-                record["faults"] = drawn_faults(task.faults, task.seed, names)
-            except Exception:
-                record["faults"] = [{"spec": text} for text in task.faults]
-        return record, None
+            record["faults"] = [{"spec": text} for text in task.faults]
+    return record
+
+
+def execute_batch(tasks: Sequence[RunTask]) -> list[dict[str, object]]:
+    """Run ``tasks`` (runs of one suite) in lockstep; their records in the order given, each
+    the record :func:`execute_run` gives the task alone, but for the timings: ``wall_time_s``
+    and ``cpu_time_s`` are the batch's over its runs. Never raises; one task runs alone
+    (:func:`execute_run`).
+    """
+    tasks = list(tasks)
+    if len(tasks) == 1:
+        return [execute_run(tasks[0])]
+    first = tasks[0]
+    if any((t.source, t.episodic) != (first.source, first.episodic) for t in tasks[1:]):
+        return [execute_run(task) for task in tasks]  # not one suite's: one by one
+    cpu_started = time.process_time()
+    records: list[dict[str, object] | None] = [None] * len(tasks)
+    try:
+        scenario = first.source.load()
+    except Exception as exc:
+        return [failed_record(task, exc) for task in tasks]
+    controllers, members = [], []
+    for k, task in enumerate(tasks):
+        try:
+            controller = make_controller(task.controller, task.options)
+            if task.learned_state is not None:
+                controller.load_state(task.learned_state)
+        except Exception as exc:
+            records[k] = failed_record(task, exc)
+            continue
+        controllers.append(controller)
+        members.append(k)
+    outcomes = run_batch(
+        scenario,
+        controllers,
+        disturbances=[tasks[k].disturbance for k in members],
+        faults=[tasks[k].faults for k in members],
+        settings=[
+            RunSettings(duration=tasks[k].duration, coupling=tasks[k].coupling) for k in members
+        ],
+        rngs=[tasks[k].seed for k in members],
+        episodic=first.episodic,
+    )
+    cpu = (time.process_time() - cpu_started) / len(tasks)
+    for k, outcome in zip(members, outcomes):
+        task = tasks[k]
+        if isinstance(outcome, Exception):
+            records[k] = failed_record(task, outcome)
+            continue
+        records[k] = {
+            "run": task.run,
+            "status": "ok",
+            **outcome.to_dict(),
+            "cpu_time_s": cpu,
+            "reproduce": reproduce_command(task),
+        }
+    return [r for r in records if r is not None]
 
 
 def error_record(task: RunTask, message: str, kind: str, drawn: object) -> dict[str, object]:

@@ -59,6 +59,7 @@ from mtepp.estimation.wind import WindEstimator
 from mtepp.exact_world import ExactSimulator, run_exact_episode
 from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Simulator
 from mtepp.irl.arrival import Arrival
+from mtepp.irl.batched import BatchedIRL
 from mtepp.irl.config import IRLConfig, IRLConfigError, TeamConfig
 from mtepp.irl.episodic import learn_episodic
 from mtepp.irl.input_law import InputLaw
@@ -299,6 +300,30 @@ class IRLController:
 
     def act(self, observation: Observation) -> np.ndarray:
         """Inputs ``(n_robots, 2)`` for the next control period (eq. 15/20, bounded)."""
+        return self._after_sense(observation, self._sense(observation))
+
+    @staticmethod
+    def batch(controllers: list[IRLController]) -> BatchedIRL | None:
+        """One actor for the runs of a lockstep batch (:class:`mtepp.irl.batched.BatchedIRL`,
+        each run's inputs as alone), or ``None`` for settings it cannot batch exactly.
+        """
+        return BatchedIRL.make(controllers)
+
+    # -- the phases of act (mtepp.irl.batched calls them for many runs) -------------------
+    def _after_sense(self, observation: Observation, z: np.ndarray) -> np.ndarray:
+        """:meth:`act` after :meth:`_sense` gave ``z``."""
+        tau = psi = grad = None  # the shared basis at z, for the learner and the inputs alike
+        if self.learning and self.law.shared:
+            tau, psi, grad = self.robots[0].basis.evaluate_with_time(z)
+        if self.learning:
+            self._learn(observation, z, tau=tau, psi=psi)
+        u = self.law(z, observation.time, probing=self._probing, grad=grad)
+        return self._applying(u, observation)
+
+    def _sense(self, observation: Observation) -> np.ndarray:
+        """Fold ``observation`` into the estimates, the recorder's last input and the arrival
+        rules; return the ground-frame state ``z`` ``(n_robots, 4)``.
+        """
         cfg = self.config
         problem = self.problem
         t = observation.time
@@ -340,27 +365,41 @@ class IRLController:
                 f"home (sensed) since t={self.arrival.home_since:.2f} s, learning "
                 f"stopped; last fit: {self.reason}"
             )
-        psi = grad = None  # the shared basis at z, for the learner and the inputs alike
-        if self.learning:
-            if self.law.shared:
-                tau, psi, grad = self.robots[0].basis.evaluate_with_time(z)
-                self.learner.time_to_go(z, tau=tau)
-            else:
-                self.learner.time_to_go(z)
-            self._record(observation, z)
-            if (
-                cfg.mode == "online"
-                and t >= cfg.warmup
-                and t - self.learner.last_fit >= cfg.refit_every - 1e-9
-                and self.learner.buffer.count[0] >= cfg.min_intervals
-                and self.learner.refit(t, z, self.arrival.parked, now_features=psi)
-            ):
-                self.learning = self._probing = False
-        u = self.law(z, t, probing=self._probing, grad=grad)
+        return z
+
+    def _learn(
+        self,
+        observation: Observation,
+        z: np.ndarray,
+        *,
+        tau: np.ndarray | None,
+        psi: np.ndarray | None,
+    ) -> None:
+        """While learning: the time to go, the recorder, and an online refit when due
+        (``tau``, ``psi``: the shared basis at ``z``, if the robots share one).
+        """
+        cfg = self.config
+        t = observation.time
+        if tau is not None:
+            self.learner.time_to_go(z, tau=tau)
+        else:
+            self.learner.time_to_go(z)
+        self._record(observation, z)
+        if (
+            cfg.mode == "online"
+            and t >= cfg.warmup
+            and t - self.learner.last_fit >= cfg.refit_every - 1e-9
+            and self.learner.buffer.count[0] >= cfg.min_intervals
+            and self.learner.refit(t, z, self.arrival.parked, now_features=psi)
+        ):
+            self.learning = self._probing = False
+
+    def _applying(self, u: np.ndarray, observation: Observation) -> np.ndarray:
+        """The law's inputs ``u`` after the disturbance observer's compensation, recorded."""
         if self.observer is not None:
-            u = self.observer.compensate(u, problem.input_bound)  # cancel d_hat
-        if self.learning and recorder.is_open:
-            recorder.add_input(u)  # the model input is replaced at the next observation
+            u = self.observer.compensate(u, self.problem.input_bound)  # cancel d_hat
+        if self.learning and self.recorder.is_open:
+            self.recorder.add_input(u)  # the model input is replaced at the next observation
         self._applied = u
         self._prev_obs = observation
         return u

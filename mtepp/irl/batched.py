@@ -1,0 +1,272 @@
+"""The IRL controller acting for the runs of a lockstep batch in one call, run by run exact.
+
+:class:`BatchedIRL` groups ``B`` :class:`mtepp.irl.controller.IRLController` s (one per run of a
+batch, each reset on its own run) and acts for all of them at once. Each run keeps its own
+controller: its wind estimate, disturbance observer, recorder, arrival rules, learner, fits,
+acceptance decisions, time shares and report are that controller's, stepped by the same code as
+alone (:meth:`~mtepp.irl.controller.IRLController.act`'s phases ``_sense``, ``_learn``,
+``_applying``). What is done once for the batch is the per-period array work over its ``B N``
+robots, robot ``i`` of run ``b`` at row ``b N + i``:
+
+* the shared basis at every robot's state (one :meth:`~mtepp.irl.basis.TimeToGoBasis.
+  evaluate_with_time`; a row depends on its state alone, to the bit);
+* the input law (:class:`mtepp.irl.input_law.InputLaw` over the batch's robots): the own
+  arguments, the pair term over the pairs *within* each run
+  (:class:`mtepp.irl.neighbours.Neighbours` with ``runs = B``), the detour rule for the runs
+  whose pair term acts, the parked robots' hold, each run's probing signal (zero, as ``-0.0``,
+  for the runs that no longer probe), the saturation.
+
+Every step of the law is row by row or pair by pair, so each run's inputs are the ones it gets
+alone, to the bit (``tests/test_batch.py`` checks the records). The settings it cannot batch
+exactly (the explicit safety filter, the obstacle term, team time shares, whose bases differ
+from robot to robot) make :meth:`BatchedIRL.make` return ``None``: the harness then calls each
+controller on its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mtepp.interface import Observation
+from mtepp.irl.input_law import InputLaw
+from mtepp.irl.neighbours import Neighbours
+from mtepp.irl.pair_term import pair_values, responsibility
+from mtepp.irl.robot import _WeightTable
+from mtepp.problem import TeamProblem
+
+if TYPE_CHECKING:
+    from mtepp.irl.controller import IRLController
+
+__all__ = ["BatchedIRL"]
+
+
+class _StackedProbe:
+    """The runs' probing signals side by side, ``(B N, 2)``, at each row's own time."""
+
+    def __init__(self, probes: Sequence[object]) -> None:
+        first = probes[0]
+        self.amplitude = first.amplitude
+        self.freq = np.concatenate([p.freq for p in probes], axis=1)
+        self.phase = np.concatenate([p.phase for p in probes], axis=1)
+        self._norm = first._norm
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        # _Probe.__call__ with a time per row: the same operations, element by element
+        if self.amplitude == 0:
+            return np.zeros(self.freq.shape[1:])
+        waves = np.sin(2 * np.pi * self.freq * t[None, :, None] + self.phase).sum(axis=0)
+        return self.amplitude * waves / self._norm
+
+
+def _stacked_problem(problem: TeamProblem, runs: int) -> TeamProblem:
+    """``runs`` copies of ``problem``'s team side by side (goals, bounds, gains, weights)."""
+
+    def tile(a: np.ndarray) -> np.ndarray:
+        return np.tile(a, (runs, 1)) if a.ndim == 2 else np.tile(a, runs)
+
+    stacked = TeamProblem(
+        starts=tile(problem.starts),
+        goals=tile(problem.goals),
+        input_bound=tile(problem.input_bound),
+        input_gain=tile(problem.input_gain),
+        rho=problem.rho,
+        beta=problem.beta,
+        energy_weight=tile(problem.energy_weight),
+        safety_distance=problem.safety_distance,
+        repulsor_kappa=problem.repulsor_kappa,
+        repulsor_delta=problem.repulsor_delta,
+        robot_radius=tile(problem.robot_radius),
+    )
+    stacked.__dict__["input_weight"] = tile(problem.input_weight)  # R as each run fitted it
+    return stacked
+
+
+class _BatchLaw(InputLaw):
+    """:class:`InputLaw` over the robots of ``runs`` runs, with the per-run parts: which runs
+    probe, which runs' pair term acted this period, the detour rule only where it acts.
+    """
+
+    runs: int
+    team_size: int
+    probing_rows: np.ndarray
+    active_runs: np.ndarray
+
+    def noise(self, t: np.ndarray) -> np.ndarray:
+        noise = super().noise(t)
+        # -0.0 is the exact identity of +: a run that does not probe keeps its argument
+        return np.where(self.probing_rows[:, None], noise, -0.0)
+
+    def pair_argument(self, z: np.ndarray) -> np.ndarray:
+        # InputLaw.pair_argument, with the pair term's activity counted per run
+        self.active_runs = np.zeros(self.runs, dtype=bool)
+        n = z.shape[0]
+        out = np.zeros((n, 2))
+        if self.neighbours is None or self.pair.price == 0:
+            return out
+        goals = self.problem.goals
+        positions = z[:, :2] + goals
+        pairs, outer, acceleration = self.neighbours.within_range(positions)
+        if len(pairs) == 0:
+            return out
+        _, dv = pair_values(
+            positions, z[:, 2:], goals, pairs, outer, self.pair, acceleration=acceleration
+        )
+        share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
+        np.add.at(out, pairs[:, 0], share_i[:, None] * dv)
+        np.add.at(out, pairs[:, 1], -share_j[:, None] * dv)
+        acting = np.any(dv != 0, axis=1)  # np.any(dv) of each run, NaN included
+        self.active_runs[pairs[acting, 0] // self.team_size] = True
+        return 0.5 * out * self._gain / self._weight
+
+    def detour_speed(
+        self,
+        z: np.ndarray,
+        weights: np.ndarray,
+        has: np.ndarray,
+        own: np.ndarray,
+        pair: np.ndarray,
+        *,
+        shared: bool,
+    ) -> np.ndarray:
+        # alone, a run applies the rule only when its pair argument is not all zero
+        acts = np.any(pair.reshape(self.runs, -1) != 0, axis=1)
+        if np.all(acts):
+            return super().detour_speed(z, weights, has, own, pair, shared=shared)
+        rows = np.repeat(acts, self.team_size)
+        out = own.copy()
+        # whole runs: a row's robot is its index modulo the team size, as in the full batch
+        out[rows] = super().detour_speed(
+            z[rows], weights[rows], has[rows], own[rows], pair[rows], shared=shared
+        )
+        return out
+
+
+class BatchedIRL:
+    """Acts for several :class:`~mtepp.irl.controller.IRLController` runs at once (module
+    docstring); build it with :meth:`make`.
+
+    Parameters
+    ----------
+    controllers : sequence of IRLController
+        Each reset on its own run of one problem, with equal settings.
+    """
+
+    def __init__(self, controllers: Sequence[IRLController]) -> None:
+        self.controllers = list(controllers)
+        first = self.controllers[0]
+        self.problem = first.problem
+        self.n_robots = first.problem.n_robots
+        self._laws: dict[tuple[int, ...], _BatchLaw] = {}
+        self._first = first
+
+    @classmethod
+    def make(cls, controllers: Sequence[IRLController]) -> BatchedIRL | None:
+        """The group, or ``None`` when these controllers cannot be batched exactly: not reset,
+        different problems or settings, the safety filter, the obstacle term, team time
+        shares, or robots that do not share one basis.
+        """
+        controllers = list(controllers)
+        if not controllers or not all(hasattr(c, "law") for c in controllers):
+            return None
+        first = controllers[0]
+        team, problem = first.team, first.problem
+        if team is not None and (
+            team.safety_filter is not None
+            or team.time_accounting == "team"
+            or (team.obstacle_term is not None and problem.obstacles)
+        ):
+            return None
+        for c in controllers:
+            if c.config != first.config or c.team != team or not c.law.shared:
+                return None
+            if c.law.obstacle is not None or c.law.safety_filter is not None:
+                return None
+            if not _same_problem(c.problem, problem):
+                return None
+            if c.robots[0].basis != first.robots[0].basis:
+                return None
+        return cls(controllers)
+
+    def _law(self, members: tuple[int, ...]) -> _BatchLaw:
+        """The batch law of the runs ``members`` (made once per set of runs)."""
+        law = self._laws.get(members)
+        if law is not None:
+            return law
+        runs = len(members)
+        controllers = [self.controllers[m] for m in members]
+        first = controllers[0].law
+        robots = [r for c in controllers for r in c.robots]
+        stacked = _stacked_problem(self.problem, runs)
+        table = _WeightTable(runs * self.n_robots, robots[0].basis.n_features)
+        law = _BatchLaw(
+            stacked,
+            robots,
+            table,
+            _StackedProbe([c.law.probe for c in controllers]),
+            initial_gains=first.gains,
+            park_gain=first.park_gain,
+            pair=None,
+            safety_filter=None,
+            control_period=first.control_period,
+            team_product=first.team_product,
+        )
+        law.pair = first.pair  # already in metres for r_s
+        law.runs, law.team_size = runs, self.n_robots
+        if first.neighbours is not None:
+            law.neighbours = Neighbours(
+                self.problem, first.pair, tree_above=first.neighbours.tree_above, runs=runs
+            )
+        self._laws = {members: law}  # the runs only ever leave: keep the current set's
+        return law
+
+    def act(self, members: Sequence[int], observations: Sequence[Observation]) -> list[np.ndarray]:
+        """Inputs ``(n_robots, 2)`` of the runs ``members`` (indices into the controllers),
+        for their ``observations``, in that order; each equal to that run's
+        :meth:`~mtepp.irl.controller.IRLController.act`.
+        """
+        controllers = [self.controllers[m] for m in members]
+        zs = [c._sense(o) for c, o in zip(controllers, observations)]
+        if not all(c.law.shared for c in controllers):  # a basis changed: each alone
+            return [c._after_sense(o, z) for c, o, z in zip(controllers, observations, zs)]
+        n = self.n_robots
+        z_all = np.concatenate(zs)
+        learning = [c.learning for c in controllers]
+        grad = None
+        if any(learning):
+            tau, psi, grad = self._first.robots[0].basis.evaluate_with_time(z_all)
+            for b, (c, o) in enumerate(zip(controllers, observations)):
+                if learning[b]:
+                    rows = slice(b * n, (b + 1) * n)
+                    c._learn(o, zs[b], tau=tau[rows].copy(), psi=psi[rows].copy())
+        law = self._law(tuple(members))
+        law.table.values = np.concatenate([c.law.table.values for c in controllers])
+        law.table.has = np.concatenate([c.law.table.has for c in controllers])
+        law.parked = np.concatenate([c.law.parked for c in controllers])
+        probing = np.array([c._probing for c in controllers])
+        law.probing_rows = np.repeat(probing, n)
+        law.active_runs = np.zeros(len(members), dtype=bool)
+        times = np.repeat([float(o.time) for o in observations], n)
+        u_all = law(z_all, times, probing=bool(np.any(probing)), grad=grad)
+        out = []
+        for b, (c, o) in enumerate(zip(controllers, observations)):
+            if c.law.pair is not None and law.active_runs[b]:
+                c.law.pair_active_periods += 1
+            out.append(c._applying(u_all[b * n : (b + 1) * n].copy(), o))
+        return out
+
+
+def _same_problem(a: TeamProblem, b: TeamProblem) -> bool:
+    """Whether two problems are the same team (the batch law tiles one of them)."""
+    if a is b:
+        return True
+    arrays = ("starts", "goals", "input_bound", "input_gain", "energy_weight", "robot_radius")
+    return (
+        a.n_robots == b.n_robots
+        and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in arrays)
+        and (a.rho, a.beta, a.safety_distance) == (b.rho, b.beta, b.safety_distance)
+        and (a.repulsor_kappa, a.repulsor_delta) == (b.repulsor_kappa, b.repulsor_delta)
+        and a.obstacles == b.obstacles
+    )

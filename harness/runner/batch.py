@@ -30,7 +30,8 @@ import numpy as np
 
 from harness.faults import FaultSpec
 from harness.runner.episode import EpisodeRun
-from harness.runner.records import EpisodeResult, RunSettings
+from harness.runner.records import ARRIVAL_RADIUS, ARRIVAL_SPEED, EpisodeResult, RunSettings
+from harness.runner.stepping import SeparationWatch
 from harness.scenario import Scenario
 from harness.wind import DisturbanceSpec
 from mtepp.interface import Controller, Observation
@@ -145,6 +146,7 @@ def run_batch(
     group = group if batched else None
     started_runs = [b for b in range(n) if runs[b] is not None]
     position = {b: k for k, b in enumerate(started_runs)}  # run -> index in the group
+    together = _stepped_together([runs[b] for b in started_runs])
 
     def drop(b: int, exc: Exception) -> None:
         outcomes[b], runs[b] = exc, None
@@ -175,6 +177,11 @@ def run_batch(
                 except Exception as exc:
                     inputs.append(None)
                     drop(b, exc)
+        if together:
+            pending = [(b, u) for b, u in zip(live, inputs) if runs[b] is not None]
+            for b, exc in _advance_together([(runs[b], u) for b, u in pending]).items():
+                drop(pending[b][0], exc)
+            continue
         for b, u in zip(live, inputs):
             if runs[b] is None:
                 continue
@@ -190,3 +197,159 @@ def run_batch(
             except Exception as exc:
                 outcomes[b] = exc
     return outcomes  # type: ignore[return-value]
+
+
+def _stepped_together(runs: Sequence[EpisodeRun]) -> bool:
+    """Whether the runs' periods can be measured as arrays over runs (:func:`_advance_together`):
+    one problem, the same period and costs, teams small enough to measure every pair.
+    """
+    if len(runs) < 2:
+        return False
+    first = runs[0]
+
+    def key(run: EpisodeRun) -> tuple:
+        stepper = run.stepper
+        declared, paper = stepper.declared, stepper.paper
+        return (
+            run.substeps,
+            run.world.timestep,
+            stepper.same_time,
+            stepper.same_collision,
+            declared.time_cost,
+            declared.goal_width,
+            declared.beta,
+            paper.time_cost,
+            paper.goal_width,
+            paper.beta,
+        )
+
+    return all(
+        run.problem is first.problem
+        and len(run.stepper.pairs) <= SeparationWatch.BRUTE_FORCE_PAIRS
+        and key(run) == key(first)
+        for run in runs
+    )
+
+
+def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int, Exception]:
+    """:meth:`EpisodeRun.advance` of every run with its inputs, the physics run by run and
+    the running costs and the arrival clocks as arrays over runs: the same operations, element
+    by element, as each run alone (a reduction only ever runs over a run's own samples, robots
+    or pairs; the integrals' dot products run by run). Returns the runs (by index into
+    ``pending``) that raised, with their exceptions.
+    """
+    failed: dict[int, Exception] = {}
+    delivered: list[tuple[int, EpisodeRun, np.ndarray]] = []
+    for index, (run, inputs) in enumerate(pending):
+        try:
+            delivered.append((index, run, run.deliver(inputs)))
+        except Exception as exc:
+            failed[index] = exc
+    if not delivered:
+        return failed
+    first = delivered[0][1]
+    substeps, n = first.substeps, first.problem.n_robots
+    count = len(delivered)
+    positions = np.empty((count, substeps + 1, n, 2))
+    ground = np.empty((count, substeps, n, 2))
+    times = np.empty((count, substeps))
+    stepped = np.ones(count, dtype=bool)
+    for row, (index, run, inputs) in enumerate(delivered):
+        world = run.world
+        try:
+            positions[row, 0] = world.positions
+            world.advance(inputs, positions[row, 1:], ground[row], times[row])
+        except Exception as exc:
+            failed[index] = exc
+            stepped[row] = False
+    if not np.all(stepped):
+        delivered = [d for d, ok in zip(delivered, stepped) if ok]
+        positions, ground, times = positions[stepped], ground[stepped], times[stepped]
+        if not delivered:
+            return failed
+    inputs = np.array([d[2] for d in delivered])
+    stepper = first.stepper
+    dt = first.world.timestep
+    # PeriodStepper.period, for every run at once
+    weights = np.full(substeps + 1, dt)
+    weights[[0, -1]] = 0.5 * dt
+    duration = substeps * dt
+    time_term, collision_term = stepper.paper.state_terms(positions)
+    energies = stepper.paper.energy(inputs)
+    declared_time = time_term if stepper.same_time else stepper.declared.time_term(positions)
+    declared_collision = (
+        collision_term if stepper.same_collision else stepper.declared.collision_term(positions)
+    )
+    for row, (_, run, _) in enumerate(delivered):
+        energy = float(energies[row]) * duration
+        own = run.stepper
+        own.paper_terms += [weights @ time_term[row], energy, weights @ collision_term[row]]
+        own.cost_integral += (
+            float(weights @ (declared_time[row] + declared_collision[row])) + energy
+        )
+    # EpisodeRun._after_period, for every run at once (the safety watch run by run)
+    after = positions[:, 1:]
+    for row, (index, run, _) in enumerate(delivered):
+        try:
+            run.watch(times[row], after[row])
+        except Exception as exc:
+            failed[index] = exc
+    offsets = after - first.problem.goals
+    distance = np.sqrt(np.add.reduce(offsets * offsets, axis=3))
+    slow = np.sqrt(np.add.reduce(ground * ground, axis=3)) < ARRIVAL_SPEED
+    at_goal = (distance <= ARRIVAL_RADIUS) & slow
+    held = np.array([d[1].held_since for d in delivered])
+    reached = np.array([d[1].reached_at for d in delivered])
+    drift = np.array([d[1].goal_drift for d in delivered])
+    held = _arrivals_together(held, times, at_goal)
+    reached, drift = _reached_together(reached, drift, times, distance, at_goal)
+    for row, (index, run, _) in enumerate(delivered):
+        if index in failed:
+            continue
+        run.held_since[:] = held[row]
+        run.reached_at[:] = reached[row]
+        run.goal_drift[:] = drift[row]
+        try:
+            run.close_period()
+        except Exception as exc:
+            failed[index] = exc
+    return failed
+
+
+def _arrivals_together(held: np.ndarray, times: np.ndarray, arrived: np.ndarray) -> np.ndarray:
+    """:func:`~harness.runner.stepping.update_arrivals` of every run: ``held`` ``(runs, n)``,
+    ``times`` ``(runs, samples)``, ``arrived`` ``(runs, samples, n)``; the new ``held``.
+    """
+    away = ~arrived
+    n_samples = times.shape[1]
+    ever_away = away.any(axis=1)
+    last_away = n_samples - 1 - np.argmax(away[:, ::-1], axis=1)  # valid where ever_away
+    start_now = ~ever_away & np.isnan(held)
+    held = np.where(start_now, times[:, :1], held)
+    left = ever_away & (last_away == n_samples - 1)
+    held = np.where(left, np.nan, held)
+    back = ever_away & ~left
+    after = np.take_along_axis(times, np.minimum(last_away + 1, n_samples - 1), axis=1)
+    return np.where(back, after, held)
+
+
+def _reached_together(
+    reached_at: np.ndarray,
+    drift: np.ndarray,
+    times: np.ndarray,
+    distance: np.ndarray,
+    arrived: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~harness.runner.stepping.update_reached` of every run (shapes as
+    :func:`_arrivals_together`); the new ``reached_at`` and ``drift``.
+    """
+    n_samples = times.shape[1]
+    already = ~np.isnan(reached_at)
+    first = np.argmax(arrived, axis=1)
+    new = ~already & arrived.any(axis=1)
+    reached_at = np.where(new, np.take_along_axis(times, first, axis=1), reached_at)
+    start = np.where(already, 0, np.where(new, first, n_samples))
+    counted = np.arange(n_samples)[None, :, None] >= start[:, None, :]
+    farthest = np.where(counted, distance, -np.inf).max(axis=1)
+    drift = np.where(already | new, np.fmax(drift, farthest), drift)
+    return reached_at, drift

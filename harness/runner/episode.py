@@ -170,14 +170,27 @@ class EpisodeRun:
         """Check the controller's ``inputs`` (:func:`checked_inputs`), deliver them through the
         motor faults for one control period and measure it.
         """
+        delivered = self.deliver(inputs)
+        self._after_period(*self.stepper.period(delivered, self.substeps))
+        self.close_period()
+
+    def deliver(self, inputs: object) -> np.ndarray:
+        """The first part of :meth:`advance`: the checked ``inputs`` through the motor faults,
+        kept as this period's inputs (returned).
+        """
         k, world = self.k, self.world
         self.inputs[k] = self.faults.actuate(  # the motors deliver this (harness.faults)
             checked_inputs(inputs, self.problem.input_bound, self.controller.name, world.time)
         )
-        self._after_period(*self.stepper.period(self.inputs[k], self.substeps))
+        return self.inputs[k]
+
+    def close_period(self) -> None:
+        """The last part of :meth:`advance`, after the period was stepped and measured: the
+        new observation and sample.
+        """
         self.observation = self.stepper.observation()
-        self._sample(self.observation, self.inputs[k])
-        self.k = k + 1
+        self._sample(self.observation, self.inputs[self.k])
+        self.k += 1
 
     def _after_period(self, times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
         problem = self.problem

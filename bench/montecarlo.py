@@ -1,14 +1,24 @@
-"""Throughput of Monte Carlo suites against the physics limit.
+"""Throughput of Monte Carlo suites, unbatched and in lockstep batches, against the physics.
 
-    python bench/montecarlo.py [--runs 40] [--workers K] [--controller pd] [--duration 80]
+    python bench/montecarlo.py [--runs 16] [--batches 1,8,16] [--workers K]
+                               [--controller irl] [--duration 80] [--episodes K]
 
-Prints runs per second and simulated robot-seconds per wall-second for (1) bare
-``mujoco.mj_step`` of the same model in this process, the physics limit of one core;
-(2) bare batched stepping, ``mujoco.rollout.rollout`` of ``--runs`` open-loop runs of the same
-model in this process (``K`` threads); (3) one :func:`run_episode` in this process; (4) a suite
-through :func:`run_suite` with ``K`` workers; and the learning time (an episodic suite learns
-once, see ``--episodes``) apart from the per-run time, with the projected wall time of 1000
-runs. The machine's load average is printed: shared machines skew wall times.
+Prints runs per second (and simulated robot-seconds per wall-second) for:
+
+1. bare ``mujoco.mj_step`` of the same model in this process: one core's physics limit;
+2. bare batched stepping of ``--runs`` open-loop runs of the same model: ``mujoco.batch.Batch``
+   (one thread, and ``K`` threads) and ``mujoco.rollout.rollout`` (``K`` threads);
+3. one :func:`run_episode` in this process (unbatched);
+4. for each ``B`` of ``--batches``: the ``--runs`` runs of the suite (the same seeds as
+   ``mtepp montecarlo --seed 0``) through :func:`harness.suite.runs.execute_batch` in batches
+   of ``B`` in this process (``B = 1`` is the unbatched path, ``run_episode`` per run), wall
+   and CPU time per run;
+5. the suite through :func:`run_suite` with ``K`` workers and the largest ``B``, and the
+   projected wall time of 1000 runs.
+
+The default is the paper scenario with online learning in every run (``--controller irl``);
+``--episodes K`` learns once and reuses the policy. The machine's load average is printed:
+shared machines skew wall times (the CPU times are steadier).
 """
 
 from __future__ import annotations
@@ -21,6 +31,7 @@ import time
 from pathlib import Path
 
 import mujoco
+import mujoco.batch
 import mujoco.rollout
 import numpy as np
 
@@ -31,66 +42,104 @@ from harness.controllers import make_controller  # noqa: E402
 from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 from harness.suite import SuiteConfig, run_suite  # noqa: E402
+from harness.suite.run_suite import suite_tasks  # noqa: E402
+from harness.suite.runs import execute_batch  # noqa: E402
+
+
+def _batches(text: str) -> list[int]:
+    values = [int(v) for v in text.split(",") if v.strip()]
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected batch sizes >= 1 like 1,8,32; got {text!r}")
+    return values
+
+
+def _line(label: str, per_run: float, n_robots: int, duration: float, extra: str = "") -> None:
+    rate = n_robots * duration / per_run
+    print(
+        f"{label:34s} {per_run:7.3f} s per run {1 / per_run:8.2f} runs/s "
+        f"{rate:8.0f} robot-s/s{extra}"
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default=str(ROOT / "models/paper_three_robots.xml"))
     parser.add_argument("--disturbance", default="random-constant:max_speed=2")
-    parser.add_argument("--controller", default="pd")
-    parser.add_argument("--runs", type=int, default=40)
+    parser.add_argument("--controller", default="irl")
+    parser.add_argument("--runs", type=int, default=16)
+    parser.add_argument("--batches", type=_batches, default=[1, 8, 16])
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--duration", type=float, default=80.0)
     parser.add_argument("--episodes", type=int, default=None)
+    parser.add_argument("--no-suite", action="store_true", help="skip the run_suite line")
     args = parser.parse_args()
 
     scenario = load_scenario(args.scenario)
     n_robots = scenario.problem.n_robots
     model, data = scenario.model, mujoco.MjData(scenario.model)
     steps = int(round(args.duration / model.opt.timestep))
+    workers = args.workers or len(os.sched_getaffinity(0))
     print(
         f"scenario {scenario.name}: {n_robots} robots, timestep {model.opt.timestep:g} s, "
-        f"{steps} steps per {args.duration:g} s run; load average "
-        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+        f"{steps} steps per {args.duration:g} s run; controller {args.controller}"
+        f"{'' if args.episodes is None else f' (episodic, {args.episodes} episodes)'}; "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     )
 
+    # -- the physics alone ---------------------------------------------------------------
     started, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
         mujoco.mj_step(model, data)
     physics, physics_cpu = time.perf_counter() - started, time.process_time() - cpu
-    limit = n_robots * args.duration / physics
-    print(
-        f"bare mj_step:      {physics:7.3f} s per run (CPU {physics_cpu:.3f} s)   "
-        f"{1 / physics:8.2f} runs/s {limit:8.0f} robot-s/s  (physics limit)"
+    _line(
+        "bare mj_step (physics limit)",
+        physics,
+        n_robots,
+        args.duration,
+        f"  (CPU {physics_cpu:.3f} s per run)",
     )
 
-    workers = args.workers or len(os.sched_getaffinity(0))
+    for threads in sorted({1, workers}):
+        batch = mujoco.batch.Batch(model, args.runs, nthread=threads)
+        started = time.perf_counter()
+        batch.rollout(steps, record=("qpos",))
+        wall = time.perf_counter() - started
+        _line(
+            f"mujoco.batch, {threads} thread{'s' if threads > 1 else ''}",
+            wall / args.runs,
+            n_robots,
+            args.duration,
+            f"  ({args.runs} runs)",
+        )
+
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     mujoco.mj_resetData(model, data)
     state = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state, spec)
     initial = np.tile(state, (args.runs, 1))
     control = np.zeros((args.runs, steps, model.nu))
-    threads = [mujoco.MjData(model) for _ in range(workers)]
+    datas = [mujoco.MjData(model) for _ in range(workers)]
     started = time.perf_counter()
-    mujoco.rollout.rollout(model, threads, initial, control)
-    batched = time.perf_counter() - started
-    print(
-        f"mujoco.rollout:    {batched / args.runs:7.3f} s per run ({args.runs} runs, {workers} "
-        f"threads)   {args.runs / batched:8.2f} runs/s "
-        f"{n_robots * args.duration * args.runs / batched:8.0f} robot-s/s  (batched limit)"
+    mujoco.rollout.rollout(model, datas, initial, control)
+    rolled = time.perf_counter() - started
+    _line(
+        f"mujoco.rollout, {workers} threads",
+        rolled / args.runs,
+        n_robots,
+        args.duration,
+        f"  ({args.runs} runs)",
     )
 
+    # -- one run, unbatched --------------------------------------------------------------
     settings = RunSettings(duration=args.duration)
     options = SuiteConfig(
         scenario=args.scenario, runs=1, disturbance=args.disturbance, episodes=args.episodes
     ).options
-    # an episodic suite learns once and every run reuses the policy: time the reuses
-    times, cpus, state = [], [], None
-    while len(times) < 3:
+    times, cpus, state_ = [], [], None
+    while len(times) < 2:  # an episodic suite learns once and every run reuses the policy
         controller = make_controller(args.controller, options)
-        if state is not None:
-            controller.load_state(state)
+        if state_ is not None:
+            controller.load_state(state_)
         started, cpu = time.perf_counter(), time.process_time()
         run_episode(
             scenario,
@@ -98,22 +147,22 @@ def main() -> None:
             disturbance=args.disturbance,
             rng=len(times),
             settings=settings,
-            episodic=args.episodes is not None,
+            episodic=args.episodes is not None and state_ is None,
         )
-        if args.episodes is not None and state is None and hasattr(controller, "export_state"):
-            state = controller.export_state()
+        if args.episodes is not None and state_ is None and hasattr(controller, "export_state"):
+            state_ = controller.export_state()
             continue
         times.append(time.perf_counter() - started)
         cpus.append(time.process_time() - cpu)
-    one, one_cpu = min(times), min(cpus)
-    rate = n_robots * args.duration / one
-    label = "one run (reused)" if state is not None else "one run_episode"
-    print(
-        f"{label}:  {one:7.3f} s per run (CPU {one_cpu:.3f} s)   {1 / one:8.2f} runs/s "
-        f"{rate:8.0f} robot-s/s  ({rate / limit:.1%} of the physics limit; by CPU "
-        f"{physics_cpu / one_cpu:.1%})"
+    _line(
+        "one run_episode",
+        min(times),
+        n_robots,
+        args.duration,
+        f"  (CPU {min(cpus):.3f} s; physics {physics_cpu / min(cpus):.0%} of it)",
     )
 
+    # -- the suite's runs in batches, in this process -------------------------------------
     config = SuiteConfig(
         scenario=args.scenario,
         runs=args.runs,
@@ -123,28 +172,52 @@ def main() -> None:
         episodes=args.episodes,
     )
     with tempfile.TemporaryDirectory() as folder:
+        tasks = suite_tasks(config, range(args.runs), policy_cache=Path(folder) / "cache")
+        best_cpu = np.inf
+        for size in args.batches:
+            size = min(size, args.runs)
+            started, cpu = time.perf_counter(), time.process_time()
+            errors = 0
+            for k in range(0, len(tasks), size):
+                records = execute_batch(tasks[k : k + size])
+                errors += sum(r["status"] != "ok" for r in records)
+            wall = (time.perf_counter() - started) / args.runs
+            cpu_run = (time.process_time() - cpu) / args.runs
+            best_cpu = min(best_cpu, cpu_run)
+            _line(
+                f"batch B={size} (1 process)",
+                wall,
+                n_robots,
+                args.duration,
+                f"  (CPU {cpu_run:.3f} s per run; errors {errors})",
+            )
+        print(
+            f"1000 runs at the best batch's CPU per run on {workers} cores: "
+            f"~{1000 * best_cpu / workers:.0f} s (an idle machine)"
+        )
+        if args.no_suite:
+            return
+        size = min(max(args.batches), args.runs)
         started = time.perf_counter()
         summary = run_suite(
             config,
             out=Path(folder) / "suite",
             workers=args.workers,
             policy_cache=Path(folder) / "cache",
+            batch=size,
         )
         wall = time.perf_counter() - started
     learning = (summary["suite"].get("learning") or {}).get("learning_wall_time_s", 0.0) or 0.0
     per_run = (wall - learning) / args.runs
-    rate = n_robots * args.duration / per_run
-    print(
-        f"suite of {args.runs} runs, {workers} workers: {wall:.1f} s wall "
-        f"(learning {learning:.1f} s, then {per_run:.3f} s per run)   {1 / per_run:.2f} runs/s "
-        f"{rate:.0f} robot-s/s  ({rate / limit:.1%} of one core's physics limit, "
-        f"{batched / args.runs / per_run:.1%} of mujoco.rollout's runs/s)"
+    _line(
+        f"run_suite, {workers} workers, --batch {size}",
+        per_run,
+        n_robots,
+        args.duration,
+        f"  ({wall:.1f} s wall, learning {learning:.1f} s; errors {summary['errors']}, "
+        f"collisions {summary['collisions']})",
     )
-    print(
-        f"projected 1000 runs: {learning + 1000 * per_run:.0f} s at this load; idle machine "
-        f"~{learning + 1000 * one_cpu / workers:.0f} s (1000 x CPU per run / {workers} workers); "
-        f"errors {summary['errors']}"
-    )
+    print(f"projected 1000 runs at this load: {learning + 1000 * per_run:.0f} s")
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ wind.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +20,7 @@ from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Simulat
 from mtepp.problem import ProblemError, TeamProblem
 from mtepp.shapes import saturation
 
-__all__ = ["PDController", "PDGains"]
+__all__ = ["BatchedPD", "PDController", "PDGains"]
 
 
 @dataclass(frozen=True)
@@ -102,54 +103,160 @@ class PDController:
         """Bounded inputs ``(n_robots, 2)`` for one control period."""
         if self.problem is None:
             raise RuntimeError("PDController.act called before reset(problem)")
-        problem, gains = self.problem, self.gains
         ground_velocity = observation.velocities + self.wind.update(observation)
-        error = observation.positions - problem.goals
-        distance = np.linalg.norm(error, axis=1, keepdims=True)
-        speed = np.minimum(gains.position_gain * distance / gains.velocity_gain, gains.max_speed)
-        desired = -speed * error / np.maximum(distance, 1e-9)
-        command = gains.velocity_gain * (desired - ground_velocity)
-        command = command + self._repulsion(observation.positions, ground_velocity)
-        return saturation(command / problem.input_gain, problem.input_bound)
+        return _command(
+            self.problem,
+            self.gains,
+            observation.positions,
+            ground_velocity,
+            goals=self.problem.goals,
+            pairs=self.problem.pairs,
+            radius=self.problem.robot_radius,
+            gain=self.problem.input_gain,
+            bound=self.problem.input_bound,
+        )
 
     def _repulsion(self, positions: np.ndarray, ground_velocity: np.ndarray) -> np.ndarray:
-        """The pairs' repulsions, ``(n_robots, 2)`` m/s^2: for each pair within
-        ``repulsion_range`` of ``r_s``, ``k_r (1 - margin_+ / range)^2 + k_v closing_+`` along
-        the line of centres plus ``swerve`` times that to its right, equal and opposite.
+        """The pairs' repulsions of the team, ``(n_robots, 2)`` m/s^2 (:func:`_repulsion`)."""
+        problem = self.problem
+        return _repulsion(
+            problem, self.gains, positions, ground_velocity, problem.pairs, problem.robot_radius
+        )
+
+    @staticmethod
+    def batch(controllers: Sequence[PDController]) -> BatchedPD | None:
+        """One actor for the runs of a lockstep batch (:class:`BatchedPD`), or ``None``
+        (controllers not reset, or with different problems or gains).
         """
-        problem, gains = self.problem, self.gains
-        accel = np.zeros_like(positions)
-        pairs = problem.pairs
-        if not len(pairs):
-            return accel
-        i, j = pairs[:, 0], pairs[:, 1]
-        offset = positions[i] - positions[j]
-        distance = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2)
-        margin = distance - problem.robot_radius[i] - problem.robot_radius[j]
-        margin = margin - problem.safety_distance
-        near = (margin < gains.repulsion_range) & (distance != 0)
-        if not np.any(near):
-            return accel
-        i, j, offset, distance, margin = (
-            i[near],
-            j[near],
-            offset[near],
-            distance[near],
-            margin[near],
-        )
-        normal = offset / distance[:, None]
-        relative = ground_velocity[i] - ground_velocity[j]
-        closing = np.maximum(0.0, -(relative[:, 0] * normal[:, 0] + relative[:, 1] * normal[:, 1]))
-        strength = gains.repulsion_gain * (1 - np.maximum(margin, 0.0) / gains.repulsion_range) ** 2
-        strength = strength + gains.velocity_gain * closing
-        right = np.stack([normal[:, 1], -normal[:, 0]], axis=1)
-        push = strength[:, None] * (normal + gains.swerve * right)
-        # pair by pair, +push on i then -push on j, in the order of the pairs
-        np.add.at(
-            accel, np.stack([i, j], axis=1).ravel(), np.stack([push, -push], 1).reshape(-1, 2)
-        )
-        return accel
+        return BatchedPD.make(controllers)
 
     def summary(self) -> ControllerReport:
         """The PD does not learn."""
         return ControllerReport(mode="none", details={"gains": vars(self.gains)})
+
+
+def _command(
+    problem: TeamProblem,
+    gains: PDGains,
+    positions: np.ndarray,
+    ground_velocity: np.ndarray,
+    *,
+    goals: np.ndarray,
+    pairs: np.ndarray,
+    radius: np.ndarray,
+    gain: np.ndarray,
+    bound: np.ndarray,
+) -> np.ndarray:
+    """The PD law at ``positions`` and ``ground_velocity`` ``(n, 2)``, with ``goals``,
+    ``radius``, ``gain``, ``bound`` per row and the ``pairs`` of rows to repel (one team, or
+    the teams of a batch side by side): row by row and pair by pair.
+    """
+    error = positions - goals
+    distance = np.linalg.norm(error, axis=1, keepdims=True)
+    speed = np.minimum(gains.position_gain * distance / gains.velocity_gain, gains.max_speed)
+    desired = -speed * error / np.maximum(distance, 1e-9)
+    command = gains.velocity_gain * (desired - ground_velocity)
+    command = command + _repulsion(problem, gains, positions, ground_velocity, pairs, radius)
+    return saturation(command / gain, bound)
+
+
+def _repulsion(
+    problem: TeamProblem,
+    gains: PDGains,
+    positions: np.ndarray,
+    ground_velocity: np.ndarray,
+    pairs: np.ndarray,
+    radius: np.ndarray,
+) -> np.ndarray:
+    """The pairs' repulsions, ``(n, 2)`` m/s^2: for each pair within
+    ``repulsion_range`` of ``r_s``, ``k_r (1 - margin_+ / range)^2 + k_v closing_+`` along
+    the line of centres plus ``swerve`` times that to its right, equal and opposite.
+    """
+    accel = np.zeros_like(positions)
+    if not len(pairs):
+        return accel
+    i, j = pairs[:, 0], pairs[:, 1]
+    offset = positions[i] - positions[j]
+    distance = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2)
+    margin = distance - radius[i] - radius[j]
+    margin = margin - problem.safety_distance
+    near = (margin < gains.repulsion_range) & (distance != 0)
+    if not np.any(near):
+        return accel
+    i, j, offset, distance, margin = (
+        i[near],
+        j[near],
+        offset[near],
+        distance[near],
+        margin[near],
+    )
+    normal = offset / distance[:, None]
+    relative = ground_velocity[i] - ground_velocity[j]
+    closing = np.maximum(0.0, -(relative[:, 0] * normal[:, 0] + relative[:, 1] * normal[:, 1]))
+    strength = gains.repulsion_gain * (1 - np.maximum(margin, 0.0) / gains.repulsion_range) ** 2
+    strength = strength + gains.velocity_gain * closing
+    right = np.stack([normal[:, 1], -normal[:, 0]], axis=1)
+    push = strength[:, None] * (normal + gains.swerve * right)
+    # pair by pair, +push on i then -push on j, in the order of the pairs
+    np.add.at(accel, np.stack([i, j], axis=1).ravel(), np.stack([push, -push], 1).reshape(-1, 2))
+    return accel
+
+
+class BatchedPD:
+    """:class:`PDController` for the runs of a lockstep batch in one call: each run's wind
+    estimate is its own controller's, the law runs over the batch's robots side by side (robot
+    ``i`` of run ``b`` at row ``b N + i``, pairs only within a run), row by row and pair by
+    pair, so each run's inputs are those it gets alone, to the bit.
+    """
+
+    def __init__(self, controllers: Sequence[PDController]) -> None:
+        self.controllers = list(controllers)
+        self.problem = self.controllers[0].problem
+        self.gains = self.controllers[0].gains
+        self._stacked: dict[int, tuple[np.ndarray, ...]] = {}
+
+    @classmethod
+    def make(cls, controllers: Sequence[PDController]) -> BatchedPD | None:
+        """The group, or ``None`` if the controllers are not all reset on one problem with
+        the same gains.
+        """
+        controllers = list(controllers)
+        if not controllers or any(c.problem is None for c in controllers):
+            return None
+        first = controllers[0]
+        if any(c.problem is not first.problem or c.gains != first.gains for c in controllers):
+            return None
+        return cls(controllers)
+
+    def _arrays(self, runs: int) -> tuple[np.ndarray, ...]:
+        arrays = self._stacked.get(runs)
+        if arrays is None:
+            p, n = self.problem, self.problem.n_robots
+            arrays = (
+                np.tile(p.goals, (runs, 1)),
+                np.concatenate([p.pairs + b * n for b in range(runs)]),
+                np.tile(p.robot_radius, runs),
+                np.tile(p.input_gain, (runs, 1)),
+                np.tile(p.input_bound, (runs, 1)),
+            )
+            self._stacked = {runs: arrays}
+        return arrays
+
+    def act(self, members: Sequence[int], observations: Sequence[Observation]) -> list[np.ndarray]:
+        """Inputs ``(n_robots, 2)`` of the runs ``members`` for their ``observations``."""
+        controllers = [self.controllers[m] for m in members]
+        ground = [o.velocities + c.wind.update(o) for c, o in zip(controllers, observations)]
+        goals, pairs, radius, gain, bound = self._arrays(len(controllers))
+        u = _command(
+            self.problem,
+            self.gains,
+            np.concatenate([o.positions for o in observations]),
+            np.concatenate(ground),
+            goals=goals,
+            pairs=pairs,
+            radius=radius,
+            gain=gain,
+            bound=bound,
+        )
+        n = self.problem.n_robots
+        return [u[b * n : (b + 1) * n].copy() for b in range(len(controllers))]

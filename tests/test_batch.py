@@ -167,3 +167,46 @@ def test_mixed_controller_classes_act_one_by_one() -> None:
 
     irl = make_controller("irl", ControllerOptions())
     assert batch_group([PDController(), irl]) is None
+
+
+def _reset(controllers, scenario):
+    for seed, controller in enumerate(controllers):
+        controller.reset(scenario.problem, rng=seed)
+    return controllers
+
+
+def test_pd_and_irl_act_for_the_whole_batch_and_the_safety_filter_one_by_one() -> None:
+    from mtepp.irl.batched import BatchedIRL
+    from mtepp.pd import BatchedPD
+
+    scenario = load_scenario(PAPER)
+    pd = _reset([make_controller("pd", ControllerOptions()) for _ in range(3)], scenario)
+    irl = _reset([make_controller("irl", ControllerOptions()) for _ in range(3)], scenario)
+    filtered = _reset(
+        [make_controller("irl", ControllerOptions(safety_filter=True)) for _ in range(3)],
+        scenario,
+    )
+    assert isinstance(batch_group(pd), BatchedPD)
+    assert isinstance(batch_group(irl), BatchedIRL)
+    assert batch_group(filtered) is None
+
+
+def test_a_batch_of_safety_filtered_runs_equals_the_single_runs() -> None:
+    scenario = load_scenario(PAPER)
+    settings = RunSettings(duration=15.0)
+    options = ControllerOptions(safety_filter=True)
+    singles = [
+        run_episode(
+            scenario, make_controller("irl", options), disturbance=w, settings=settings, rng=s
+        )
+        for w, s in zip(WINDS, SEEDS)
+    ]
+    together = run_batch(
+        scenario,
+        [make_controller("irl", options) for _ in SEEDS],
+        disturbances=WINDS,
+        settings=settings,
+        rngs=SEEDS,
+    )
+    for alone, member in zip(singles, together):
+        _same(alone, member)

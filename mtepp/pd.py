@@ -218,7 +218,7 @@ class BatchedPD:
     @classmethod
     def make(cls, controllers: Sequence[PDController]) -> BatchedPD | None:
         """The group, or ``None`` if the controllers are not all reset on one problem with
-        the same gains.
+        the same gains, or are of a subclass with its own ``act``.
         """
         controllers = list(controllers)
         if not controllers or any(c.problem is None for c in controllers):
@@ -226,6 +226,9 @@ class BatchedPD:
         first = controllers[0]
         if any(c.problem is not first.problem or c.gains != first.gains for c in controllers):
             return None
+        kind = type(first)
+        if kind.act is not PDController.act or kind._repulsion is not PDController._repulsion:
+            return None  # a subclass with its own law acts run by run
         return cls(controllers)
 
     def _arrays(self, runs: int) -> tuple[np.ndarray, ...]:

@@ -210,3 +210,20 @@ def test_a_batch_of_safety_filtered_runs_equals_the_single_runs() -> None:
     )
     for alone, member in zip(singles, together):
         _same(alone, member)
+
+
+def test_subclasses_with_their_own_act_act_run_by_run() -> None:
+    from mtepp.irl.team import TeamIRLController
+    from mtepp.pd import PDController
+
+    class MyPD(PDController):
+        def act(self, observation):
+            return 0.5 * super().act(observation)
+
+    class MyIRL(TeamIRLController):
+        def act(self, observation):
+            return 0.5 * super().act(observation)
+
+    scenario = load_scenario(PAPER)
+    assert batch_group(_reset([MyPD(), MyPD()], scenario)) is None
+    assert batch_group(_reset([MyIRL(), MyIRL()], scenario)) is None

@@ -35,7 +35,7 @@ DEFAULT_CONTROLLER = "irl"
 """The controller of a suite when none is named (``mtepp montecarlo``, the pytest fixture)."""
 
 
-DEFAULT_BATCH = 8
+DEFAULT_BATCH = 32
 """Runs stepped together in lockstep by one worker (``mtepp montecarlo --batch``): a batch's
 records are the runs' records alone, so this changes the throughput only
 (``bench/montecarlo.py`` measures it)."""

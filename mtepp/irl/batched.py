@@ -165,13 +165,16 @@ class BatchedIRL:
     @classmethod
     def make(cls, controllers: Sequence[IRLController]) -> BatchedIRL | None:
         """The group, or ``None`` when these controllers cannot be batched exactly: not reset,
-        different problems or settings, the safety filter, the obstacle term, team time
-        shares, or robots that do not share one basis.
+        an input law of another class, different problems or settings, the
+        safety filter, the obstacle term, team time shares, or robots that do not share one
+        basis.
         """
         controllers = list(controllers)
         if not controllers or not all(hasattr(c, "law") for c in controllers):
             return None
         first = controllers[0]
+        if type(first.law) is not InputLaw:
+            return None  # a law of its own acts run by run
         team, problem = first.team, first.problem
         if team is not None and (
             team.safety_filter is not None

@@ -305,8 +305,11 @@ class IRLController:
     @staticmethod
     def batch(controllers: list[IRLController]) -> BatchedIRL | None:
         """One actor for the runs of a lockstep batch (:class:`mtepp.irl.batched.BatchedIRL`,
-        each run's inputs as alone), or ``None`` for settings it cannot batch exactly.
+        each run's inputs as alone), or ``None`` for settings it cannot batch exactly, and for
+        a subclass with its own ``act`` (it acts run by run).
         """
+        if not controllers or type(controllers[0]).act is not IRLController.act:
+            return None
         return BatchedIRL.make(controllers)
 
     # -- the phases of act (mtepp.irl.batched calls them for many runs) -------------------

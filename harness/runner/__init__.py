@@ -7,10 +7,13 @@ an :class:`~mtepp.interface.Observation` and takes its inputs.
 
 The package: :mod:`harness.runner.records` (settings, trajectory, samples, result),
 :mod:`harness.runner.stepping` (the contract's checks, the period stepper, the simulator for
-episodic learners) and :mod:`harness.runner.episode` (:func:`run_episode`).
+episodic learners), :mod:`harness.runner.episode` (:func:`run_episode` and the per-run state it
+drives, :class:`EpisodeRun`) and :mod:`harness.runner.batch` (:func:`run_batch`: several runs in
+lockstep, each with the result it has alone).
 """
 
-from harness.runner.episode import run_episode
+from harness.runner.batch import BatchError, run_batch
+from harness.runner.episode import EpisodeRun, run_episode
 from harness.runner.records import (
     ARRIVAL_RADIUS,
     ARRIVAL_SPEED,
@@ -26,12 +29,15 @@ __all__ = [
     "ARRIVAL_RADIUS",
     "ARRIVAL_SPEED",
     "SETTLE_RADIUS",
+    "BatchError",
     "ControllerError",
     "EpisodeResult",
+    "EpisodeRun",
     "HarnessSimulator",
     "PeriodSample",
     "PeriodStepper",
     "RunSettings",
     "Trajectory",
+    "run_batch",
     "run_episode",
 ]

@@ -1,7 +1,9 @@
 """Monte Carlo suites: one scenario, many disturbance draws, statistics a CI job can trust.
 
 ``mtepp montecarlo FILE --runs N --disturbance SPEC`` runs ``N`` episodes (:func:`run_episode`),
-each under its own draw of ``SPEC``, in local processes or on a Dask cluster, and keeps
+each under its own draw of ``SPEC``, in local processes or on a Dask cluster, in lockstep
+batches of ``--batch B`` runs (:func:`harness.runner.batch.run_batch`: the same records as each
+run alone, but for the timings), and keeps
 
 ``DIR/suite.json``
     What the suite is (the hash of the scenario's files, included and asset files too, and
@@ -14,9 +16,10 @@ each under its own draw of ``SPEC``, in local processes or on a Dask cluster, an
     left behind by a killed suite does not block a resume.
 ``DIR/results.jsonl``
     One JSON line per finished run, appended, flushed and fsync'd by the driver as each run
-    finishes: the ``mtepp run --json`` fields plus ``run``, ``status`` (``"ok"``/``"error"``),
+    (each batch of runs) finishes: the ``mtepp run --json`` fields plus ``run``, ``status``
+    (``"ok"``/``"error"``),
     ``seed`` (the run's own seed), ``disturbance`` (the drawn parameters) and ``cpu_time_s``
-    (the CPU time of the process that ran it). A run that raised
+    (the CPU time of the process that ran it; a batch's over its runs). A run that raised
     is an ``"error"`` line with its message. When the suite completes the file is rewritten
     in run order, so a finished suite is the same file whatever the number of workers.
 ``DIR/summary.json``
@@ -38,7 +41,8 @@ run raised an error, 2 bad input, a folder that holds another suite, or a folder
 
 The code, one module per concept: :mod:`harness.suite.config` (:class:`SuiteConfig`),
 :mod:`harness.suite.source` (the scenario's files and their hash),
-:mod:`harness.suite.runs` (one run: its seed, its drawn disturbance, its execution),
+:mod:`harness.suite.runs` (one run: its seed, its drawn disturbance, its execution; a batch of
+runs),
 :mod:`harness.suite.executors` (in-process, spawn pool, Dask),
 :mod:`harness.suite.results` (``results.jsonl``, safe JSON writes, the folder lock),
 :mod:`harness.suite.progress` (a bar on a terminal, lines in a CI log),
@@ -49,12 +53,13 @@ The code, one module per concept: :mod:`harness.suite.config` (:class:`SuiteConf
 :func:`~harness.suite.statistics.format_summary`), the CI gates in :mod:`harness.suite.gates`.
 """
 
-from harness.suite.config import DEFAULT_CONTROLLER, SuiteConfig, SuiteError
+from harness.suite.config import DEFAULT_BATCH, DEFAULT_CONTROLLER, SuiteConfig, SuiteError
 from harness.suite.results import TIMING_KEYS, read_results, strip_timings
 from harness.suite.run_suite import run_suite, suite_tasks
 from harness.suite.runs import run_seed
 
 __all__ = [
+    "DEFAULT_BATCH",
     "DEFAULT_CONTROLLER",
     "TIMING_KEYS",
     "SuiteConfig",

@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from mtepp.irl.neighbours import Neighbours
 from mtepp.irl.pair_term import PairTerm
@@ -37,3 +38,17 @@ def test_tree_and_all_pairs_find_the_same_neighbours() -> None:
     plain = Neighbours(problem, PairTerm(), tree_above=1000).pairs_within(positions)
     assert len(tree) > 0
     np.testing.assert_array_equal(tree, plain)
+
+
+@pytest.mark.parametrize("tree_above", [32, 1000])
+def test_neighbours_of_a_batch_are_each_runs_own(tree_above: int) -> None:
+    problem = _problem(40)
+    rng = np.random.default_rng(9)
+    runs = [problem.starts + rng.normal(0, 20, size=problem.starts.shape) for _ in range(3)]
+    alone = Neighbours(problem, PairTerm(), tree_above=tree_above)
+    batch = Neighbours(problem, PairTerm(), tree_above=tree_above, runs=3)
+    found = batch.pairs_within(np.concatenate(runs))
+    expected = np.concatenate([alone.pairs_within(p) + 40 * b for b, p in enumerate(runs)])
+    assert len(found) > 0
+    np.testing.assert_array_equal(found, expected)
+    assert np.all(found[:, 0] // 40 == found[:, 1] // 40)  # never a pair across runs

@@ -239,11 +239,18 @@ class BatchedIRL:
         learning = [c.learning for c in controllers]
         grad = None
         if any(learning):
-            tau, psi, grad = self._first.robots[0].basis.evaluate_with_time(z_all)
-            for b, (c, o) in enumerate(zip(controllers, observations)):
-                if learning[b]:
-                    rows = slice(b * n, (b + 1) * n)
-                    c._learn(o, zs[b], tau=tau[rows].copy(), psi=psi[rows].copy())
+            basis = self._first.robots[0].basis
+            tau, psi, grad = basis.evaluate_with_time(z_all)
+            learners = [b for b in range(len(controllers)) if learning[b]]
+            for b in learners:  # IRLController._learn, in its two parts
+                rows = slice(b * n, (b + 1) * n)
+                controllers[b]._learn_record(observations[b], zs[b], tau=tau[rows].copy())
+            due = [b for b in learners if controllers[b]._refit_due(observations[b].time)]
+            if len(due) > 1:
+                _pending_features([controllers[b] for b in due], basis)
+            for b in learners:
+                rows = slice(b * n, (b + 1) * n)
+                controllers[b]._learn_refit(observations[b], zs[b], psi=psi[rows].copy())
         law = self._law(tuple(members))
         law.table.values = np.concatenate([c.law.table.values for c in controllers])
         law.table.has = np.concatenate([c.law.table.has for c in controllers])
@@ -259,6 +266,29 @@ class BatchedIRL:
                 c.law.pair_active_periods += 1
             out.append(c._applying(u_all[b * n : (b + 1) * n].copy(), o))
         return out
+
+
+def _pending_features(controllers: Sequence[IRLController], basis: object) -> None:
+    """Before the refits of ``controllers`` (each due now): the basis features of every
+    unparked robot's intervals stored since its last fit, in one evaluation over the runs
+    (what :meth:`mtepp.irl.learning.TeamLearner.refit` would evaluate run by run; a state's
+    features do not depend on its batch, so each refit then finds them kept).
+    """
+    robots = []
+    for c in controllers:
+        active = np.flatnonzero(~np.asarray(c.arrival.parked))
+        robots += [c.learner.robots[int(i)] for i in active]
+    if not robots or any(r.basis != basis for r in robots):
+        return  # each refit evaluates its own
+    pending = [r.pending_states() for r in robots]
+    sizes = np.array([len(p) for p in pending])
+    if not sizes.sum():
+        return
+    psi, grad = basis.evaluate(np.concatenate(pending))
+    ends = np.cumsum(sizes)
+    for robot, size, end in zip(robots, sizes, ends):
+        if size:
+            robot.keep_features((psi[end - size : end], grad[end - size : end]))
 
 
 def _same_problem(a: TeamProblem, b: TeamProblem) -> bool:

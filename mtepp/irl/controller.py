@@ -381,20 +381,35 @@ class IRLController:
         """While learning: the time to go, the recorder, and an online refit when due
         (``tau``, ``psi``: the shared basis at ``z``, if the robots share one).
         """
-        cfg = self.config
-        t = observation.time
+        self._learn_record(observation, z, tau=tau)
+        self._learn_refit(observation, z, psi=psi)
+
+    def _learn_record(
+        self, observation: Observation, z: np.ndarray, *, tau: np.ndarray | None
+    ) -> None:
+        """The first part of :meth:`_learn`: the time to go and the recorder."""
         if tau is not None:
             self.learner.time_to_go(z, tau=tau)
         else:
             self.learner.time_to_go(z)
         self._record(observation, z)
-        if (
+
+    def _refit_due(self, t: float) -> bool:
+        """Whether an online refit is due at ``t`` (after :meth:`_learn_record`)."""
+        cfg = self.config
+        return (
             cfg.mode == "online"
             and t >= cfg.warmup
             and t - self.learner.last_fit >= cfg.refit_every - 1e-9
             and self.learner.buffer.count[0] >= cfg.min_intervals
-            and self.learner.refit(t, z, self.arrival.parked, now_features=psi)
-        ):
+        )
+
+    def _learn_refit(
+        self, observation: Observation, z: np.ndarray, *, psi: np.ndarray | None
+    ) -> None:
+        """The last part of :meth:`_learn`: an online refit when due (it may stop learning)."""
+        t = observation.time
+        if self._refit_due(t) and self.learner.refit(t, z, self.arrival.parked, now_features=psi):
             self.learning = self._probing = False
 
     def _applying(self, u: np.ndarray, observation: Observation) -> np.ndarray:

@@ -178,3 +178,13 @@ def test_the_cli_runs_a_batched_suite(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert "runs 3/3 finished: 3 completed" in done.stdout
     assert "Traceback" not in done.stdout + done.stderr
+
+
+def test_an_episodic_suite_gives_the_same_records_batched(tmp_path: Path) -> None:
+    cache = tmp_path / "cache"
+    settings = {"runs": 3, "duration": 8.0, "episodes": 1}
+    run_suite(config(**settings), out=tmp_path / "one", workers=1, batch=1, policy_cache=cache)
+    run_suite(config(**settings), out=tmp_path / "three", workers=1, batch=3, policy_cache=cache)
+    expected = lines(tmp_path / "one")
+    assert all(r["status"] == "ok" for r in expected)
+    assert json.dumps(lines(tmp_path / "three")) == json.dumps(expected)

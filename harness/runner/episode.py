@@ -154,8 +154,7 @@ class EpisodeRun:
         self.k = 0
 
         self.monitor.update(0.0, world.positions)
-        self.observation = self.stepper.observation()
-        self._sample(self.observation, None)
+        self._observe_and_sample(None)
 
     @property
     def done(self) -> bool:
@@ -188,9 +187,21 @@ class EpisodeRun:
         """The last part of :meth:`advance`, after the period was stepped and measured: the
         new observation and sample.
         """
-        self.observation = self.stepper.observation()
-        self._sample(self.observation, self.inputs[self.k])
+        self._observe_and_sample(self.inputs[self.k])
         self.k += 1
+
+    def _observe_and_sample(self, applied: np.ndarray | None) -> None:
+        """The observation the controller gets now (:meth:`PeriodStepper.observation`'s) and
+        the sample observers see, from one reading of the world.
+        """
+        time, positions, ground, wind, velocities = self.world.sense()
+        self.observation = Observation(
+            time=time,
+            positions=positions,
+            velocities=velocities,
+            cost_integral=self.stepper.cost_integral,
+        )
+        self._sample(self.observation, applied, ground=ground, wind=wind)
 
     def _after_period(self, times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
         problem = self.problem
@@ -202,16 +213,23 @@ class EpisodeRun:
         update_arrivals(self.held_since, times, at_goal)
         update_reached(self.reached_at, self.goal_drift, times, distance, at_goal)
 
-    def _sample(self, observation: Observation, applied: np.ndarray | None) -> None:
-        world, stepper = self.world, self.stepper
+    def _sample(
+        self,
+        observation: Observation,
+        applied: np.ndarray | None,
+        *,
+        ground: np.ndarray,
+        wind: np.ndarray,
+    ) -> None:
+        stepper = self.stepper
         self.samples.append(
             PeriodSample(
                 index=len(self.samples),
                 time=observation.time,
                 positions=observation.positions,
                 velocities=observation.velocities,
-                ground_velocities=world.ground_velocities,
-                wind=world.wind_at_robots(),
+                ground_velocities=ground,
+                wind=wind,
                 inputs=applied,
                 separations=stepper.separations(observation.positions),
                 cost_terms=stepper.paper_terms.copy(),

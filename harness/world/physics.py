@@ -168,6 +168,17 @@ class World:
             return self.ground_velocities - self.wind_at_robots()
         return self.ground_velocities
 
+    def sense(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:attr:`time`, :attr:`positions`, :attr:`ground_velocities`, :meth:`wind_at_robots`
+        and :attr:`velocities` at once (the same numbers, each computed once).
+        """
+        time = self.time
+        positions = self.positions
+        ground = self.ground_velocities
+        wind = self.wind.velocity(time, positions)
+        velocities = ground - wind if self.coupling == "current" else ground.copy()
+        return time, positions, ground, wind, velocities
+
     # --- dynamics ----------------------------------------------------------------------
     def step(self, inputs: np.ndarray) -> None:
         """One physics step with ``inputs`` (``(n_robots, 2)``, actuator units) held.

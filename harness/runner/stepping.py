@@ -230,8 +230,10 @@ class SeparationWatch:
     go through :func:`candidate_pairs` with the reach ``max(r_s, lowest)``; exact distances of those
     pairs at every sample find the samples to hand over. Pairs left out are farther apart than
     that reach at every sample, so they change nothing (``slack`` covers rounding between
-    numpy and the monitor). Non-finite positions go to the monitor sample by sample (it
-    validates them).
+    numpy and the monitor). Of a stretch of samples that only lower the running minimum
+    (outside ``r_s``, no violation open), only those within ``slack`` of the stretch's lowest
+    are handed over, at its end: the others cannot be the monitor's minimum. Non-finite
+    positions go to the monitor sample by sample (it validates them).
 
     Parameters
     ----------
@@ -287,12 +289,30 @@ class SeparationWatch:
             for t, p in zip(times, positions):  # the monitor validates every sample
                 monitor.update(float(t), p)
             return
-        nearest = self.nearest(positions, max(r_s, self.lowest) + slack)
-        for t, p, d in zip(times, positions, nearest.tolist()):
+        nearest = self.nearest(positions, max(r_s, self.lowest) + slack).tolist()
+        # samples that only lower the running minimum (outside r_s, no violation open) are
+        # handed over at the end of their stretch, only those within slack of its lowest: the
+        # monitor's minimum, pair and time are the same (the others cannot be its minimum)
+        stretch: list[int] = []
+
+        def hand_over() -> None:
+            if stretch:
+                floor = min(nearest[k] for k in stretch) + slack
+                for k in stretch:
+                    if nearest[k] <= floor:
+                        monitor.update(float(times[k]), positions[k])
+                stretch.clear()
+
+        for k, d in enumerate(nearest):
             near = d < r_s + slack
-            if self.inside or near or d < self.lowest + slack:
-                monitor.update(float(t), p)
+            if self.inside or near:
+                hand_over()
+                monitor.update(float(times[k]), positions[k])
                 self.lowest, self.inside = min(self.lowest, d), near
+            elif d < self.lowest + slack:
+                stretch.append(k)
+                self.lowest = min(self.lowest, d)
+        hand_over()
 
 
 def update_arrivals(held_since: np.ndarray, times: np.ndarray, arrived: np.ndarray) -> None:

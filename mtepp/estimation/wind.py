@@ -1,16 +1,37 @@
 """The medium's velocity estimated from what the robots sense (eq. 1), never read from the world.
 
-Used by the PD baseline, the IRL learner's ground frame and the peers.
+Used by the PD baseline, the IRL learner's ground frame (``IRLConfig(wind_estimate="difference")``)
+and the peers. :func:`wind_track` runs any estimate of this interface (this one or
+:class:`mtepp.estimation.kalman.KalmanWindEstimator`) along a recorded rollout.
 """
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
-from mtepp.interface import Observation
+from mtepp.interface import Observation, Rollout
 from mtepp.problem import ProblemError
 
-__all__ = ["WindEstimator"]
+__all__ = ["WindEstimate", "WindEstimator", "wind_track"]
+
+
+class WindEstimate(Protocol):
+    """What the learner asks of a wind estimate (:class:`WindEstimator`,
+    :class:`mtepp.estimation.kalman.KalmanWindEstimator`).
+    """
+
+    estimate: np.ndarray | None
+
+    def reset(self) -> None:
+        """Forget all samples."""
+
+    def update(self, observation: Observation) -> np.ndarray:
+        """Fold in one observation; return the estimate ``(n_robots, 2)``."""
+
+    def hold(self, inputs: np.ndarray) -> None:
+        """The input ``(n_robots, 2)`` applied from now until the next observation."""
 
 
 class WindEstimator:
@@ -33,6 +54,9 @@ class WindEstimator:
         self._last = None
         self.estimate = None
 
+    def hold(self, inputs: np.ndarray) -> None:
+        """The input applied until the next observation: differencing does not use it."""
+
     def update(self, observation: Observation) -> np.ndarray:
         """Fold in one observation; return the estimate ``(n_robots, 2)`` (zero at first)."""
         last, self._last = self._last, observation
@@ -50,3 +74,22 @@ class WindEstimator:
             blend = dt / (dt + self.time_constant)
             self.estimate = self.estimate + blend * (sample - self.estimate)
         return self.estimate
+
+
+def wind_track(rollout: Rollout, estimator: WindEstimate) -> np.ndarray:
+    """``estimator``'s estimate along a rollout, ``(n_steps + 1, n_robots, 2)``.
+
+    Each sample is folded in, then the input held after it (``rollout.inputs[k]``) is handed
+    to :meth:`WindEstimate.hold`, as the controller does while it runs. ``estimator`` is reset
+    first.
+    """
+    estimator.reset()
+    out = np.zeros_like(rollout.positions)
+    for k, t in enumerate(rollout.times):
+        obs = Observation(
+            float(t), rollout.positions[k], rollout.velocities[k], float(rollout.cost_integrals[k])
+        )
+        out[k] = estimator.update(obs)
+        if k < len(rollout.inputs):
+            estimator.hold(rollout.inputs[k])
+    return out

@@ -23,6 +23,7 @@ __all__ = ["IRLConfig", "IRLConfigError", "TeamConfig"]
 Mode = Literal["online", "episodic"]
 TimeAccounting = Literal["per-robot", "team"]
 InitialPolicy = Literal["pd", "nominal"]
+WindEstimate = Literal["kalman", "difference"]
 
 
 class IRLConfigError(ValueError):
@@ -117,8 +118,30 @@ class IRLConfig:
         ``B_s`` only), stiffer than the learned law near the goal. ``0`` keeps the learned law.
     ridge, tolerance, max_iterations
         Policy iteration (:class:`mtepp.irl.policy_iteration.PolicyIterationConfig`); the paper's
-    1e-3. wind_time_constant : float
-        Low-pass of the wind estimate, seconds.
+        1e-3.
+    wind_estimate : {"kalman", "difference"}
+        How the learner estimates the medium's velocity ``w_hat`` of its ground frame.
+        ``"kalman"``: a Kalman filter on eq. 1 with state ``(L, V, W)`` per robot, the applied
+        inputs, and the sensor noise estimated online from its innovations
+        (:class:`mtepp.estimation.kalman.KalmanWindEstimator`); on clean sensors it is the
+        differencing below without its lag, under noisy ones it weighs the sensed velocity
+        against the sensed positions. ``"difference"``: the paper's printed form,
+        ``w_hat = dL/dt - V`` from consecutive samples, low-passed with
+        ``wind_time_constant`` (:class:`mtepp.estimation.wind.WindEstimator`).
+    wind_time_constant : float
+        ``"difference"``: the low-pass of the wind estimate, seconds.
+    wind_drift : float
+        ``"kalman"``: m/s per sqrt(s), the root of the density of the wind's random walk (how
+        fast the filter lets the wind change).
+    wind_acceleration_noise : float
+        ``"kalman"``: m/s per sqrt(s), the root of the density of the accelerations the model
+        ``dV/dt = B_s U`` does not have (a weaker motor, drag).
+    wind_noise_floor : (float, float)
+        ``"kalman"``: ``(m, m/s)``, the smallest position and velocity sensor noise standard
+        deviations the filter assumes (the estimated ones are never below).
+    wind_noise_window : float
+        ``"kalman"``: seconds, the time constant of the online sensor-noise estimate; ``0``
+        keeps the noise at ``wind_noise_floor``.
     disturbance_observer : bool
         Estimate the unmodelled acceleration ``d`` in ``dg/dt = B_s U + d`` from the sensed
         velocities and the applied inputs (:class:`mtepp.estimation.observer.DisturbanceObserver`)
@@ -187,7 +210,12 @@ class IRLConfig:
     ridge: float = 1e-6
     tolerance: float = 1e-3
     max_iterations: int = 30
+    wind_estimate: WindEstimate = "kalman"
     wind_time_constant: float = 0.1
+    wind_drift: float = 1.0
+    wind_acceleration_noise: float = 0.3
+    wind_noise_floor: tuple[float, float] = (1e-3, 1e-3)
+    wind_noise_window: float = 2.0
     disturbance_observer: bool = True
     observer_time_constant: float = 0.2
     ground_frame: bool = True
@@ -231,6 +259,9 @@ class IRLConfig:
             "warmup",
             "ridge",
             "wind_time_constant",
+            "wind_drift",
+            "wind_acceleration_noise",
+            "wind_noise_window",
             "stability_horizon",
             "observer_time_constant",
             "prior_ridge",
@@ -259,6 +290,20 @@ class IRLConfig:
         if self.initial_policy not in ("pd", "nominal"):
             raise IRLConfigError(
                 f"initial_policy must be 'pd' or 'nominal'; got {self.initial_policy!r}"
+            )
+        if self.wind_estimate not in ("kalman", "difference"):
+            raise IRLConfigError(
+                f"wind_estimate must be 'kalman' or 'difference'; got {self.wind_estimate!r}"
+            )
+        floor = self.wind_noise_floor
+        if not (
+            isinstance(floor, (tuple, list))
+            and len(floor) == 2
+            and all(isinstance(s, (int, float)) and np.isfinite(s) and s > 0 for s in floor)
+        ):
+            raise IRLConfigError(
+                "wind_noise_floor must be (position m, velocity m/s), two positive standard "
+                f"deviations, e.g. (1e-3, 1e-3); got {self.wind_noise_floor!r}"
             )
         kp, kd = self.initial_gains
         if not (kp > 0 and kd > 0):

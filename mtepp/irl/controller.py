@@ -54,8 +54,9 @@ from dataclasses import replace
 import numpy as np
 
 from mtepp.cost import RunningCost
+from mtepp.estimation.kalman import KalmanWindConfig, KalmanWindEstimator
 from mtepp.estimation.observer import DisturbanceObserver, DisturbanceObserverConfig
-from mtepp.estimation.wind import WindEstimator
+from mtepp.estimation.wind import WindEstimate, WindEstimator
 from mtepp.exact_world import ExactSimulator, run_exact_episode
 from mtepp.interface import ControllerReport, EpisodeSetup, Observation, Simulator
 from mtepp.irl.arrival import Arrival
@@ -281,12 +282,29 @@ class IRLController:
         config = DisturbanceObserverConfig(time_constant=self.config.observer_time_constant)
         return DisturbanceObserver(self.problem.input_gain, config=config)
 
+    def _new_wind_estimator(self) -> WindEstimate:
+        """The learner's wind estimate (``IRLConfig.wind_estimate``)."""
+        cfg = self.config
+        if cfg.wind_estimate == "difference":
+            return WindEstimator(time_constant=cfg.wind_time_constant)
+        position_noise, velocity_noise = cfg.wind_noise_floor
+        config = KalmanWindConfig(
+            wind_drift=cfg.wind_drift,
+            acceleration_noise=cfg.wind_acceleration_noise,
+            position_noise=position_noise,
+            velocity_noise=velocity_noise,
+            noise_window=cfg.wind_noise_window,
+        )
+        return KalmanWindEstimator(
+            self.problem.input_gain, control_period=cfg.control_period, config=config
+        )
+
     def _goal_width(self) -> float:
         return self.running_cost.goal_width if self.running_cost else 1.0
 
     def _begin_run(self) -> None:
         n = self.problem.n_robots
-        self.estimator = WindEstimator(time_constant=self.config.wind_time_constant)
+        self.estimator = self._new_wind_estimator()
         self.observer = self._new_observer()
         self.recorder = IntervalRecorder(n, self.config.interval_steps)
         self.arrival = Arrival(n, self.config)
@@ -362,6 +380,7 @@ class IRLController:
         if self.learning and recorder.is_open:
             recorder.add_input(u)  # the model input is replaced at the next observation
         self._applied = u
+        self.estimator.hold(u)  # the Kalman estimate's input model (differencing ignores it)
         self._prev_obs = observation
         return u
 

@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mtepp.estimation.wind import WindEstimator
+from mtepp.estimation.wind import wind_track
 from mtepp.interface import Observation, Rollout, Simulator
-from mtepp.irl.robot import _disturbance_track, _ground_frame, _wind_track
+from mtepp.irl.robot import _disturbance_track, _ground_frame
 
 if TYPE_CHECKING:
     from mtepp.irl.controller import IRLController
@@ -35,7 +35,7 @@ def _table(weights: Weights, n_features: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _policy(ctl: IRLController, weights: Weights, *, probing: bool):
     cfg = ctl.config
-    estimator = WindEstimator(time_constant=cfg.wind_time_constant)
+    estimator = ctl._new_wind_estimator()
     observer = ctl._new_observer()
     applied: list[np.ndarray | None] = [None]
     table = _table(weights, ctl.learner.table.values.shape[1])
@@ -51,6 +51,7 @@ def _policy(ctl: IRLController, weights: Weights, *, probing: bool):
             observer.update(observation.time, observation.velocities, applied[0])
             u = observer.compensate(u, ctl.problem.input_bound)
             applied[0] = u
+        estimator.hold(u)
         return u
 
     return policy
@@ -71,7 +72,7 @@ def _add_rollout(ctl: IRLController, rollout: Rollout) -> None:
     """Every robot's IRL intervals along ``rollout`` into its replay buffer."""
     cfg = ctl.config
     m = cfg.interval_steps
-    wind = _wind_track(rollout, cfg.wind_time_constant)
+    wind = wind_track(rollout, ctl._new_wind_estimator())
     if not cfg.ground_frame:
         wind = np.zeros_like(wind)
     observer = ctl._new_observer()

@@ -29,14 +29,27 @@ Discretised exactly over a step ``h`` with the input held (the state matrix ``A`
 ``H = (I_2, 0)`` (Joseph form). The two axes share ``F``, ``Q``, ``H`` and the noise levels, so
 one ``3 x 3`` covariance per robot serves both; everything is an array over robots.
 
-The measurement noise is not told: it is estimated online from the innovations
-``nu = y - H x^-`` by covariance matching, ``R_hat = mean(nu^2) - diag(H P^- H^T)``, averaged over
-both axes and exponentially over ``noise_window`` seconds (a running mean over the first
-samples), and floored at ``position_noise^2`` and ``velocity_noise^2``. On clean sensors the
-innovations vanish, the noise stays at the floors (1 mm, 1 mm/s by default) and the estimate
-of ``W`` is, after two samples, the exact one of differencing,
-``(L_k - L_{k-1})/h - (V_k + V_{k-1})/2``, without its low-pass lag; on noisy ones the filter
-weighs the sensed velocity against the sensed positions by the noise it measured.
+The measurement noise is not told: it is estimated online, per robot, from the sensed
+samples themselves. Over two equal steps ``h`` with inputs ``U_a`` then ``U_b``, eq. 1 gives
+exactly
+
+.. math::
+
+    L_k - 2 L_{k-1} + L_{k-2} = B_s h^2 \\frac{U_a + U_b}{2}, \\qquad
+    V_k - 2 V_{k-1} + V_{k-2} = B_s h (U_b - U_a),
+
+so the mean square of what is left of these second differences is ``6 sigma^2`` of white
+sensor noise, whatever the (constant) wind and whatever constant acceleration the model misses
+(a weak motor). It is averaged over both axes and exponentially over ``noise_window`` seconds
+(a running mean over the first samples) and floored at ``position_noise^2`` and
+``velocity_noise^2``. On clean sensors the differences vanish, the noise stays at the floors
+(1 mm, 1 mm/s by default) and the estimate of ``W`` is, after two samples, the exact one of
+differencing, ``(L_k - L_{k-1})/h - (V_k + V_{k-1})/2``, without its low-pass lag; on noisy
+sensors the filter weighs the sensed velocity against the sensed positions by the noise it
+found. (Covariance matching of the innovations, the textbook alternative, was tried first:
+with a model that misses an acceleration it reads the model's error as sensor noise, trusts
+the model more, and diverged in the weak-motor test when ``acceleration_noise`` was set ten
+times below its default; the second differences do not depend on the filter.)
 
 Observations that arrive late (their time stamp is older) are handled by the time stamps:
 the filter steps from the time of its last observation to that of the new one with the inputs
@@ -47,9 +60,10 @@ changes nothing.
 
 References
 ----------
+J. von Neumann, "Distribution of the ratio of the mean square successive difference to the
+variance", Annals of Mathematical Statistics 12(4), 1941 (variance from differences).
 R. K. Mehra, "Approaches to adaptive filtering", IEEE Trans. Automatic Control 17(5), 1972
-(covariance matching). A. H. Mohamed and K. P. Schwarz, "Adaptive Kalman filtering for
-INS/GPS", Journal of Geodesy 73, 1999.
+(covariance matching).
 """
 
 from __future__ import annotations
@@ -84,8 +98,8 @@ class KalmanWindConfig:
         m and m/s: the floors of the estimated sensor noise standard deviations (the values
         used when ``noise_window`` is 0). The defaults are right for clean sensors.
     noise_window : float
-        Seconds, the time constant of the online noise estimate (covariance matching of the
-        innovations); ``0`` keeps the noise at ``position_noise`` and ``velocity_noise``.
+        Seconds, the time constant of the online noise estimate (from the samples' second
+        differences); ``0`` keeps the noise at ``position_noise`` and ``velocity_noise``.
     initial_wind : float
         m/s, the prior standard deviation of ``W`` at the first observation (its mean is 0).
     """
@@ -188,7 +202,8 @@ class KalmanWindEstimator:
         self.state: np.ndarray | None = None
         self.covariance: np.ndarray | None = None
         self._variance = np.tile(self._floor, (n, 1))  # (n, 2): R's diagonal
-        self._matched = np.zeros((n, 2))  # the innovations' averaged squares minus H P^- H^T
+        self._matched = np.zeros((n, 2))  # the averaged noise variances, (sigma_L^2, sigma_V^2)
+        self._chain: list[tuple[float, np.ndarray, np.ndarray | None]] = []  # the last samples
         self._samples = 0
         self._time: float | None = None  # the time of the filter's state
         self._origin: float | None = None  # the controller's clock: the first observation
@@ -232,27 +247,31 @@ class KalmanWindEstimator:
                 f"{positions.shape} and {velocities.shape}"
             )
         t = float(observation.time)
+        measured = np.stack([positions, velocities], axis=-1)  # (n, axes, 2)
         if self.state is None:
-            self._start(t, positions, velocities)
+            self._start(t, measured)
             return self.estimate
         if t <= self._time:
             return self.estimate
-        self._predict(t)
-        self._correct(np.stack([positions, velocities], axis=-1))
+        h = t - self._time
+        held = self._predict(t)
+        self._estimate_noise(t, h, measured, held)
+        self._correct(measured)
         self.estimate = self.state[..., 2].copy()
         return self.estimate
 
     # -- internals ------------------------------------------------------------------------
-    def _start(self, t: float, positions: np.ndarray, velocities: np.ndarray) -> None:
-        n = len(positions)
-        self.state = np.stack([positions, velocities, np.zeros_like(positions)], axis=-1)
+    def _start(self, t: float, measured: np.ndarray) -> None:
+        n = len(measured)
+        self.state = np.concatenate([measured, np.zeros((n, 2, 1))], axis=-1)
         self.covariance = np.zeros((n, 3, 3))
         self.covariance[:, 0, 0] = self._variance[:, 0]
         self.covariance[:, 1, 1] = self._variance[:, 1]
         self.covariance[:, 2, 2] = self.config.initial_wind**2
-        self.estimate = np.zeros_like(positions)
+        self.estimate = np.zeros((n, 2))
         self._time = self._origin = t
         self._inputs, self._first = [], 0
+        self._chain = [(t, measured, None)]
 
     def _held(self, t: float) -> tuple[int, np.ndarray]:
         """The index of the control period that contains ``t`` and its input."""
@@ -262,10 +281,14 @@ class KalmanWindEstimator:
         held = min(max(index - self._first, 0), len(self._inputs) - 1)
         return index, self._inputs[held]
 
-    def _predict(self, t: float) -> None:
-        """Step the state and covariance from the filter's time to ``t`` (inputs held)."""
+    def _predict(self, t: float) -> np.ndarray | None:
+        """Step the state and covariance from the filter's time to ``t`` (inputs held).
+
+        Returns the input held over the step when it was one input, else ``None``.
+        """
         x, P = self.state, self.covariance
         now = self._time
+        used = []
         while now < t - 1e-9 * self.control_period:
             index, u = self._held(now)
             end = min(t, self._origin + (index + 1) * self.control_period)
@@ -278,6 +301,7 @@ class KalmanWindEstimator:
             x[..., 0] += h * (x[..., 1] + x[..., 2]) + 0.5 * h * h * acc
             x[..., 1] += h * acc
             P = F @ P @ F.T + _process_noise(h, self.config)
+            used.append(u)
             now = end
         self.state, self.covariance, self._time = x, P, t
         index, _ = self._held(t)
@@ -285,19 +309,45 @@ class KalmanWindEstimator:
         if drop:  # the inputs of periods before the filter's time are not needed again
             del self._inputs[:drop]
             self._first += drop
+        return used[0] if len(used) == 1 else None
+
+    def _estimate_noise(
+        self, t: float, h: float, measured: np.ndarray, held: np.ndarray | None
+    ) -> None:
+        """The sensors' noise from the input-corrected second differences of the samples.
+
+        Over two equal steps ``h`` with inputs ``U_a`` then ``U_b`` eq. 1 gives exactly
+        ``L_k - 2 L_{k-1} + L_{k-2} = B_s h^2 (U_a + U_b) / 2`` and
+        ``V_k - 2 V_{k-1} + V_{k-2} = B_s h (U_b - U_a)``; white sensor noise adds ``6 sigma^2``
+        to their mean squares, a constant wind and a constant missing acceleration nothing.
+        """
+        window = self.config.noise_window
+        if window <= 0:
+            return
+        chain = self._chain
+        if held is None:  # several inputs (a lost observation): start the differences again
+            self._chain = [(t, measured, None)]
+            return
+        chain.append((t, measured, held))
+        if len(chain) < 3:
+            return
+        del chain[:-3]
+        (t0, y0, _), (t1, y1, ua), (t2, y2, ub) = chain
+        if abs((t2 - t1) - (t1 - t0)) > 1e-6 * h:
+            return
+        gain = self.input_gain
+        second = y2 - 2 * y1 + y0  # (n, axes, 2)
+        second[..., 0] -= gain * h * h * (ua + ub) / 2
+        second[..., 1] -= gain * h * (ub - ua)
+        self._samples += 1
+        blend = max(1.0 / self._samples, self.control_period / (window + self.control_period))
+        self._matched += blend * (np.mean(second**2, axis=1) / 6 - self._matched)
+        self._variance = np.maximum(self._matched, self._floor)
 
     def _correct(self, measured: np.ndarray) -> None:
         """The measurement update with ``y = (L, V)`` per robot and axis, ``(n, 2, 2)``."""
         x, P = self.state, self.covariance
         innovation = measured - x[..., :2]  # (n, axes, 2)
-        predicted = np.diagonal(P[:, :2, :2], axis1=1, axis2=2)  # (n, 2): diag(H P^- H^T)
-        window = self.config.noise_window
-        if window > 0:
-            self._samples += 1
-            blend = max(1.0 / self._samples, self.control_period / (window + self.control_period))
-            observed = np.mean(innovation**2, axis=1)  # over both axes
-            self._matched += blend * (observed - predicted - self._matched)
-            self._variance = np.maximum(self._matched, self._floor)
         R = np.zeros((len(x), 2, 2))
         R[:, 0, 0], R[:, 1, 1] = self._variance[:, 0], self._variance[:, 1]
         S = P[:, :2, :2] + R

@@ -1,0 +1,308 @@
+"""The Kalman wind estimate (mtepp.estimation.kalman) against closed forms and its own
+covariance, and the learner's choice of wind estimate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mtepp.estimation import (
+    KalmanWindConfig,
+    KalmanWindError,
+    KalmanWindEstimator,
+    WindEstimator,
+    wind_track,
+)
+from mtepp.interface import Observation, Rollout
+from mtepp.irl.config import IRLConfig, IRLConfigError
+from mtepp.irl.controller import IRLController
+
+H = 0.05  # the control period
+
+
+def _world(
+    estimator,
+    *,
+    n: int,
+    steps: int,
+    wind: np.ndarray,
+    rng: np.random.Generator,
+    position_noise: float = 0.0,
+    velocity_noise: float = 0.0,
+    strength: float = 1.0,
+    latency: int = 0,
+    wind_walk: float = 0.0,
+    inputs=None,
+):
+    """Eq. 1 in closed form under held inputs (``B_s = 1``, the motors deliver ``strength``
+    times the command), sensed with Gaussian noise, observations ``latency`` periods old.
+    Returns the estimates and the true winds at the observations' times, ``(steps, n, 2)``.
+    """
+    L = np.zeros((n, 2))
+    V = np.zeros((n, 2))
+    W = np.array(np.broadcast_to(wind, (n, 2)), dtype=float)
+    sensed, truth, estimates, winds = [], [], [], []
+    phase = rng.uniform(0, 2 * np.pi, (n, 2))
+    for k in range(steps):
+        t = k * H
+        sensed.append(
+            Observation(
+                t,
+                L + rng.normal(0, position_noise, L.shape) if position_noise else L.copy(),
+                V + rng.normal(0, velocity_noise, V.shape) if velocity_noise else V.copy(),
+                0.0,
+            )
+        )
+        truth.append(W.copy())
+        seen = max(0, k - latency)
+        estimates.append(estimator.update(sensed[seen]).copy())
+        winds.append(truth[seen])
+        u = np.sin(0.4 * t + phase) if inputs is None else np.broadcast_to(inputs, (n, 2))
+        estimator.hold(u)
+        a = strength * u
+        L = L + (V + W) * H + 0.5 * a * H * H
+        V = V + a * H
+        if wind_walk:
+            W = W + rng.normal(0, wind_walk * np.sqrt(H), W.shape)
+    return np.array(estimates), np.array(winds)
+
+
+def _filter(n: int, **config) -> KalmanWindEstimator:
+    return KalmanWindEstimator(np.ones((n, 2)), control_period=H, config=KalmanWindConfig(**config))
+
+
+def test_constant_wind_without_noise_is_estimated_exactly():
+    rng = np.random.default_rng(0)
+    wind = rng.uniform(-3, 3, (5, 2))
+    estimates, _ = _world(_filter(5), n=5, steps=60, wind=wind, rng=rng)
+    assert np.all(estimates[0] == 0)  # one observation: the prior
+    assert np.max(np.abs(estimates[1] - wind)) < 1e-3  # two: the prior is forgotten
+    assert np.max(np.abs(estimates[20:] - wind)) < 1e-9  # then exact to rounding
+
+
+def test_without_noise_it_is_the_exact_differencing_without_its_lag():
+    rng = np.random.default_rng(1)
+    n, steps = 3, 200
+    # a gust: the wind walks; differencing gives the mean wind of the last period exactly
+    kalman, winds = _world(_filter(n), n=n, steps=steps, wind=1.0, rng=rng, wind_walk=0.5)
+    rng = np.random.default_rng(1)
+    raw, _ = _world(
+        WindEstimator(time_constant=0.0), n=n, steps=steps, wind=1.0, rng=rng, wind_walk=0.5
+    )
+    lagged, _ = _world(
+        WindEstimator(time_constant=0.1),
+        n=n,
+        steps=steps,
+        wind=1.0,
+        rng=np.random.default_rng(1),
+        wind_walk=0.5,
+    )
+
+    def error(estimates):
+        return np.sqrt(np.mean((estimates[20:] - winds[20:]) ** 2))
+
+    # the wind walks 0.11 m/s per period: no estimate from the past does much better than that
+    assert error(kalman) < 1.05 * error(raw)
+    assert error(kalman) < 0.8 * error(lagged)  # the learner's old estimate lags 0.1 s
+
+
+def test_known_noise_the_error_variance_is_the_filters_covariance():
+    """Noise levels told, the model exact (constant wind, no walk): the covariance is the
+    exact error covariance of the estimate, over 2000 robots (4000 axes)."""
+    n = 2000
+    rng = np.random.default_rng(2)
+    estimator = _filter(
+        n,
+        wind_drift=0.0,
+        acceleration_noise=0.0,
+        position_noise=0.5,
+        velocity_noise=0.1,
+        noise_window=0.0,
+    )
+    wind = rng.uniform(-2, 2, (n, 2))
+    estimates, _ = _world(
+        estimator, n=n, steps=100, wind=wind, rng=rng, position_noise=0.5, velocity_noise=0.1
+    )
+    error = estimates[-1] - wind
+    predicted = estimator.covariance[:, 2, 2]
+    assert np.allclose(predicted, predicted[0])
+    ratio = np.mean(error**2) / predicted[0]
+    assert 0.9 < ratio < 1.1, ratio  # the sample variance's 1-sigma spread is 2 %
+    assert abs(np.mean(error)) < 4 * np.sqrt(predicted[0] / error.size)
+
+
+def test_a_walking_wind_of_the_models_density_gives_the_predicted_variance():
+    n = 2000
+    rng = np.random.default_rng(3)
+    estimator = _filter(n, wind_drift=0.5, position_noise=0.5, velocity_noise=0.1, noise_window=0)
+    estimates, winds = _world(
+        estimator,
+        n=n,
+        steps=200,
+        wind=0.0,
+        rng=rng,
+        position_noise=0.5,
+        velocity_noise=0.1,
+        wind_walk=0.5,
+    )
+    ratio = np.mean((estimates[-1] - winds[-1]) ** 2) / estimator.covariance[0, 2, 2]
+    assert 0.85 < ratio < 1.15, ratio
+
+
+def test_unknown_noise_is_estimated_from_the_innovations():
+    """Default settings (noise floors of 1 mm and 1 mm/s, a wind drift of 1 m/s per sqrt(s)),
+    a wind that walks at that rate: the noise found is the sensors', and the estimate's error
+    is what the filter predicts."""
+    n = 1000
+    rng = np.random.default_rng(4)
+    estimator = _filter(n)
+    sensed = {"position_noise": 0.5, "velocity_noise": 0.1}
+    estimates, winds = _world(estimator, n=n, steps=400, wind=0.0, rng=rng, wind_walk=1.0, **sensed)
+    noise = estimator.noise.mean(axis=0)
+    assert noise == pytest.approx([0.5, 0.1], rel=0.05)
+    error = estimates[-1] - winds[-1]
+    ratio = np.mean(error**2) / np.mean(estimator.covariance[:, 2, 2])
+    assert 0.85 < ratio < 1.15, ratio
+    # differencing positions this noisy is far worse (the learner's old estimate)
+    old, _ = _world(
+        WindEstimator(time_constant=0.1),
+        n=n,
+        steps=400,
+        wind=0.0,
+        rng=np.random.default_rng(4),
+        wind_walk=1.0,
+        **sensed,
+    )
+    assert np.sqrt(np.mean((old[-1] - winds[-1]) ** 2)) > 5 * np.sqrt(np.mean(error**2))
+
+
+@pytest.mark.parametrize("noisy", [False, True])
+def test_a_weaker_motor_than_the_model_leaves_the_wind_unbiased(noisy):
+    """The motors deliver 70 % of the command the filter was told; the constant command is the
+    worst case (the missing acceleration never averages out). The sensed velocity corrects
+    the model, and the wind estimate stays unbiased."""
+    n = 400
+    rng = np.random.default_rng(5)
+    wind = rng.uniform(-2, 2, (n, 2))
+    sigma = (0.5, 0.1) if noisy else (0.0, 0.0)
+    estimates, _ = _world(
+        _filter(n),
+        n=n,
+        steps=400,
+        wind=wind,
+        rng=rng,
+        position_noise=sigma[0],
+        velocity_noise=sigma[1],
+        strength=0.7,
+        inputs=np.array([1.0, -1.0]),
+    )
+    bias = np.mean(estimates[200:] - wind, axis=(0, 1))  # per axis, over robots and time
+    # the mismatch is 0.3 m/s^2; a filter that believed its input model would be off by
+    # metres per second within seconds
+    assert np.all(np.abs(bias) < (0.03 if noisy else 1e-3)), bias
+
+
+def test_late_and_repeated_observations_use_the_inputs_of_their_time():
+    rng = np.random.default_rng(6)
+    wind = np.array([[1.5, -0.5]])
+    estimates, _ = _world(_filter(1), n=1, steps=80, wind=wind, rng=rng, latency=2)
+    assert np.max(np.abs(estimates[30:] - wind)) < 1e-9
+    estimator = _filter(1)
+    first = Observation(0.0, np.zeros((1, 2)), np.zeros((1, 2)), 0.0)
+    estimator.update(first)
+    estimator.hold(np.ones((1, 2)))
+    before = estimator.estimate.copy()
+    assert np.array_equal(estimator.update(first), before)  # a repeat changes nothing
+
+
+def test_wind_track_is_the_estimate_a_controller_would_have_had():
+    rng = np.random.default_rng(7)
+    steps, n = 40, 2
+    times = np.arange(steps + 1) * H
+    inputs = rng.uniform(-1, 1, (steps, n, 2))
+    wind = np.array([0.7, -1.1])
+    L = np.zeros((steps + 1, n, 2))
+    V = np.zeros_like(L)
+    for k in range(steps):
+        L[k + 1] = L[k] + (V[k] + wind) * H + 0.5 * inputs[k] * H * H
+        V[k + 1] = V[k] + inputs[k] * H
+    rollout = Rollout(times, L, V, inputs, np.zeros(steps + 1))
+    track = wind_track(rollout, _filter(n))
+    assert track.shape == (steps + 1, n, 2)
+    assert np.max(np.abs(track[10:] - wind)) < 1e-9
+    old = wind_track(rollout, WindEstimator(time_constant=0.1))
+    assert np.max(np.abs(old[1:] - wind)) < 1e-9
+
+
+@pytest.mark.parametrize(
+    ("settings", "words"),
+    [
+        ({"wind_drift": -1.0}, "KalmanWindConfig.wind_drift must be a finite number >= 0"),
+        ({"noise_window": np.nan}, "KalmanWindConfig.noise_window"),
+        ({"position_noise": 0.0}, "KalmanWindConfig.position_noise must be a positive number"),
+        ({"velocity_noise": -1e-3}, "e.g. 1e-3"),
+        ({"initial_wind": np.inf}, "KalmanWindConfig.initial_wind"),
+    ],
+)
+def test_bad_filter_settings_name_the_field_and_the_fix(settings, words):
+    with pytest.raises(KalmanWindError, match=words.replace(".", r"\.")):
+        KalmanWindConfig(**settings)
+    assert issubclass(KalmanWindError, ValueError)
+
+
+def test_bad_filter_inputs_are_named():
+    with pytest.raises(KalmanWindError, match="input_gain must be a positive"):
+        KalmanWindEstimator(np.zeros((2, 2)), control_period=H)
+    with pytest.raises(KalmanWindError, match="control_period must be a positive"):
+        KalmanWindEstimator(np.ones((2, 2)), control_period=0.0)
+    estimator = _filter(2)
+    with pytest.raises(KalmanWindError, match=r"inputs must have shape \(2, 2\); got \(3, 2\)"):
+        estimator.hold(np.zeros((3, 2)))
+    with pytest.raises(KalmanWindError, match="positions and velocities must have shape"):
+        estimator.update(Observation(0.0, np.zeros((3, 2)), np.zeros((3, 2)), 0.0))
+
+
+@pytest.mark.parametrize(
+    ("settings", "words"),
+    [
+        ({"wind_estimate": "ekf"}, "wind_estimate must be 'kalman' or 'difference'; got 'ekf'"),
+        ({"wind_drift": -0.5}, "wind_drift must be >= 0"),
+        ({"wind_noise_window": np.inf}, "wind_noise_window must be >= 0"),
+        ({"wind_acceleration_noise": -1}, "wind_acceleration_noise must be >= 0"),
+        ({"wind_noise_floor": (0.0, 1e-3)}, r"wind_noise_floor must be \(position m, velocity"),
+        ({"wind_noise_floor": (1e-3,)}, r"e\.g\. \(1e-3, 1e-3\); got \(0\.001,\)"),
+        ({"wind_noise_floor": ("a", "b")}, "wind_noise_floor must be"),
+    ],
+)
+def test_bad_learner_settings_name_the_field(settings, words):
+    with pytest.raises(IRLConfigError, match=words):
+        IRLConfig(**settings)
+    with pytest.raises(IRLConfigError, match=words):
+        IRLController(**settings)
+
+
+def test_the_learner_builds_the_estimate_it_is_told():
+    from mtepp.problem import TeamProblem
+
+    problem = TeamProblem(starts=[[0.0, 0.0]], goals=[[10.0, 0.0]])
+    for kind, cls in (("kalman", KalmanWindEstimator), ("difference", WindEstimator)):
+        controller = IRLController(wind_estimate=kind)
+        controller.reset(problem, rng=0)
+        assert type(controller.estimator) is cls
+    controller = IRLController(wind_noise_floor=(0.2, 0.05), wind_noise_window=0.0)
+    controller.reset(problem, rng=0)
+    assert controller.estimator.noise[0] == pytest.approx([0.2, 0.05])
+
+
+def test_a_motor_that_delivers_nothing_does_not_make_the_filter_diverge():
+    """The model's worst error: a saturated command the motors ignore (a stopped robot,
+    1 m/s^2 missing). The noise estimate does not read the model's error as sensor noise."""
+    n = 50
+    rng = np.random.default_rng(8)
+    wind = rng.uniform(-2, 2, (n, 2))
+    estimator = _filter(n)
+    estimates, _ = _world(
+        estimator, n=n, steps=600, wind=wind, rng=rng, strength=0.0, inputs=np.array([1.0, 1.0])
+    )
+    assert np.all(estimator.noise <= 1.1e-3)
+    assert np.max(np.abs(estimates[100:] - wind)) < 0.01

@@ -33,6 +33,7 @@ def _world(
     latency: int = 0,
     wind_walk: float = 0.0,
     inputs=None,
+    stop_at: int | None = None,
 ):
     """Eq. 1 in closed form under held inputs (``B_s = 1``, the motors deliver ``strength``
     times the command), sensed with Gaussian noise, observations ``latency`` periods old.
@@ -60,6 +61,8 @@ def _world(
         u = np.sin(0.4 * t + phase) if inputs is None else np.broadcast_to(inputs, (n, 2))
         estimator.hold(u)
         a = strength * u
+        if stop_at is not None and k >= stop_at:  # stopped dead: no input, no ground speed
+            a, V = 0.0 * a, -W
         L = L + (V + W) * H + 0.5 * a * H * H
         V = V + a * H
         if wind_walk:
@@ -306,3 +309,19 @@ def test_a_motor_that_delivers_nothing_does_not_make_the_filter_diverge():
     )
     assert np.all(estimator.noise <= 1.1e-3)
     assert np.max(np.abs(estimates[100:] - wind)) < 0.01
+
+
+def test_a_robot_stopped_dead_is_a_velocity_jump_not_wind():
+    """At about 9 m/s the ground velocity is set to zero (the ``stop`` fault's ``hold``): the filter
+    takes the new velocity as a jump and its wind estimate does not move; the noise estimate
+    stays at its floors."""
+    n = 4
+    rng = np.random.default_rng(9)
+    wind = rng.uniform(-2, 2, (n, 2))
+    estimator = _filter(n)
+    estimates, _ = _world(
+        estimator, n=n, steps=240, wind=wind, rng=rng, inputs=np.array([1.0, 0.5]), stop_at=160
+    )
+    assert np.all(estimator.jumps == 1)
+    assert np.max(np.abs(estimates[160:] - wind)) < 0.05
+    assert np.all(estimator.noise <= 1.1e-3)

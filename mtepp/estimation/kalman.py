@@ -51,6 +51,13 @@ with a model that misses an acceleration it reads the model's error as sensor no
 the model more, and diverged in the weak-motor test when ``acceleration_noise`` was set ten
 times below its default; the second differences do not depend on the filter.)
 
+A sensed velocity more than ``GATE`` (5) standard deviations of its prediction away from it is
+a jump, not noise (a robot stopped dead, a collision): for that robot and step the filter adds
+the jump's square to the velocity's variance at the start of the step (``P^- += nu_V^2 F e_V
+e_V^T F^T``), so the sensed velocity is taken as it is and the position it moved with it,
+and the wind estimate is left alone; the noise estimate counts each second difference at most
+``GATE`` of its standard deviations.
+
 Observations that arrive late (their time stamp is older) are handled by the time stamps:
 the filter steps from the time of its last observation to that of the new one with the inputs
 the controller held over each control period in between (:meth:`KalmanWindEstimator.hold`
@@ -74,7 +81,10 @@ import numpy as np
 
 from mtepp.interface import Observation
 
-__all__ = ["KalmanWindConfig", "KalmanWindError", "KalmanWindEstimator"]
+__all__ = ["GATE", "KalmanWindConfig", "KalmanWindError", "KalmanWindEstimator"]
+
+GATE = 5.0
+"""Standard deviations beyond which a sensed velocity is a jump, not noise (module notes)."""
 
 
 class KalmanWindError(ValueError):
@@ -171,6 +181,8 @@ class KalmanWindEstimator:
         The filter's error covariance of ``(L, V, W)``, shared by both axes.
     noise : (n_robots, 2) array
         The sensor noise standard deviations in use, ``(sigma_L, sigma_V)`` per robot.
+    jumps : (n_robots,) int array
+        Observations whose sensed velocity was a jump (module notes).
     """
 
     def __init__(
@@ -205,6 +217,8 @@ class KalmanWindEstimator:
         self._matched = np.zeros((n, 2))  # the averaged noise variances, (sigma_L^2, sigma_V^2)
         self._chain: list[tuple[float, np.ndarray, np.ndarray | None]] = []  # the last samples
         self._samples = 0
+        self._last_step = self.control_period
+        self.jumps = np.zeros(n, dtype=int)
         self._time: float | None = None  # the time of the filter's state
         self._origin: float | None = None  # the controller's clock: the first observation
         self._inputs: list[np.ndarray] = []  # held inputs, one per call of hold()
@@ -254,6 +268,7 @@ class KalmanWindEstimator:
         if t <= self._time:
             return self.estimate
         h = t - self._time
+        self._last_step = h
         held = self._predict(t)
         self._estimate_noise(t, h, measured, held)
         self._correct(measured)
@@ -341,13 +356,25 @@ class KalmanWindEstimator:
         second[..., 1] -= gain * h * (ub - ua)
         self._samples += 1
         blend = max(1.0 / self._samples, self.control_period / (window + self.control_period))
-        self._matched += blend * (np.mean(second**2, axis=1) / 6 - self._matched)
+        # winsorised at GATE standard deviations of the noise in use: a jump (a robot stopped
+        # dead) is not noise, while a noisier sensor still raises the estimate geometrically
+        sample = np.minimum(np.mean(second**2, axis=1) / 6, GATE**2 * self._variance)
+        self._matched += blend * (sample - self._matched)
         self._variance = np.maximum(self._matched, self._floor)
 
     def _correct(self, measured: np.ndarray) -> None:
         """The measurement update with ``y = (L, V)`` per robot and axis, ``(n, 2, 2)``."""
         x, P = self.state, self.covariance
         innovation = measured - x[..., :2]  # (n, axes, 2)
+        jump = np.max(innovation[..., 1] ** 2, axis=1)  # (n,): the velocity's, worst axis
+        jumped = jump > GATE**2 * (P[:, 1, 1] + self._variance[:, 1])
+        if np.any(jumped):  # a velocity jump at the start of the step, moving L with it
+            h = self._last_step
+            P = P.copy()
+            P[jumped] += jump[jumped, None, None] * np.array(
+                [[h * h, h, 0.0], [h, 1.0, 0.0], [0.0, 0.0, 0.0]]
+            )
+        self.jumps += jumped
         R = np.zeros((len(x), 2, 2))
         R[:, 0, 0], R[:, 1, 1] = self._variance[:, 0], self._variance[:, 1]
         S = P[:, :2, :2] + R

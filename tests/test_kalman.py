@@ -152,7 +152,7 @@ def test_a_walking_wind_of_the_models_density_gives_the_predicted_variance():
     assert 0.85 < ratio < 1.15, ratio
 
 
-def test_unknown_noise_is_estimated_from_the_innovations():
+def test_unknown_noise_is_estimated_from_the_samples():
     """Default settings (noise floors of 1 mm and 1 mm/s, a wind drift of 1 m/s per sqrt(s)),
     a wind that walks at that rate: the noise found is the sensors', and the estimate's error
     is what the filter predicts."""
@@ -325,3 +325,40 @@ def test_a_robot_stopped_dead_is_a_velocity_jump_not_wind():
     assert np.all(estimator.jumps == 1)
     assert np.max(np.abs(estimates[160:] - wind)) < 0.05
     assert np.all(estimator.noise <= 1.1e-3)
+
+
+# The learner's paper run (`mtepp run models/paper_three_robots.xml --seed 0`) before the Kalman
+# filter, from the stored record of that time: the differencing setting must give it exactly.
+DIFFERENCE_RECORD = {
+    "J_per_robot": 159.13649652025947,
+    "J_team": 84.97631338946277,
+    "V": 79.0631456909946,
+    "arrival_times": [42.700000000000074, 44.099999999999795, 31.54000000000213],
+    "min_separation": 42.67520998102632,
+    "learner": {
+        "iterations": 249,
+        "fits": 118,
+        "accepted": 23,
+        "weights": [
+            [1.0097414508126732, 10.235107608896033, 10.295486588920083, 3.2596993771684613],
+            [1.012627210104646, 10.294441934570303, 10.327466121717725, 3.2220533383932906],
+            [1.0256289944167063, 9.98768853453961, 10.28924851907586, 3.28280851547593],
+        ],
+    },
+}
+
+
+def test_the_differencing_setting_gives_the_learner_of_before_exactly():
+    from harness.runner import run_episode
+    from harness.scenario import load_scenario
+    from mtepp.irl.team import TeamIRLController
+
+    scenario = load_scenario("models/paper_three_robots.xml")
+    got = run_episode(scenario, TeamIRLController(wind_estimate="difference"), rng=0).to_dict()
+    for key in ("J_per_robot", "J_team", "V", "min_separation"):
+        assert got[key] == pytest.approx(DIFFERENCE_RECORD[key], rel=1e-7), key
+    assert got["arrival_times"] == pytest.approx(DIFFERENCE_RECORD["arrival_times"], rel=1e-7)
+    for key in ("iterations", "fits", "accepted"):
+        assert got["learner"][key] == DIFFERENCE_RECORD["learner"][key], key
+    weights = np.array(got["learner"]["weights"])
+    assert np.allclose(weights, DIFFERENCE_RECORD["learner"]["weights"], rtol=1e-7, atol=0)

@@ -6,7 +6,10 @@
         [--workers 1] [--markdown] [--out DIR]
 
 ``--controllers`` takes registered names; ``irl+filter`` is the learner with its explicit safety
-filter (``mtepp run --safety-filter``).
+filter (``mtepp run --safety-filter``), ``irl-difference`` the learner with the paper's
+differencing wind estimate instead of its Kalman filter (``IRLConfig(wind_estimate=
+"difference")``, the learner's default before the filter; its records' ``reproduce`` command
+names the factory ``bench.faults:irl_difference``).
 
 Runs one suite (:func:`harness.suite.run_suite`, the wind drawn per run and hidden from every
 controller, the faults drawn per run from its seed) for every scenario, controller and fault
@@ -42,11 +45,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from harness.controllers.registry import ControllerOptions  # noqa: E402
 from harness.faults import FaultError, parse_faults  # noqa: E402
 from harness.suite import SuiteConfig, read_results, run_suite  # noqa: E402
 from harness.suite.statistics import collision_upper_bound  # noqa: E402
+from mtepp.interface import Controller  # noqa: E402
 
 SCENARIOS = ["paper_three_robots", "four_robot_crossing"]
+FACTORIES = {"irl-difference": "bench.faults:irl_difference"}
+"""Controllers of this script that are not registered names: ``name -> module:factory``."""
 CONTROLLERS = ["irl", "pd", "orca", "cbf"]
 """Registered names; ``NAME+filter`` runs ``NAME`` with the explicit safety filter (``irl``)."""
 FAULT_SETS: dict[str, tuple[str, ...]] = {
@@ -59,6 +66,17 @@ FAULT_SETS: dict[str, tuple[str, ...]] = {
     "stop-drift": ("stop:start=10,end=40",),
     "stop-hold": ("stop:start=10,end=40,mode=hold",),
 }
+
+
+def irl_difference(options: ControllerOptions) -> Controller:
+    """The team learner with the differencing wind estimate (``--controllers irl-difference``)."""
+    from mtepp.irl.team import SafetyFilter, TeamConfig, TeamIRLController
+
+    team = TeamConfig(
+        time_accounting=options.time_cost or "per-robot",
+        safety_filter=SafetyFilter() if options.safety_filter else None,
+    )
+    return TeamIRLController(episodes=options.episodes, team=team, wind_estimate="difference")
 
 
 def _faulty_robots(record: dict) -> set[str]:
@@ -140,17 +158,18 @@ def main() -> None:
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args()
     fault_sets = _fault_sets(parser, args)
-    base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="mtepp-faults-"))
+    folder = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="mtepp-faults-"))
     rows = []
     for scenario in args.scenarios:
         for controller in args.controllers:
             for name, specs in fault_sets.items():
-                out = base / f"{Path(scenario).stem}-{controller}-{name}-seed{args.seed}"
+                out = folder / f"{Path(scenario).stem}-{controller}-{name}-seed{args.seed}"
+                base = controller.removesuffix("+filter")
                 config = SuiteConfig(
                     scenario=str(ROOT / scenario) if not Path(scenario).is_absolute() else scenario,
                     runs=args.runs,
                     disturbance=args.disturbance,
-                    controller=controller.removesuffix("+filter"),
+                    controller=FACTORIES.get(base, base),
                     safety_filter=controller.endswith("+filter"),
                     seed=args.seed,
                     duration=args.duration,
@@ -163,7 +182,7 @@ def main() -> None:
                 rows.append(_row(Path(scenario).stem, controller, name, records, wall))
                 print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
     print(
-        f"suites: {base}; {args.runs} runs each, seed {args.seed}, {args.disturbance}, "
+        f"suites: {folder}; {args.runs} runs each, seed {args.seed}, {args.disturbance}, "
         f"{args.duration:g} s"
     )
     if not args.markdown:

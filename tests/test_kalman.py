@@ -78,9 +78,8 @@ def test_constant_wind_without_noise_is_estimated_exactly():
     rng = np.random.default_rng(0)
     wind = rng.uniform(-3, 3, (5, 2))
     estimates, _ = _world(_filter(5), n=5, steps=60, wind=wind, rng=rng)
-    assert np.all(estimates[0] == 0)  # one observation: the prior
-    assert np.max(np.abs(estimates[1] - wind)) < 1e-3  # two: the prior is forgotten
-    assert np.max(np.abs(estimates[20:] - wind)) < 1e-9  # then exact to rounding
+    assert np.all(estimates[0] == 0)  # one observation: nothing known
+    assert np.max(np.abs(estimates[1:] - wind)) < 1e-12  # two: exact, and it stays
 
 
 def test_without_noise_it_is_the_exact_differencing_without_its_lag():
@@ -244,7 +243,7 @@ def test_wind_track_is_the_estimate_a_controller_would_have_had():
         ({"noise_window": np.nan}, "KalmanWindConfig.noise_window"),
         ({"position_noise": 0.0}, "KalmanWindConfig.position_noise must be a positive number"),
         ({"velocity_noise": -1e-3}, "e.g. 1e-3"),
-        ({"initial_wind": np.inf}, "KalmanWindConfig.initial_wind"),
+        ({"acceleration_noise": np.inf}, "KalmanWindConfig.acceleration_noise"),
     ],
 )
 def test_bad_filter_settings_name_the_field_and_the_fix(settings, words):

@@ -110,8 +110,6 @@ class KalmanWindConfig:
     noise_window : float
         Seconds, the time constant of the online noise estimate (from the samples' second
         differences); ``0`` keeps the noise at ``position_noise`` and ``velocity_noise``.
-    initial_wind : float
-        m/s, the prior standard deviation of ``W`` at the first observation (its mean is 0).
     """
 
     wind_drift: float = 1.0
@@ -119,7 +117,6 @@ class KalmanWindConfig:
     position_noise: float = 1e-3
     velocity_noise: float = 1e-3
     noise_window: float = 2.0
-    initial_wind: float = 5.0
 
     def __post_init__(self) -> None:
         for name in ("wind_drift", "acceleration_noise", "noise_window"):
@@ -128,11 +125,7 @@ class KalmanWindConfig:
                 raise KalmanWindError(
                     f"KalmanWindConfig.{name} must be a finite number >= 0; got {value!r}"
                 )
-        for name, unit in (
-            ("position_noise", "m"),
-            ("velocity_noise", "m/s"),
-            ("initial_wind", "m/s"),
-        ):
+        for name, unit in (("position_noise", "m"), ("velocity_noise", "m/s")):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise KalmanWindError(
@@ -216,6 +209,7 @@ class KalmanWindEstimator:
         self._variance = np.tile(self._floor, (n, 1))  # (n, 2): R's diagonal
         self._matched = np.zeros((n, 2))  # the averaged noise variances, (sigma_L^2, sigma_V^2)
         self._chain: list[tuple[float, np.ndarray, np.ndarray | None]] = []  # the last samples
+        self._start_pending = False  # the second sample starts W (two-point differencing)
         self._samples = 0
         self._last_step = self.control_period
         self.jumps = np.zeros(n, dtype=int)
@@ -269,9 +263,13 @@ class KalmanWindEstimator:
             return self.estimate
         h = t - self._time
         self._last_step = h
+        first = self._chain[0][1] if self._start_pending else None
         held = self._predict(t)
         self._estimate_noise(t, h, measured, held)
-        self._correct(measured)
+        if first is not None:
+            self._two_point(h, first, measured)
+        else:
+            self._correct(measured)
         self.estimate = self.state[..., 2].copy()
         return self.estimate
 
@@ -282,11 +280,29 @@ class KalmanWindEstimator:
         self.covariance = np.zeros((n, 3, 3))
         self.covariance[:, 0, 0] = self._variance[:, 0]
         self.covariance[:, 1, 1] = self._variance[:, 1]
-        self.covariance[:, 2, 2] = self.config.initial_wind**2
+        # W is unknown until the second sample starts it (_two_point), which sets P anew
         self.estimate = np.zeros((n, 2))
         self._time = self._origin = t
         self._inputs, self._first = [], 0
         self._chain = [(t, measured, None)]
+        self._start_pending = True
+
+    def _two_point(self, h: float, first: np.ndarray, measured: np.ndarray) -> None:
+        """The state from the first two samples (two-point differencing, a diffuse prior on
+        ``W``): ``W = (L_1 - L_0) / h - (V_0 + V_1) / 2``, exact for a constant wind and a
+        held input, with the covariance of its sensor noise.
+        """
+        n = len(measured)
+        wind = (measured[..., 0] - first[..., 0]) / h - 0.5 * (measured[..., 1] + first[..., 1])
+        self.state = np.concatenate([measured, wind[..., None]], axis=-1)
+        var_l, var_v = self._variance[:, 0], self._variance[:, 1]
+        P = np.zeros((n, 3, 3))
+        P[:, 0, 0], P[:, 1, 1] = var_l, var_v
+        P[:, 2, 2] = 2 * var_l / h**2 + var_v / 2 + self.config.wind_drift**2 * h / 3
+        P[:, 0, 2] = P[:, 2, 0] = var_l / h
+        P[:, 1, 2] = P[:, 2, 1] = -var_v / 2
+        self.covariance = P
+        self._start_pending = False
 
     def _held(self, t: float) -> tuple[int, np.ndarray]:
         """The index of the control period that contains ``t`` and its input."""

@@ -29,6 +29,11 @@ Discretised exactly over a step ``h`` with the input held (the state matrix ``A`
 ``H = (I_2, 0)`` (Joseph form). The two axes share ``F``, ``Q``, ``H`` and the noise levels, so
 one ``3 x 3`` covariance per robot serves both; everything is an array over robots.
 
+The first two samples start it (two-point differencing, a diffuse prior on ``W``): ``L`` and
+``V`` as sensed and ``W = (L_1 - L_0)/h - (V_0 + V_1)/2``, with the covariance of their sensor
+noise, so that on clean sensors the estimate is the exact one of differencing from the second
+sample on, as the paper's form.
+
 The measurement noise is not told: it is estimated online, per robot, from the sensed
 samples themselves. Over two equal steps ``h`` with inputs ``U_a`` then ``U_b``, eq. 1 gives
 exactly
@@ -43,8 +48,8 @@ sensor noise, whatever the (constant) wind and whatever constant acceleration th
 (a weak motor). It is averaged over both axes and exponentially over ``noise_window`` seconds
 (a running mean over the first samples) and floored at ``position_noise^2`` and
 ``velocity_noise^2``. On clean sensors the differences vanish, the noise stays at the floors
-(1 mm, 1 mm/s by default) and the estimate of ``W`` is, after two samples, the exact one of
-differencing, ``(L_k - L_{k-1})/h - (V_k + V_{k-1})/2``, without its low-pass lag; on noisy
+(1 mm, 1 mm/s by default) and the estimate of ``W`` stays the exact one of differencing,
+``(L_k - L_{k-1})/h - (V_k + V_{k-1})/2``, without its low-pass lag; on noisy
 sensors the filter weighs the sensed velocity against the sensed positions by the noise it
 found. (Covariance matching of the innovations, the textbook alternative, was tried first:
 with a model that misses an acceleration it reads the model's error as sensor noise, trusts
@@ -70,7 +75,8 @@ References
 J. von Neumann, "Distribution of the ratio of the mean square successive difference to the
 variance", Annals of Mathematical Statistics 12(4), 1941 (variance from differences).
 R. K. Mehra, "Approaches to adaptive filtering", IEEE Trans. Automatic Control 17(5), 1972
-(covariance matching).
+(covariance matching). Y. Bar-Shalom, X. R. Li and T. Kirubarajan, "Estimation with
+Applications to Tracking and Navigation", Wiley, 2001 (two-point initialisation).
 """
 
 from __future__ import annotations

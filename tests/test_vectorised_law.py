@@ -46,16 +46,32 @@ def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) ->
             return -(kp * zz[:2] + kd * zz[2:])
         return robot.argument(zz[None], robot.weights)[0]
 
-    own_arg = np.array([own(z[i], i) for i in range(n)])
+    # the plan around parked robots (mtepp.irl.plan_around): the robots the law engaged read
+    # their own values at the virtual error along the planned heading
+    read = z.copy()
+    if law.planner is not None and np.any(law.planning):
+        directions, _ = law.planner.headings(positions, law.parked)
+        for i in np.flatnonzero(law.planning):
+            read[i, :2] = -np.linalg.norm(z[i, :2]) * directions[i]
+    own_arg = np.array([own(read[i], i) for i in range(n)])
     pair = np.zeros((n, 2))
     reach = np.min(problem.input_bound * problem.input_gain, axis=1)
     for i in range(n):
         for j in range(i + 1, n):
             ij = np.array([[i, j]])
-            outer = problem.safety_distance + term.margin + problem.robot_radius[[i]]
+            # a pair with a parked robot keeps the static margin (PairTerm.static_margin)
+            margin = term.static_margin if law.parked[i] or law.parked[j] else term.margin
+            outer = problem.safety_distance + margin + problem.robot_radius[[i]]
             outer = outer + problem.robot_radius[[j]]
             _, dv = pair_values(
-                positions, z[:, 2:], goals, ij, outer, term, acceleration=reach[[i]] + reach[[j]]
+                positions,
+                z[:, 2:],
+                goals,
+                ij,
+                outer,
+                term,
+                acceleration=reach[[i]] + reach[[j]],
+                margins=np.array([margin]),
             )
             si, sj = responsibility(z[:, :2], ij, term.yield_gate)
             pair[i] += si[0] * dv[0]
@@ -65,7 +81,7 @@ def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) ->
     noise = law.probe(t)
     for i in range(n):
         a = own_arg[i]
-        e, g = z[i, :2], z[i, 2:]
+        e, g = read[i, :2], z[i, 2:]
         speed, dist = np.linalg.norm(g), np.linalg.norm(e)
         if term.detour_speed and np.any(pair) and speed > 1e-3 and dist > 1e-3:
             gh, eh = g / speed, e / dist
@@ -80,7 +96,7 @@ def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) ->
                 a = a + (w * (max(along, a_goal) - along)) * gh
         if law.parked[i]:
             omega = cfg.park_gain
-            a = -(omega**2 * e + 2 * omega * g) / problem.input_gain[i]
+            a = -(omega**2 * z[i, :2] + 2 * omega * g) / problem.input_gain[i]
         arg = a - pair[i] + (0.0 if law.parked[i] else noise[i])
         out[i] = saturation(arg, problem.input_bound[i])
     return out

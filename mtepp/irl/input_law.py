@@ -8,7 +8,9 @@ weights (:class:`mtepp.irl.robot._WeightTable`) to bounded inputs ``(n_robots, 2
    robot without weights;
 2. with a :class:`mtepp.irl.pair_term.PairTerm`: minus the pair terms' argument, over the pairs
    of neighbours within the term's ``range`` only (:class:`mtepp.irl.neighbours.Neighbours`), and
-   the detour-speed rule;
+   the detour-speed rule; and, with the term's ``plan_around``, the own value of a robot whose
+   straight path a parked neighbour blocks is read on the heading around it
+   (:mod:`mtepp.irl.plan_around`);
 3. a parked robot holds its goal with a critically damped PD instead;
 4. the probing signal inside ``phi`` (zero for parked robots), the saturation ``phi``, and an
    optional explicit :class:`mtepp.irl.safety_filter.SafetyFilter`.
@@ -23,6 +25,7 @@ import numpy as np
 from mtepp.irl.neighbours import Neighbours
 from mtepp.irl.obstacle_term import ObstacleTerm, obstacle_argument
 from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
+from mtepp.irl.plan_around import PlanAround
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
 from mtepp.irl.safety_filter import SafetyFilter
 from mtepp.problem import TeamProblem
@@ -111,12 +114,30 @@ class InputLaw:
         )
         self.filter_periods = 0
         self.pair_active_periods = 0
+        self.plan_periods = 0
+        self.planning = np.zeros(self.problem.n_robots, dtype=bool)
+        self.planning = np.zeros(problem.n_robots, dtype=bool)
         self.shared = self._shared_basis()
+        # the plan around parked robots and obstacles (PairTerm.plan_around)
+        self.planner = (
+            PlanAround(
+                problem.obstacles,
+                problem.goals,
+                problem.robot_radius,
+                problem.safety_distance + self.pair.static_margin + problem.robot_radius,
+            )
+            if self.pair is not None and self.pair.plan_around
+            else None
+        )
 
     def reset_counts(self) -> None:
-        """Zero the reported counters (periods the pair term and the filter acted)."""
+        """Zero the reported counters (periods the pair term, the filter and the plan around
+        parked robots acted).
+        """
         self.filter_periods = 0
         self.pair_active_periods = 0
+        self.plan_periods = 0
+        self.planning = np.zeros(self.problem.n_robots, dtype=bool)
 
     def _shared_basis(self) -> bool:
         """Whether every robot has the same basis (then one evaluation serves the team)."""
@@ -182,8 +203,21 @@ class InputLaw:
         pairs, outer, acceleration = self.neighbours.within_range(positions)
         if len(pairs) == 0:
             return out
+        margins = None
+        if self.pair.static_margin != self.pair.margin and np.any(self.parked):
+            # a pair with a parked robot: the static disc's margin (PairTerm.static_margin)
+            with_parked = self.parked[pairs[:, 0]] | self.parked[pairs[:, 1]]
+            margins = np.where(with_parked, self.pair.static_margin, self.pair.margin)
+            outer = outer - self.pair.margin + margins
         _, dv = pair_values(
-            positions, z[:, 2:], goals, pairs, outer, self.pair, acceleration=acceleration
+            positions,
+            z[:, 2:],
+            goals,
+            pairs,
+            outer,
+            self.pair,
+            acceleration=acceleration,
+            margins=margins,
         )
         share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
         np.add.at(out, pairs[:, 0], share_i[:, None] * dv)
@@ -198,6 +232,28 @@ class InputLaw:
         """
         goals = self.problem.goals
         return obstacle_argument(z[:, :2] + goals, z[:, 2:], self.problem, self.obstacle)
+
+    def plan_around(self, z: np.ndarray) -> np.ndarray | None:
+        """The states to read the own values at: ``z`` with the error of every moving robot whose
+        straight path a parked neighbour or an obstacle blocks replaced by the virtual error
+        ``e_v = -|e| h`` along the planned heading ``h``
+        (:meth:`mtepp.irl.plan_around.PlanAround.headings`), ``(n_robots, 4)``; ``None`` when
+        no robot's path is blocked.
+        """
+        if self.planner is None or np.all(self.parked):
+            return None
+        directions, blocked = self.planner.headings(z[:, :2] + self.problem.goals, self.parked)
+        dist = np.linalg.norm(z[:, :2], axis=1)
+        progress = -np.sum(z[:, :2] * z[:, 2:], axis=1) / np.maximum(dist, 1e-9)
+        # engaged when stuck (progress below plan_progress), kept while blocked
+        self.planning = blocked & (self.planning | (progress < self.pair.plan_progress))
+        blocked = self.planning
+        if not np.any(blocked):
+            return None
+        self.plan_periods += 1
+        virtual = z.copy()
+        virtual[blocked, :2] = -dist[blocked, None] * directions[blocked]
+        return virtual
 
     def detour_speed(
         self,
@@ -288,7 +344,14 @@ class InputLaw:
         deployed = weights is None
         values, has = (self.table.values, self.table.has) if deployed else weights
         shared = self.shared
-        own = self.own_arguments(z, values, has, shared=shared, grad=grad)
+        read = None
+        if deployed:
+            read = self.plan_around(z)
+        if read is None:
+            read = z
+        else:
+            grad = None  # the basis is read at other states
+        own = self.own_arguments(read, values, has, shared=shared, grad=grad)
         if self.pair is None:
             arg = self.hold(z, own) if deployed else own
             if self.obstacle is not None:
@@ -300,7 +363,7 @@ class InputLaw:
         if self.obstacle is not None:
             pair = pair + self.obstacle_argument(z)
         if self.pair.detour_speed and np.any(pair):
-            own = self.detour_speed(z, values, has, own, -pair, shared=shared)
+            own = self.detour_speed(read, values, has, own, -pair, shared=shared)
         if deployed:
             own = self.hold(z, own)
         arg = own - pair

@@ -88,6 +88,7 @@ SCALED_LENGTHS = (
     "yield_gate",
     "near_margin",
     "urgency_margin",
+    "static_margin",
 )
 """The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``
 (``range`` and ``range_fade`` are look-ahead distances, set by how fast robots close and brake,
@@ -177,6 +178,27 @@ class PairTerm:
         ``range_fade`` (look-ahead distances) are used as written. The defaults were designed
         at the paper's ``r_s = 30`` m, where the factor is exactly 1. ``None``: every setting
         is used as written at every ``r_s`` (absolute metres, the printed form).
+    plan_around : bool
+        A moving robot whose straight path passes within ``r_s + static_margin`` (plus the
+        radii) of a parked neighbour or an obstacle of the map reads its own value on the
+        heading of the shortest path around them instead of on its goal direction
+        (:mod:`mtepp.irl.plan_around`); without it the barrier and the own value can cancel in
+        front of a parked robot and the robot crawls (``generated_n5_s110``). False: the goal
+        direction always.
+    static_margin : float
+        Metres added to ``r_s`` (and the radii) for what does not move: in place of ``margin``
+        for a pair with a parked robot (the barrier's outer edge ``R`` of that pair), and the
+        clearance the plan keeps from parked robots and obstacles. A parked robot holds its
+        goal, so there is no motion to predict and the wide ``margin`` of a pair of movers is
+        not needed; with it two parked robots closer than ``2 (r_s + margin)`` wall off the gap
+        between them. Scaled with ``r_s`` like the other lengths (``SCALED_LENGTHS``).
+    plan_progress : float
+        m/s: a robot whose straight path is blocked takes the planned heading once its progress
+        towards its goal, ``-e . g / |e|``, falls below this (it is stuck: the barrier and its
+        own value cancel), and keeps it until its straight path is clear (the leave condition
+        of a Bug planner). A robot that gets round by the barrier alone keeps its own way.
+        ``inf``: every blocked robot takes the plan at once; ``0``: only a robot that stops or
+        backs away.
     """
 
     price: float = 18.0
@@ -198,6 +220,9 @@ class PairTerm:
     detour_speed: bool = True
     detour_heading: float = 0.0
     reference_safety_distance: float | None = 30.0
+    plan_around: bool = True
+    static_margin: float = 12.0
+    plan_progress: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -211,6 +236,8 @@ class PairTerm:
             "urgency_price",
             "urgency_margin",
             "detour_heading",
+            "static_margin",
+            "plan_progress",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -318,6 +345,7 @@ def pair_values(
     term: PairTerm,
     *,
     acceleration: np.ndarray,
+    margins: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``V_ij`` and ``dV_ij/dq`` for every pair (module docstring).
 
@@ -332,6 +360,10 @@ def pair_values(
     acceleration : (n_pairs,) array
         ``a_max``, m/s^2: the relative acceleration the pair has in any direction
         (``U_M b_i + U_M b_j``, the box bound's smaller side), for the urgency term.
+    margins : (n_pairs,) array or None
+        The margin each pair's ``outer_distance`` includes (``None``: ``term.margin`` for
+        every pair; the input law uses ``term.static_margin`` for pairs with a parked robot),
+        so that the near and urgency discs stay ``r_s`` plus their own margins.
 
     Returns
     -------
@@ -340,6 +372,7 @@ def pair_values(
         ``dV_ij/dq``: ``dV_ij/dg_i = dv_dq`` and ``dV_ij/dg_j = -dv_dq``.
     """
     i, j = pairs[:, 0], pairs[:, 1]
+    margin = term.margin if margins is None else margins
     p = positions[i] - positions[j]
     q = ground_velocities[i] - ground_velocities[j]
     t_star, d2, q_perp, dt_dq, dd2_dq, dqp_dq = conflict_geometry(p, q, term.speed_floor)
@@ -370,7 +403,7 @@ def pair_values(
         # short-lookahead barrier: the distance predicted near_lookahead seconds ahead
         tau = term.near_lookahead
         ahead = p + q * tau
-        near = (outer_distance - term.margin + term.near_margin) ** 2
+        near = (outer_distance - margin + term.near_margin) ** 2
         y = np.sum(ahead * ahead, axis=1) / near
         inside_n = y < 1
         base_n = np.where(inside_n, 1 - y, 0.0)
@@ -383,7 +416,7 @@ def pair_values(
         # acceleration across the line of sight that opens the miss distance to `inner` before the
         # pair would enter that disc (t_in; 0 once inside). Timing by the entry, not by t*: t*
         # grows with the closing speed at a fixed sideways speed, so 1/t*^2 would reward closing
-        inner = outer_distance - term.margin + term.urgency_margin
+        inner = outer_distance - margin + term.urgency_margin
         d = np.sqrt(d2)
         deficit = np.maximum(inner - d, 0.0)
         closing = t_star > 0

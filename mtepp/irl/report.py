@@ -69,6 +69,7 @@ def _team_summary(controller: IRLController, details: dict[str, object]) -> dict
         "pair_term": {
             **_pair_lengths(team.pair if law is None or law.pair is None else law.pair),
             "active_periods": int(law.pair_active_periods if law else 0),
+            "plan_periods": int(law.plan_periods if law else 0),
         },
     }
     if problem is not None:

@@ -235,6 +235,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", default=None, help="comma-separated layout stems")
     parser.add_argument("--per-layout", action="store_true")
     args = parser.parse_args(argv)
+    extra = {}
+    if args.config:
+        try:
+            extra = json.loads(args.config)
+            if not isinstance(extra, dict):
+                raise ValueError(f"expected a JSON object of settings, got {extra!r}")
+            _irl(**extra)()  # bad settings fail here, once, with their own message
+        except (ValueError, TypeError) as error:  # json, IRLConfigError, PairTermError, fields
+            print(
+                f"random_scenarios: --config {args.config!r}: {error} (IRLConfig fields, with "
+                '"pair": {PairTerm fields}, e.g. \'{"pair": {"static_margin": 6}}\')',
+                file=sys.stderr,
+            )
+            return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     controllers = [c for c in args.controllers.split(",") if c]
@@ -252,7 +266,6 @@ def main(argv: list[str] | None = None) -> int:
     stars = optima(paths, Path(args.optima), args.jobs)
     tasks = [(p, c, args.duration, {}) for p in paths for c in controllers]
     if args.config:
-        extra = json.loads(args.config)
         name = "irl+" + args.config
         VARIANTS[name] = _irl(**extra)
         controllers.append(name)

@@ -241,3 +241,30 @@ def test_the_robot_behind_a_parked_neighbour_gets_home(tmp_path) -> None:
     assert all(result.arrived), result.arrival_times
     assert not result.safety.violations
     assert result.learner["pair_term"]["plan_periods"] > 0
+
+
+@pytest.mark.parametrize(
+    ("config", "message"),
+    [
+        ('{"pair": {"static_margin": -1}}', "PairTerm.static_margin must be a number >= 0; got -1"),
+        ('{"pair": {"plan_progres": 1}}', "unexpected keyword argument 'plan_progres'"),
+        ("[1, 2]", "expected a JSON object of settings"),
+    ],
+)
+def test_the_bench_refuses_bad_plan_settings_in_one_line(config: str, message: str) -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    done = subprocess.run(
+        [sys.executable, str(root / "bench" / "random_scenarios.py"), "--config", config],
+        capture_output=True,
+        text=True,
+        cwd=root,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert message in done.stderr and "--config" in done.stderr
+    assert "Traceback" not in done.stdout + done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1

@@ -73,11 +73,13 @@ def segment_clearance(
     ends: np.ndarray,
     *,
     directions: int = 64,
+    enough: float | None = None,
 ) -> np.ndarray:
     """Distance from each segment to each shape (negative inside), ``(n_segments, n_shapes)``.
 
     Discs (``kind`` code 0): exact. Other kinds: ``max_u (min(u . a, u . b) - h(u))`` over
-    ``directions`` unit vectors, a lower bound of the distance (module docstring).
+    ``directions`` unit vectors, refined by golden section around the best, a lower bound of
+    the distance (module docstring).
 
     Parameters
     ----------
@@ -85,71 +87,76 @@ def segment_clearance(
         The shapes as ``(centres (K, 2), angles, first sizes, second sizes, kind codes)``.
     starts, ends : (n_segments, 2) arrays
     directions : int
+    enough : float or None
+        Where the distance to the shape's bounding circle is already at least this, that lower
+        bound is returned instead (callers that only compare with ``enough`` lose nothing).
     """
-    centres, angles, a, b, kinds = table
+    centres, _, a, b, kinds = table
     starts = np.asarray(starts, dtype=float)
     ends = np.asarray(ends, dtype=float)
     n, k = len(starts), len(centres)
-    out = np.empty((n, k))
     if k == 0 or n == 0:
-        return out
-    disc = kinds == 0
-    theta = 2 * np.pi * np.arange(directions) / directions
-    u = np.stack([np.cos(theta), np.sin(theta)], axis=1)  # (m, 2)
-    others = np.flatnonzero(~disc)
-    if len(others):
-        h = _support(
-            centres[others],
-            angles[others],
-            a[others],
-            b[others],
-            kinds[others],
-            np.broadcast_to(u[:, None, :], (directions, len(others), 2)),
-        )  # (m, k')
+        return np.empty((n, k))
+    bound = np.where(
+        kinds == 0,
+        a,
+        np.where(kinds == 1, np.hypot(a, b), np.where(kinds == 2, a + b, np.maximum(a, b))),
+    )
+    out = np.empty((n, k))
     for lo in range(0, n, _CHUNK):
         s, e = starts[lo : lo + _CHUNK], ends[lo : lo + _CHUNK]
-        if np.any(disc):
-            c = centres[disc]
-            d = e - s
-            length2 = np.maximum(np.sum(d * d, axis=1), 1e-18)
-            t = np.clip(np.einsum("skd,sd->sk", c[None] - s[:, None], d) / length2[:, None], 0, 1)
-            near = s[:, None] + t[..., None] * d[:, None]
-            out[lo : lo + _CHUNK, disc] = np.linalg.norm(near - c[None], axis=2) - a[disc]
-        if len(others):
-            low = np.minimum(s @ u.T, e @ u.T)  # (s, m)
-            f = low[:, :, None] - h[None]  # (s, m, k')
-            best = theta[np.argmax(f, axis=1)]  # (s, k'), refined by golden section
-            out[lo : lo + _CHUNK, others] = _refine(
-                table, others, s, e, best - 2 * np.pi / directions, best + 2 * np.pi / directions
-            )
+        d = e - s
+        length2 = np.maximum(np.sum(d * d, axis=1), 1e-18)
+        t = np.clip(np.einsum("skd,sd->sk", centres[None] - s[:, None], d) / length2[:, None], 0, 1)
+        near = s[:, None] + t[..., None] * d[:, None]
+        out[lo : lo + _CHUNK] = np.linalg.norm(near - centres[None], axis=2) - bound[None]
+    exact = np.broadcast_to(kinds == 0, (n, k))
+    todo = ~exact if enough is None else ~exact & (out < enough)
+    rows, cols = np.nonzero(todo)
+    if len(rows) == 0:
+        return out
+    theta = 2 * np.pi * np.arange(directions) / directions
+    u = np.stack([np.cos(theta), np.sin(theta)], axis=1)  # (m, 2)
+    h_all = _support(*table, np.broadcast_to(u[:, None, :], (directions, k, 2)))  # (m, K)
+    for lo in range(0, len(rows), _CHUNK):
+        r, c = rows[lo : lo + _CHUNK], cols[lo : lo + _CHUNK]
+        s, e = starts[r], ends[r]
+        f = np.minimum(s @ u.T, e @ u.T) - h_all[:, c].T  # (p, m)
+        best = theta[np.argmax(f, axis=1)]
+        step = 2 * np.pi / directions
+        out[r, c] = _refine(
+            tuple(x[c] for x in table), s, e, best - step, best + step, start=np.max(f, axis=1)
+        )
     return out
 
 
 def _refine(
-    table: tuple[np.ndarray, ...],
-    others: np.ndarray,
+    shapes: tuple[np.ndarray, ...],
     starts: np.ndarray,
     ends: np.ndarray,
     left: np.ndarray,
     right: np.ndarray,
-    iterations: int = 24,
+    *,
+    start: np.ndarray,
+    iterations: int = 20,
 ) -> np.ndarray:
-    """``max f(theta)`` on ``[left, right]`` (each ``(s, k')``) by golden section, ``f(theta) =
-    min(u . a, u . b) - h(u)``; the sampled maximum's neighbourhood (``f`` is the distance's
-    dual: concave near its maximum for a segment outside the shape).
+    """``max f(theta)`` on ``[left, right]`` (per pair, ``(p,)``) by golden section, with
+    ``f(theta) = min(u . a, u . b) - h(u)`` for pair ``p``'s segment ``a b`` and shape (one row
+    of ``shapes`` each): the neighbourhood of the sampled maximum ``start``. Every value of
+    ``f`` is a lower bound of the distance, so the result is one too.
     """
-    centres, angles, a, b, kinds = (x[others] for x in table)
+    centres, angles, a, b, kinds = shapes
 
     def f(theta: np.ndarray) -> np.ndarray:
-        u = np.stack([np.cos(theta), np.sin(theta)], axis=-1)  # (s, k', 2)
-        low = np.minimum(np.einsum("sd,skd->sk", starts, u), np.einsum("sd,skd->sk", ends, u))
+        u = np.stack([np.cos(theta), np.sin(theta)], axis=-1)  # (p, 2)
+        low = np.minimum(np.sum(starts * u, axis=1), np.sum(ends * u, axis=1))
         return low - _support(centres, angles, a, b, kinds, u)
 
     ratio = (np.sqrt(5) - 1) / 2
     x1 = right - ratio * (right - left)
     x2 = left + ratio * (right - left)
     f1, f2 = f(x1), f(x2)
-    best = np.maximum(f1, f2)
+    best = np.maximum(start, np.maximum(f1, f2))
     for _ in range(iterations):
         up = f1 < f2  # the maximum lies in [x1, right]
         left = np.where(up, x1, left)
@@ -251,7 +258,8 @@ class PlanAround:
         pts = np.concatenate([vertices, goal[None]])
         a_idx, b_idx = np.triu_indices(nv + 1, k=1)
         free = np.min(
-            segment_clearance(table, pts[a_idx], pts[b_idx], directions=self.directions), axis=1
+            segment_clearance(table, pts[a_idx], pts[b_idx], directions=self.directions, enough=c),
+            axis=1,
         ) >= c * (1 - 1e-6)
         weights = np.zeros((nv + 1, nv + 1))
         length = np.linalg.norm(pts[a_idx] - pts[b_idx], axis=1)
@@ -295,10 +303,12 @@ class PlanAround:
             c = self.clearance[i]
             here = positions[i]
             # a robot inside a shape's inflated set may leave along what does not get closer
-            now = segment_clearance(table, here[None], here[None], directions=self.directions)[0]
+            now = segment_clearance(
+                table, here[None], here[None], directions=self.directions, enough=c
+            )[0]
             keep = np.minimum(c, now) * (1 - 1e-6)
             straight = segment_clearance(
-                table, here[None], self.goals[i][None], directions=self.directions
+                table, here[None], self.goals[i][None], directions=self.directions, enough=c
             )[0]
             if np.all(straight >= keep) or len(vertices) == 0:
                 continue
@@ -307,6 +317,7 @@ class PlanAround:
                 np.broadcast_to(here, vertices.shape),
                 vertices,
                 directions=self.directions,
+                enough=c,
             )
             visible = np.all(reach >= keep[None], axis=1) & np.isfinite(dist)
             if not np.any(visible):

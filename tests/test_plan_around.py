@@ -28,7 +28,7 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 
 def _clears(planner: PlanAround, i: int, start, direction, length, parked) -> bool:
     """Whether the segment from ``start`` along ``direction`` keeps robot i's clearance."""
-    table, _, _ = planner._map(i, tuple(int(j) for j in np.flatnonzero(parked)))
+    table = planner._map(i, tuple(int(j) for j in np.flatnonzero(parked)))[0]
     end = np.asarray(start) + length * np.asarray(direction)
     got = segment_clearance(table, np.asarray(start)[None], end[None])[0]
     return bool(np.all(got >= planner.clearance[i] * (1 - 1e-6)))
@@ -50,6 +50,7 @@ def test_a_parked_robot_on_the_path_is_passed_on_the_shorter_side(offset: float)
     parked = np.array([False, True])
     directions, blocked = planner.headings(positions, parked)
     assert blocked[0] and not blocked[1]
+    assert not planner.by_map[0]  # only a parked robot: the plan waits until the robot is stuck
     turn = _angle(np.array([1.0, 0.0]), directions[0])
     # the disc's cone from (0, 0): asin(36 / 100) = 21 degrees; the heading is outside it
     bearing = np.degrees(np.arctan2(offset, 100.0))
@@ -99,7 +100,7 @@ def test_a_wall_is_passed_through_its_gap() -> None:
     )
     planner = _planner([[100.0, 120.0]], obstacles=walls, margin=4.0)
     directions, blocked = planner.headings(np.array([[-100.0, 120.0]]), np.array([False]))
-    assert blocked[0]
+    assert blocked[0] and planner.by_map[0]  # a wall of the map: the plan is taken at once
     # the ray along the heading crosses x = -5 (the wall's face) inside the gap
     t = 95.0 / directions[0, 0]
     assert directions[0, 0] > 0 and abs(120.0 + t * directions[0, 1]) < 50.0

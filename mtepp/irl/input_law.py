@@ -245,8 +245,10 @@ class InputLaw:
         directions, blocked = self.planner.headings(z[:, :2] + self.problem.goals, self.parked)
         dist = np.linalg.norm(z[:, :2], axis=1)
         progress = -np.sum(z[:, :2] * z[:, 2:], axis=1) / np.maximum(dist, 1e-9)
-        # engaged when stuck (progress below plan_progress), kept while blocked
-        self.planning = blocked & (self.planning | (progress < self.pair.plan_progress))
+        # engaged at once by a wall of the map, by parked robots when stuck (progress below
+        # plan_progress); kept while blocked
+        stuck = progress < self.pair.plan_progress
+        self.planning = blocked & (self.planning | stuck | self.planner.by_map)
         blocked = self.planning
         if not np.any(blocked):
             return None

@@ -193,7 +193,8 @@ class PairTerm:
         not needed; with it two parked robots closer than ``2 (r_s + margin)`` wall off the gap
         between them. Scaled with ``r_s`` like the other lengths (``SCALED_LENGTHS``).
     plan_progress : float
-        m/s: a robot whose straight path is blocked takes the planned heading once its progress
+        m/s: a robot whose straight path a parked robot blocks (an obstacle of the map: at
+        once) takes the planned heading once its progress
         towards its goal, ``-e . g / |e|``, falls below this (it is stuck: the barrier and its
         own value cancel), and keeps it until its straight path is clear (the leave condition
         of a Bug planner). A robot that gets round by the barrier alone keeps its own way.

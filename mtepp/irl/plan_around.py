@@ -210,6 +210,7 @@ class PlanAround:
         self.directions = int(directions)
         self.slack = float(slack)
         self._maps: dict[tuple[int, tuple[int, ...]], tuple] = {}
+        self.by_map = np.zeros(len(self.goals), dtype=bool)
 
     # -- the map of one robot ----------------------------------------------------------
     def _shapes(self, parked: tuple[int, ...]) -> list[Obstacle]:
@@ -222,7 +223,9 @@ class PlanAround:
         return list(self.obstacles) + discs
 
     def _map(self, i: int, parked: tuple[int, ...]) -> tuple:
-        """``(table, vertices (V, 2), distance to goal (V,))`` of robot ``i``, cached."""
+        """``(table, vertices (V, 2), distance to goal (V,), which shapes are the map's (K,))``
+        of robot ``i``, cached.
+        """
         key = (i, parked)
         if key in self._maps:
             return self._maps[key]
@@ -237,8 +240,9 @@ class PlanAround:
         ]
         table = _shape_table(shapes)
         if not shapes:
-            self._maps[key] = (table, np.zeros((0, 2)), np.zeros(0))
+            self._maps[key] = (table, np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool))
             return self._maps[key]
+        of_map = np.array([not s.name.startswith("parked_") for s in shapes])
         m = self.sides
         theta = 2 * np.pi * (np.arange(m) + 0.5) / m
         u = np.stack([np.cos(theta), np.sin(theta)], axis=1)  # (m, 2)
@@ -265,7 +269,7 @@ class PlanAround:
         length = np.linalg.norm(pts[a_idx] - pts[b_idx], axis=1)
         weights[a_idx[free], b_idx[free]] = np.maximum(length[free], 1e-9)
         to_goal = dijkstra(weights, directed=False, indices=nv)[:nv]
-        self._maps[key] = (table, vertices, to_goal)
+        self._maps[key] = (table, vertices, to_goal, of_map)
         return self._maps[key]
 
     # -- the headings ------------------------------------------------------------------
@@ -285,19 +289,21 @@ class PlanAround:
             robots, robots at their goal and robots with no path around), else towards the best
             visible vertex.
         blocked : (n_robots,) bool array
-            The robots given a heading other than the goal direction.
+            The robots given a heading other than the goal direction; :attr:`by_map` says which
+            of them have an obstacle of the map (not only parked robots) on their straight path.
         """
         positions = np.asarray(positions, dtype=float)
         to_goal = self.goals - positions
         ell = np.linalg.norm(to_goal, axis=1)
         directions = to_goal / np.where(ell > 1e-9, ell, 1.0)[:, None]
         blocked = np.zeros(len(positions), dtype=bool)
+        self.by_map = np.zeros(len(positions), dtype=bool)
         parked = np.asarray(parked, dtype=bool)
         if not (self.obstacles or np.any(parked)):
             return directions, blocked
         key = tuple(int(j) for j in np.flatnonzero(parked))
         for i in np.flatnonzero(~parked & (ell > 1e-6)):
-            table, vertices, dist = self._map(int(i), key)
+            table, vertices, dist, of_map = self._map(int(i), key)
             if len(table[0]) == 0:
                 continue
             c = self.clearance[i]
@@ -330,4 +336,5 @@ class PlanAround:
                 continue
             directions[i] = step / norm
             blocked[i] = True
+            self.by_map[i] = bool(np.any((straight < keep) & of_map))
         return directions, blocked

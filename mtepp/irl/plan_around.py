@@ -214,10 +214,10 @@ class PlanAround:
 
     # -- the map of one robot ----------------------------------------------------------
     def _shapes(self, parked: tuple[int, ...]) -> list[Obstacle]:
-        discs = [
-            Obstacle(f"parked_{j}", "disc", tuple(self.goals[j]), 0.0, (self.robot_radius[j],))
-            if self.robot_radius[j] > 0
-            else Obstacle(f"parked_{j}", "capsule", tuple(self.goals[j]), 0.0, (0.0, 1e-9))
+        discs = [  # a point robot is a disc of 1 nm (exact distances either way)
+            Obstacle(
+                f"parked_{j}", "disc", tuple(self.goals[j]), 0.0, (max(self.robot_radius[j], 1e-9),)
+            )
             for j in parked
         ]
         return list(self.obstacles) + discs

@@ -302,7 +302,26 @@ class PlanAround:
         if not (self.obstacles or np.any(parked)):
             return directions, blocked
         key = tuple(int(j) for j in np.flatnonzero(parked))
-        for i in np.flatnonzero(~parked & (ell > 1e-6)):
+        rows = np.flatnonzero(~parked & (ell > 1e-6))
+        # one pass over every robot and shape first: a robot whose straight path clears every
+        # shape (before the goal's exclusions, which only remove shapes) keeps its goal direction
+        table = _shape_table(self._shapes(key))
+        if len(rows) == 0 or len(table[0]) == 0:
+            return directions, blocked
+        c_rows = self.clearance[rows]
+        now = segment_clearance(
+            table, positions[rows], positions[rows], directions=self.directions, enough=c_rows.max()
+        )
+        straight = segment_clearance(
+            table,
+            positions[rows],
+            self.goals[rows],
+            directions=self.directions,
+            enough=c_rows.max(),
+        )
+        keep = np.minimum(c_rows[:, None], now) * (1 - 1e-6)
+        rows = rows[np.any(straight < keep, axis=1)]
+        for i in rows:
             table, vertices, dist, of_map = self._map(int(i), key)
             if len(table[0]) == 0:
                 continue

@@ -242,12 +242,14 @@ class InputLaw:
         """
         if self.planner is None or np.all(self.parked):
             return None
-        directions, blocked = self.planner.headings(z[:, :2] + self.problem.goals, self.parked)
         dist = np.linalg.norm(z[:, :2], axis=1)
         progress = -np.sum(z[:, :2] * z[:, 2:], axis=1) / np.maximum(dist, 1e-9)
         # engaged at once by a wall of the map, by parked robots when stuck (progress below
         # plan_progress); kept while blocked
         stuck = progress < self.pair.plan_progress
+        directions, blocked = self.planner.headings(
+            z[:, :2] + self.problem.goals, self.parked, allowed=self.planning | stuck
+        )
         self.planning = blocked & (self.planning | stuck | self.planner.by_map)
         blocked = self.planning
         if not np.any(blocked):

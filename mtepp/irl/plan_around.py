@@ -273,7 +273,9 @@ class PlanAround:
         return self._maps[key]
 
     # -- the headings ------------------------------------------------------------------
-    def headings(self, positions: np.ndarray, parked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def headings(
+        self, positions: np.ndarray, parked: np.ndarray, allowed: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The heading of every robot (module docstring).
 
         Parameters
@@ -281,6 +283,10 @@ class PlanAround:
         positions : (n_robots, 2) array
             Sensed positions.
         parked : (n_robots,) bool array
+        allowed : (n_robots,) bool array or None
+            The robots that may be given a plan round parked robots (``None``: all); a robot
+            whose straight path an obstacle of the map blocks is planned for either way. The
+            others are only tested (their maps, the costly part, are not built).
 
         Returns
         -------
@@ -320,7 +326,10 @@ class PlanAround:
             enough=c_rows.max(),
         )
         keep = np.minimum(c_rows[:, None], now) * (1 - 1e-6)
-        rows = rows[np.any(straight < keep, axis=1)]
+        hit = straight < keep
+        by_map = np.any(hit[:, : len(self.obstacles)], axis=1)
+        may = np.ones(len(rows), dtype=bool) if allowed is None else np.asarray(allowed)[rows]
+        rows = rows[np.any(hit, axis=1) & (may | by_map)]
         for i in rows:
             table, vertices, dist, of_map = self._map(int(i), key)
             if len(table[0]) == 0:

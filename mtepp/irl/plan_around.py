@@ -21,7 +21,9 @@ dropped. Two vertices see each other when the segment between them keeps ``C_i``
 shape; the lengths of those segments form the visibility graph, and Dijkstra from the goal gives
 each vertex its shortest distance to the goal around the shapes
 (:func:`scipy.sparse.csgraph.dijkstra`). The graph changes only when a robot parks, so it is kept
-for each (robot, parked set). A shape whose inflated set contains the robot's goal is left out of
+for each (robot, parked set), and built only for a robot that may take the plan; in a large team
+it holds the ``max_parked`` parked robots nearest to the robot when it is built (every obstacle
+is kept), since its cost grows with the square of the corners. A shape whose inflated set contains the robot's goal is left out of
 that robot's map (it cannot be planned around; the barriers handle it).
 
 **The heading.** While the segment from the robot at ``L`` to its goal keeps ``C_i`` from every
@@ -189,6 +191,9 @@ class PlanAround:
         Unit vectors of the support-function distance (non-disc shapes).
     slack : float
         Relative: the polygons' support lines are at ``C_i (1 + slack)``.
+    max_parked : int
+        A robot's map holds at most this many parked robots, the nearest to it when the map is
+        built (the graph grows with the square of its corners; every obstacle is kept).
     """
 
     def __init__(
@@ -201,6 +206,7 @@ class PlanAround:
         sides: int = 24,
         directions: int = 64,
         slack: float = 0.02,
+        max_parked: int = 12,
     ) -> None:
         self.obstacles = tuple(obstacles)
         self.goals = np.asarray(goals, dtype=float)
@@ -209,6 +215,7 @@ class PlanAround:
         self.sides = int(sides)
         self.directions = int(directions)
         self.slack = float(slack)
+        self.max_parked = int(max_parked)
         self._maps: dict[tuple[int, tuple[int, ...]], tuple] = {}
         self.by_map = np.zeros(len(self.goals), dtype=bool)
 
@@ -222,7 +229,7 @@ class PlanAround:
         ]
         return list(self.obstacles) + discs
 
-    def _map(self, i: int, parked: tuple[int, ...]) -> tuple:
+    def _map(self, i: int, parked: tuple[int, ...], here: np.ndarray | None = None) -> tuple:
         """``(table, vertices (V, 2), distance to goal (V,), which shapes are the map's (K,))``
         of robot ``i``, cached.
         """
@@ -233,11 +240,11 @@ class PlanAround:
             self._maps.clear()
         c = self.clearance[i]
         goal = self.goals[i]
-        shapes = [
-            s
-            for s in self._shapes(tuple(j for j in parked if j != i))
-            if s.signed_distance(goal[None])[0] >= c
-        ]
+        others = [j for j in parked if j != i]
+        if len(others) > self.max_parked and here is not None:  # the nearest ones (large teams)
+            near = np.argsort(np.linalg.norm(self.goals[others] - here, axis=1), kind="stable")
+            others = sorted(others[k] for k in near[: self.max_parked])
+        shapes = [s for s in self._shapes(tuple(others)) if s.signed_distance(goal[None])[0] >= c]
         table = _shape_table(shapes)
         if not shapes:
             self._maps[key] = (table, np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool))
@@ -331,7 +338,7 @@ class PlanAround:
         may = np.ones(len(rows), dtype=bool) if allowed is None else np.asarray(allowed)[rows]
         rows = rows[np.any(hit, axis=1) & (may | by_map)]
         for i in rows:
-            table, vertices, dist, of_map = self._map(int(i), key)
+            table, vertices, dist, of_map = self._map(int(i), key, positions[i])
             if len(table[0]) == 0:
                 continue
             c = self.clearance[i]

@@ -23,8 +23,9 @@ each vertex its shortest distance to the goal around the shapes
 (:func:`scipy.sparse.csgraph.dijkstra`). The graph changes only when a robot parks, so it is kept
 for each (robot, parked set), and built only for a robot that may take the plan; in a large team
 it holds the ``max_parked`` parked robots nearest to the robot when it is built (every obstacle
-is kept), since its cost grows with the square of the corners. A shape whose inflated set contains the robot's goal is left out of
-that robot's map (it cannot be planned around; the barriers handle it).
+is kept), since its cost grows with the square of the corners. A shape whose inflated set
+contains the robot's goal is left out of that robot's map (it cannot be planned around; the
+barriers handle it).
 
 **The heading.** While the segment from the robot at ``L`` to its goal keeps ``C_i`` from every
 shape the robot heads for its goal. Otherwise it heads for the visible vertex ``v`` with the

@@ -312,9 +312,11 @@ class TeamConfig:
         tree (:mod:`mtepp.irl.neighbours`); smaller teams test every pair.
     obstacle_term : ObstacleTerm or None
         The obstacle value of the known map (:mod:`mtepp.irl.obstacle_term`), its argument
-        subtracted inside phi next to the pair argument; ``None`` (default): the learner is
-        blind to obstacles (experimental: with it, robots do not yet get through the shipped
-        obstacle scenarios, see ``docs/obstacles.md``).
+        subtracted inside phi next to the pair argument; ``None`` (default): the value is
+        blind to obstacles and only the plan around the map routes the robots
+        (:attr:`mtepp.irl.pair_term.PairTerm.plan_around`). Off by measurement: with it fewer
+        robots get through the shipped obstacle scenarios than without it
+        (``docs/obstacles.md``).
     """
 
     pair: PairTerm = field(default_factory=PairTerm)

@@ -227,7 +227,6 @@ def test_the_barrier_of_a_pair_with_a_parked_robot_uses_the_static_margin() -> N
     np.testing.assert_array_equal(law.pair_argument(z)[0], 0.0)
 
 
-@pytest.mark.slow
 def test_the_robot_behind_a_parked_neighbour_gets_home(tmp_path) -> None:
     # generated_n5_s110 (bench/random_scenarios.py): robot 5's goal lies behind the parked
     # robots 1 and 4; without the plan it crawls in front of them and is not home at 150 s

@@ -317,13 +317,17 @@ def test_the_rl_simulation_counts_obstacle_violations(tmp_path):
 
 
 def test_the_learner_with_its_obstacle_term_goes_round_a_wall(tmp_path):
-    # TeamConfig.obstacle_term (off by default): blind, the learner drives through the wall;
-    # with the term, it goes round it and still arrives
-    from mtepp.irl.team import TeamConfig, TeamIRLController
+    # TeamConfig.obstacle_term (off by default): blind and without its plan around the map,
+    # the learner drives through the wall; with the term, it goes round it and still arrives;
+    # the shipped learner (no term, the plan on) goes round it too
+    from mtepp.irl.team import PairTerm, TeamConfig, TeamIRLController
 
     scenario = load_scenario(wall_scenario(tmp_path / "wall.xml"))
     settings = RunSettings(duration=120)
-    blind = run_episode(scenario, TeamIRLController(), settings=settings, rng=0).to_dict()
+    unplanned = TeamIRLController(team=TeamConfig(pair=PairTerm(plan_around=False)))
+    blind = run_episode(scenario, unplanned, settings=settings, rng=0).to_dict()
+    planned = run_episode(scenario, TeamIRLController(), settings=settings, rng=0).to_dict()
+    assert planned["all_arrived"] and planned["obstacle_violations"] == 0
     mapped = TeamIRLController(team=TeamConfig(obstacle_term=ObstacleTerm()))
     seeing = run_episode(scenario, mapped, settings=settings, rng=0).to_dict()
     assert blind["obstacle_violations"] == 1 and blind["min_obstacle_clearance"] < 0

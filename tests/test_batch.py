@@ -227,3 +227,31 @@ def test_subclasses_with_their_own_act_act_run_by_run() -> None:
     scenario = load_scenario(PAPER)
     assert batch_group(_reset([MyPD(), MyPD()], scenario)) is None
     assert batch_group(_reset([MyIRL(), MyIRL()], scenario)) is None
+
+
+def test_a_batch_plans_around_walls_run_by_run() -> None:
+    # the doorway's wall engages each run's plan around it at once: each run's plan, its
+    # planning state and its count are its own, so the records still equal the single runs'
+    scenario = load_scenario("models/doorway_swap.xml")
+    settings = RunSettings(duration=12.0)
+    winds, seeds = ["constant:0.5,0", "random-constant:max_speed=1"], [3, 4]
+    singles = [
+        run_episode(
+            scenario,
+            make_controller("irl", ControllerOptions()),
+            disturbance=wind,
+            settings=settings,
+            rng=seed,
+        )
+        for wind, seed in zip(winds, seeds)
+    ]
+    together = run_batch(
+        scenario,
+        [make_controller("irl", ControllerOptions()) for _ in seeds],
+        disturbances=winds,
+        settings=settings,
+        rngs=seeds,
+    )
+    for alone, member in zip(singles, together):
+        _same(alone, member)
+        assert alone.to_dict()["learner"]["pair_term"]["plan_periods"] > 0

@@ -14,7 +14,8 @@ robots, robot ``i`` of run ``b`` at row ``b N + i``:
   arguments, the pair term over the pairs *within* each run
   (:class:`mtepp.irl.neighbours.Neighbours` with ``runs = B``), the detour rule for the runs
   whose pair term acts, the parked robots' hold, each run's probing signal (zero, as ``-0.0``,
-  for the runs that no longer probe), the saturation.
+  for the runs that no longer probe), the saturation; the plan around parked robots and walls
+  (``PairTerm.plan_around``) is each run's own, with its own planning state, spliced in.
 
 Every step of the law is row by row or pair by pair, so each run's inputs are the ones it gets
 alone, to the bit (``tests/test_batch.py`` checks the records). The settings it cannot batch
@@ -33,7 +34,6 @@ import numpy as np
 from mtepp.interface import Observation
 from mtepp.irl.input_law import InputLaw
 from mtepp.irl.neighbours import Neighbours
-from mtepp.irl.pair_term import pair_values, responsibility
 from mtepp.irl.robot import _WeightTable
 from mtepp.problem import TeamProblem
 
@@ -93,6 +93,7 @@ class _BatchLaw(InputLaw):
     team_size: int
     probing_rows: np.ndarray
     active_runs: np.ndarray
+    run_laws: list[InputLaw]
 
     def noise(self, t: np.ndarray) -> np.ndarray:
         noise = super().noise(t)
@@ -102,24 +103,24 @@ class _BatchLaw(InputLaw):
     def pair_argument(self, z: np.ndarray) -> np.ndarray:
         # InputLaw.pair_argument, with the pair term's activity counted per run
         self.active_runs = np.zeros(self.runs, dtype=bool)
-        n = z.shape[0]
-        out = np.zeros((n, 2))
-        if self.neighbours is None or self.pair.price == 0:
-            return out
-        goals = self.problem.goals
-        positions = z[:, :2] + goals
-        pairs, outer, acceleration = self.neighbours.within_range(positions)
-        if len(pairs) == 0:
-            return out
-        _, dv = pair_values(
-            positions, z[:, 2:], goals, pairs, outer, self.pair, acceleration=acceleration
-        )
-        share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
-        np.add.at(out, pairs[:, 0], share_i[:, None] * dv)
-        np.add.at(out, pairs[:, 1], -share_j[:, None] * dv)
+        return super().pair_argument(z)
+
+    def _count_activity(self, pairs: np.ndarray, dv: np.ndarray) -> None:
         acting = np.any(dv != 0, axis=1)  # np.any(dv) of each run, NaN included
         self.active_runs[pairs[acting, 0] // self.team_size] = True
-        return 0.5 * out * self._gain / self._weight
+
+    def plan_around(self, z: np.ndarray) -> np.ndarray | None:
+        # each run's own plan (its parked robots, its planning state and count), spliced
+        n = self.team_size
+        read = None
+        for b, law in enumerate(self.run_laws):
+            rows = slice(b * n, (b + 1) * n)
+            virtual = law.plan_around(z[rows])
+            if virtual is not None:
+                if read is None:
+                    read = z.copy()
+                read[rows] = virtual
+        return read
 
     def detour_speed(
         self,
@@ -217,7 +218,9 @@ class BatchedIRL:
             team_product=first.team_product,
         )
         law.pair = first.pair  # already in metres for r_s
+        law.planner = None  # each run plans on its own (_BatchLaw.plan_around)
         law.runs, law.team_size = runs, self.n_robots
+        law.run_laws = [c.law for c in controllers]
         if first.neighbours is not None:
             law.neighbours = Neighbours(
                 self.problem, first.pair, tree_above=first.neighbours.tree_above, runs=runs

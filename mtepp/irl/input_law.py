@@ -115,7 +115,6 @@ class InputLaw:
         self.filter_periods = 0
         self.pair_active_periods = 0
         self.plan_periods = 0
-        self.planning = np.zeros(self.problem.n_robots, dtype=bool)
         self.planning = np.zeros(problem.n_robots, dtype=bool)
         self.shared = self._shared_basis()
         # the plan around parked robots and obstacles (PairTerm.plan_around)
@@ -197,11 +196,13 @@ class InputLaw:
         n = z.shape[0]
         out = np.zeros((n, 2))
         if self.neighbours is None or self.pair.price == 0:
+            self._count_activity(np.zeros((0, 2), dtype=int), np.zeros((0, 2)))
             return out
         goals = self.problem.goals
         positions = z[:, :2] + goals
         pairs, outer, acceleration = self.neighbours.within_range(positions)
         if len(pairs) == 0:
+            self._count_activity(pairs, np.zeros((0, 2)))
             return out
         margins = None
         if self.pair.static_margin != self.pair.margin and np.any(self.parked):
@@ -222,9 +223,13 @@ class InputLaw:
         share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
         np.add.at(out, pairs[:, 0], share_i[:, None] * dv)
         np.add.at(out, pairs[:, 1], -share_j[:, None] * dv)
+        self._count_activity(pairs, dv)
+        return 0.5 * out * self._gain / self._weight
+
+    def _count_activity(self, pairs: np.ndarray, dv: np.ndarray) -> None:
+        """Count the period in ``pair_active_periods`` if any pair's gradient ``dv`` acted."""
         if np.any(dv):
             self.pair_active_periods += 1
-        return 0.5 * out * self._gain / self._weight
 
     def obstacle_argument(self, z: np.ndarray) -> np.ndarray:
         """``1/2 R^-1 B^T dV_obstacle/dg`` per robot, ``(n_robots, 2)``

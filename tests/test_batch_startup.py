@@ -1,4 +1,5 @@
-"""Start-up cost: the k-d tree of the neighbour search is imported only when a team needs it."""
+"""Start-up cost: scipy (the k-d tree of the neighbour search, the plan's shortest paths) is
+imported only when a team needs it."""
 
 from __future__ import annotations
 
@@ -13,11 +14,11 @@ from mtepp.irl.pair_term import PairTerm
 from mtepp.problem import TeamProblem
 
 
-def test_neighbours_import_does_not_load_scipy_spatial() -> None:
+def test_the_learner_s_import_does_not_load_scipy() -> None:
     code = (
         "import sys\n"
         "import mtepp.irl.neighbours, mtepp.irl.team\n"
-        "print('scipy.spatial' in sys.modules)\n"
+        "print(any(name.startswith('scipy') for name in sys.modules))\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True

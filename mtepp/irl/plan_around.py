@@ -51,7 +51,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 
 from mtepp.geometry import Obstacle
 from mtepp.irl.obstacle_term import _KIND_CODE, _support
@@ -276,6 +275,8 @@ class PlanAround:
         weights = np.zeros((nv + 1, nv + 1))
         length = np.linalg.norm(pts[a_idx] - pts[b_idx], axis=1)
         weights[a_idx[free], b_idx[free]] = np.maximum(length[free], 1e-9)
+        from scipy.sparse.csgraph import dijkstra  # only when a map is built (start-up)
+
         to_goal = dijkstra(weights, directed=False, indices=nv)[:nv]
         self._maps[key] = (table, vertices, to_goal, of_map)
         return self._maps[key]

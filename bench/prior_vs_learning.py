@@ -42,10 +42,17 @@ CONDITIONS: dict[str, tuple[str | None, str, float]] = {
 }
 """name: (wind spec or ``None`` for the scenario's, coupling, duration in s)."""
 CONFIGS: dict[str, dict[str, object]] = {
-    "nominal frozen": {"initial_policy": "nominal", "learn": False},
-    "learn from nominal": {"initial_policy": "nominal", "probing_amplitude": 0.0},
-    "learn from nominal, probing 0.1": {"initial_policy": "nominal", "probing_amplitude": 0.1},
-    "learn from pd, probing 0.1": {"initial_policy": "pd", "probing_amplitude": 0.1},
+    "frozen": {"initial_policy": "nominal", "learn": False},
+    "learn": {"initial_policy": "nominal", "probing_amplitude": 0.0},
+    "learn-probing": {"initial_policy": "nominal", "probing_amplitude": 0.1},
+    "pd-probing": {"initial_policy": "pd", "probing_amplitude": 0.1},
+}
+"""name: the team learner's settings (``--configs``; the first two give the table's ratio)."""
+LABELS = {
+    "frozen": "nominal prior frozen",
+    "learn": "learning from it (default)",
+    "learn-probing": "the same, probing 0.1",
+    "pd-probing": "learning from the PD prior, probing 0.1",
 }
 HOLD = 2.0
 RADIUS = 1.0
@@ -119,6 +126,16 @@ def main(argv: list[str] | None = None) -> int:
     layouts = args.layouts.split(",")
     conditions = args.conditions.split(",")
     names = args.configs.split(",")
+    for what, given, known in (
+        ("--layouts", layouts, LAYOUTS),
+        ("--conditions", conditions, CONDITIONS),
+        ("--configs", names, CONFIGS),
+    ):
+        unknown = [g for g in given if g not in known]
+        if unknown:
+            parser.error(f"{what}: unknown {', '.join(unknown)}; choose from {', '.join(known)}")
+    if len(names) < 2:
+        parser.error("--configs: give at least two (the table divides the second by the first)")
     tasks = [(lay, c, k) for c in conditions for lay in layouts for k in names]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(_run, tasks))
@@ -126,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json).write_text(json.dumps(runs, indent=1))
     print(
         "| condition | layout | "
-        + " | ".join(f"{n}: J (arrived, viol, away m)" for n in names)
+        + " | ".join(LABELS[n] for n in names)
         + f" | {names[1]} / {names[0]} |"
     )
     print("|---|---|" + "---|" * (len(names) + 1))

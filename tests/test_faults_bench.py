@@ -1,5 +1,5 @@
-"""bench/faults.py and bench/learner_settings.py: the learner variants they run and their
-refusals of bad arguments (exit 2, one line, no traceback)."""
+"""bench/faults.py, bench/learner_settings.py and bench/prior_vs_learning.py: the learner
+variants they run and their refusals of bad arguments (exit 2, one line, no traceback)."""
 
 from __future__ import annotations
 
@@ -45,6 +45,12 @@ def test_irl_difference_is_the_learner_with_the_differencing_wind_estimate():
             "wind-estimate --values 'ekf': expected difference:TAU, kalman or kalman:DRIFT",
         ),
         ("learner_settings.py", ["park-gain", "--values", "x"], "must be numbers (rad/s)"),
+        (
+            "prior_vs_learning.py",
+            ["--configs", "frozen,learn from nominal"],
+            "--configs: unknown learn from nominal; choose from frozen, learn,",
+        ),
+        ("prior_vs_learning.py", ["--layouts", "maze"], "--layouts: unknown maze"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(script, args, words):

@@ -178,6 +178,10 @@ class KalmanWindEstimator:
         ``(L, V, W)`` per robot and axis.
     covariance : (n_robots, 3, 3) array or None
         The filter's error covariance of ``(L, V, W)``, shared by both axes.
+    positions, velocities : (n_robots, 2) array or None
+        The filtered ``L`` and ``V`` at the time of the last observation folded in (``None``
+        before the first): the sensed ones at the first sample, after that the filter's
+        estimate (on clean sensors the sensed ones to the noise floors' precision).
     noise : (n_robots, 2) array
         The sensor noise standard deviations in use, ``(sigma_L, sigma_V)`` per robot.
     jumps : (n_robots,) int array
@@ -228,6 +232,17 @@ class KalmanWindEstimator:
     def noise(self) -> np.ndarray:
         """``(sigma_L, sigma_V)`` per robot, ``(n_robots, 2)``."""
         return np.sqrt(self._variance)
+
+    @property
+    def positions(self) -> np.ndarray | None:
+        """Filtered positions ``L``, m, ``(n_robots, 2)`` (``None`` before the first update)."""
+        return None if self.state is None else self.state[..., 0].copy()
+
+    @property
+    def velocities(self) -> np.ndarray | None:
+        """Filtered own velocities ``V``, m/s, ``(n_robots, 2)`` (``None`` before the first
+        update)."""
+        return None if self.state is None else self.state[..., 1].copy()
 
     def hold(self, inputs: np.ndarray) -> None:
         """Record the input the controller applies from now until its next call.

@@ -24,6 +24,7 @@ Mode = Literal["online", "episodic"]
 TimeAccounting = Literal["per-robot", "team"]
 InitialPolicy = Literal["pd", "nominal"]
 WindEstimate = Literal["kalman", "difference"]
+StateEstimate = Literal["auto", "filtered", "sensed"]
 
 
 class IRLConfigError(ValueError):
@@ -142,6 +143,14 @@ class IRLConfig:
     wind_noise_window : float
         ``"kalman"``: seconds, the time constant of the online sensor-noise estimate; ``0``
         keeps the noise at ``wind_noise_floor``.
+    state_estimate : {"auto", "filtered", "sensed"}
+        The positions and velocities of the learner's state ``z`` (its policy, pair terms,
+        parking and home rules). ``"filtered"``: the Kalman filter's estimates of ``L`` and
+        ``V`` (:attr:`mtepp.estimation.kalman.KalmanWindEstimator.positions`), needs
+        ``wind_estimate="kalman"``; ``"sensed"``: the observation as it came; ``"auto"``:
+        ``"filtered"`` with the Kalman wind estimate, ``"sensed"`` with ``"difference"`` (which
+        has no state estimate). The disturbance observer and the first shares read the
+        observation either way.
     disturbance_observer : bool
         Estimate the unmodelled acceleration ``d`` in ``dg/dt = B_s U + d`` from the sensed
         velocities and the applied inputs (:class:`mtepp.estimation.observer.DisturbanceObserver`)
@@ -216,6 +225,7 @@ class IRLConfig:
     wind_acceleration_noise: float = 0.3
     wind_noise_floor: tuple[float, float] = (1e-3, 1e-3)
     wind_noise_window: float = 2.0
+    state_estimate: StateEstimate = "auto"
     disturbance_observer: bool = True
     observer_time_constant: float = 0.2
     ground_frame: bool = True
@@ -294,6 +304,17 @@ class IRLConfig:
         if self.wind_estimate not in ("kalman", "difference"):
             raise IRLConfigError(
                 f"wind_estimate must be 'kalman' or 'difference'; got {self.wind_estimate!r}"
+            )
+        if self.state_estimate not in ("auto", "filtered", "sensed"):
+            raise IRLConfigError(
+                "state_estimate must be 'auto', 'filtered' or 'sensed'; got "
+                f"{self.state_estimate!r}"
+            )
+        if self.state_estimate == "filtered" and self.wind_estimate != "kalman":
+            raise IRLConfigError(
+                "state_estimate='filtered' needs wind_estimate='kalman' (the differencing "
+                f"estimate has no state estimate); got wind_estimate={self.wind_estimate!r}; "
+                "use state_estimate='sensed' or 'auto'"
             )
         floor = self.wind_noise_floor
         if not (

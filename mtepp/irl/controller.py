@@ -300,6 +300,18 @@ class IRLController:
             self.problem.input_gain, control_period=cfg.control_period, config=config
         )
 
+    def _filtered_state(self) -> bool:
+        """Whether ``z`` reads the Kalman filter's ``L``, ``V`` (``IRLConfig.state_estimate``)."""
+        return self.config.state_estimate in ("auto", "filtered") and isinstance(
+            self.estimator, KalmanWindEstimator
+        )
+
+    def _state_estimate(self, observation: Observation) -> tuple[np.ndarray, np.ndarray]:
+        """The positions and velocities of ``z`` (after the estimator's update)."""
+        if self._filtered_state():
+            return self.estimator.positions, self.estimator.velocities
+        return observation.positions, observation.velocities
+
     def _goal_width(self) -> float:
         return self.running_cost.goal_width if self.running_cost else 1.0
 
@@ -376,7 +388,8 @@ class IRLController:
                 (wind - self._prev_wind) / (problem.input_gain * cfg.control_period)
             )
         self._prev_wind = wind.copy()
-        z = _ground_frame(observation.positions, observation.velocities, wind, problem.goals)
+        positions, velocities = self._state_estimate(observation)
+        z = _ground_frame(positions, velocities, wind, problem.goals)
         self._z_now = z
         self._park(t, z)
         if self.learning and cfg.mode == "online" and self.arrival.home(t, z):

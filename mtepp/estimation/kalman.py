@@ -241,7 +241,8 @@ class KalmanWindEstimator:
     @property
     def velocities(self) -> np.ndarray | None:
         """Filtered own velocities ``V``, m/s, ``(n_robots, 2)`` (``None`` before the first
-        update)."""
+        update).
+        """
         return None if self.state is None else self.state[..., 1].copy()
 
     def hold(self, inputs: np.ndarray) -> None:

@@ -140,3 +140,35 @@ def test_the_learner_reads_the_filtered_state_when_told():
     # the differencing estimate has no state estimate: "auto" reads the observation
     difference, raw = _closed_loop("auto", "difference", seed=3)
     assert difference == pytest.approx(raw, rel=1e-9)
+
+
+def _final_distances(state_estimate: str) -> tuple[np.ndarray, list]:
+    """Run 2 of the paper scenario's ``noise`` suite (``bench/faults.py``, seed 0): the true
+    distances to the goals at the end (about 6 s for both), and the times each robot first
+    reached its goal. Measured: filtered 0.10, 0.12, 0.18 m; sensed 0.11, 184, 322 m.
+    """
+    from harness.runner import run_episode
+    from harness.scenario import load_scenario
+    from mtepp.irl.team import TeamIRLController
+
+    scenario = load_scenario("models/paper_three_robots.xml")
+    last = []
+    result = run_episode(
+        scenario,
+        TeamIRLController(state_estimate=state_estimate),
+        disturbance="random-constant:max_speed=2",
+        faults=["noise:position=0.5,velocity=0.1"],
+        rng=8597659618385908031,
+        observers=[lambda sample: last.append(sample.positions)],
+    ).to_dict()
+    distances = np.linalg.norm(last[-1] - scenario.problem.goals, axis=1)
+    return distances, result["reached_times"]
+
+
+def test_under_noise_the_learner_on_its_filtered_state_ends_closer_to_its_goals():
+    filtered, reached = _final_distances("auto")
+    assert all(t is not None for t in reached)
+    assert np.all(filtered < 1.0), filtered
+    sensed, reached = _final_distances("sensed")
+    assert any(t is None for t in reached)  # a robot that never got within 1 m below 0.1 m/s
+    assert np.max(sensed) > 10 * np.max(filtered), (sensed, filtered)

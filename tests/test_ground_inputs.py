@@ -42,8 +42,12 @@ def test_the_ground_frame_model_holds_on_the_data_under_gusts(mode: str) -> None
         if mode == "episodic"
         else {}
     )
-    fixed, off = IRLController(**extra), IRLController(ground_inputs=False, **extra)
-    for controller in (fixed, off):
+    # the identity is exact on the sensed state; on the Kalman-filtered state (the default) the
+    # filter's velocity corrections are not in the recorded inputs: a small, bounded mismatch
+    fixed = IRLController(state_estimate="sensed", **extra)
+    off = IRLController(state_estimate="sensed", ground_inputs=False, **extra)
+    default = IRLController(**extra)
+    for controller in (fixed, off, default):
         run_episode(
             scenario,
             controller,
@@ -56,6 +60,8 @@ def test_the_ground_frame_model_holds_on_the_data_under_gusts(mode: str) -> None
     assert error < 1e-9 * max(scale, 1.0)
     error_off, scale_off = _mismatch(off)
     assert error_off > 0.2 * scale_off  # the unmodelled dW the fix removes
+    error_default, scale_default = _mismatch(default)
+    assert error_default < 1e-4 * scale_default < error_off
 
 
 def test_a_constant_wind_is_unchanged() -> None:

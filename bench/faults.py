@@ -9,7 +9,8 @@
 filter (``mtepp run --safety-filter``), ``irl-difference`` the learner with the paper's
 differencing wind estimate instead of its Kalman filter (``IRLConfig(wind_estimate=
 "difference")``, the learner's default before the filter; its records' ``reproduce`` command
-names the factory ``bench.faults:irl_difference``).
+names the factory ``bench.faults:irl_difference``), ``irl-sensed`` the learner on the sensed
+state instead of the filter's (``IRLConfig(state_estimate="sensed")``).
 
 Runs one suite (:func:`harness.suite.run_suite`, the wind drawn per run and hidden from every
 controller, the faults drawn per run from its seed) for every scenario, controller and fault
@@ -52,7 +53,10 @@ from harness.suite.statistics import collision_upper_bound  # noqa: E402
 from mtepp.interface import Controller  # noqa: E402
 
 SCENARIOS = ["paper_three_robots", "four_robot_crossing"]
-FACTORIES = {"irl-difference": "bench.faults:irl_difference"}
+FACTORIES = {
+    "irl-difference": "bench.faults:irl_difference",
+    "irl-sensed": "bench.faults:irl_sensed",
+}
 """Controllers of this script that are not registered names: ``name -> module:factory``."""
 CONTROLLERS = ["irl", "pd", "orca", "cbf"]
 """Registered names; ``NAME+filter`` runs ``NAME`` with the explicit safety filter (``irl``)."""
@@ -68,15 +72,26 @@ FAULT_SETS: dict[str, tuple[str, ...]] = {
 }
 
 
-def irl_difference(options: ControllerOptions) -> Controller:
-    """The team learner with the differencing wind estimate (``--controllers irl-difference``)."""
+def _learner(options: ControllerOptions, **settings: object) -> Controller:
+    """The team learner as ``mtepp run`` makes it, with ``settings`` of ``IRLConfig``."""
     from mtepp.irl.team import SafetyFilter, TeamConfig, TeamIRLController
 
     team = TeamConfig(
         time_accounting=options.time_cost or "per-robot",
         safety_filter=SafetyFilter() if options.safety_filter else None,
     )
-    return TeamIRLController(episodes=options.episodes, team=team, wind_estimate="difference")
+    return TeamIRLController(episodes=options.episodes, team=team, **settings)
+
+
+def irl_difference(options: ControllerOptions) -> Controller:
+    """The team learner with the differencing wind estimate (``--controllers irl-difference``)."""
+    return _learner(options, wind_estimate="difference")
+
+
+def irl_sensed(options: ControllerOptions) -> Controller:
+    """The team learner on the sensed state instead of the Kalman filter's
+    (``--controllers irl-sensed``; its wind estimate is still the filter's)."""
+    return _learner(options, state_estimate="sensed")
 
 
 def _faulty_robots(record: dict) -> set[str]:

@@ -33,6 +33,9 @@ def test_irl_difference_is_the_learner_with_the_differencing_wind_estimate():
     assert make_controller("irl").config.wind_estimate == "kalman"
     built = make_controller(FACTORIES["irl-difference"], ControllerOptions())
     assert built.config.wind_estimate == "difference"
+    sensed = make_controller(FACTORIES["irl-sensed"], ControllerOptions())
+    assert (sensed.config.state_estimate, sensed.config.wind_estimate) == ("sensed", "kalman")
+    assert make_controller("irl").config.state_estimate == "auto"
 
 
 @pytest.mark.parametrize(

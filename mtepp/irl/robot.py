@@ -6,8 +6,9 @@
 fit to fit) and weight table (:class:`_WeightTable`), and the off-policy policy iteration on them
 (:func:`mtepp.irl.policy_iteration.policy_iteration`, eqs. 16-19), with the online acceptance tests
 (policy change, local stability of the goal). :class:`_Probe` is the probing signal ``n(t)`` added
-inside ``phi``; :func:`_ground_frame` and :func:`_wind_track` give the learner's coordinates ``z =
-(L - L_f, V + w_hat)`` from what it senses. These are the internals of
+inside ``phi``; :func:`_ground_frame` gives the learner's coordinates ``z = (L - L_f, V + w_hat)``
+from what it senses (the wind estimate along a rollout is
+:func:`mtepp.estimation.wind.wind_track`). These are the internals of
 :class:`mtepp.irl.controller.IRLController` (and of its subclass
 :class:`mtepp.irl.team.TeamIRLController`), not a public API.
 """
@@ -17,8 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from mtepp.estimation.observer import DisturbanceObserver
-from mtepp.estimation.wind import WindEstimator
-from mtepp.interface import Observation, Rollout
+from mtepp.interface import Rollout
 from mtepp.irl.basis import TimeToGoBasis
 from mtepp.irl.config import IRLConfig
 from mtepp.irl.intervals import ReplayBuffer
@@ -365,18 +365,6 @@ def _ground_frame(
 ) -> np.ndarray:
     """``z = (L - L_f, V + w_hat)`` per robot, ``(..., n_robots, 4)``."""
     return np.concatenate([positions - goals, velocities + wind], axis=-1)
-
-
-def _wind_track(rollout: Rollout, time_constant: float) -> np.ndarray:
-    """The learner's own wind estimate along a rollout, ``(n_steps + 1, n_robots, 2)``."""
-    estimator = WindEstimator(time_constant=time_constant)
-    out = np.zeros_like(rollout.positions)
-    for k, t in enumerate(rollout.times):
-        obs = Observation(
-            float(t), rollout.positions[k], rollout.velocities[k], float(rollout.cost_integrals[k])
-        )
-        out[k] = estimator.update(obs)
-    return out
 
 
 def _disturbance_track(rollout: Rollout, observer: DisturbanceObserver) -> np.ndarray:

@@ -1,16 +1,17 @@
 """How far gusts can push a robot that holds its goal, with the wind known exactly.
 
-    python bench/gust_hold.py --suite DIR [DIR ...] [--park-gain 1.0]
-    python bench/gust_hold.py --sigma 1 --tau 5 --runs 40 --hold 250 [--park-gain 1.0]
+    python bench/gust_hold.py --suite DIR [DIR ...] [--park-gain 1.0] [--park-damping 1 2.5]
+    python bench/gust_hold.py --sigma 0.5 1 --tau 5 --runs 40 --hold 250 [--park-damping 1 2.5]
 
 A robot of eq. 1 (``dL/dt = V + W``, ``dV/dt = B_s U``, ``|U| <= U_M`` per axis) sitting at its
 goal under Ornstein-Uhlenbeck gusts must cancel every change of the wind with its bounded input.
 This script replays gusts (the harness's own :class:`harness.wind.fields.GustWind`, stepped at the
 physics step, inputs held over the control period) for two goal-holding laws that **read the
 true wind** (no estimate, no lag): the learner's parking PD
-``B_s U = U_M tanh(-(omega^2 e + 2 omega g) / U_M)`` with ``g = V + W`` exact
-(``IRLConfig.park_gain``), and a near time-optimal law that tracks the braking curve
-``g* = -sign(e) sqrt(2 a |e|)`` with ``a = U_M / 2`` (``U = U_M tanh(4 (g* - g) / U_M)``).
+``B_s U = U_M tanh(-(omega^2 e + 2 zeta omega g) / U_M)`` with ``g = V + W`` exact
+(``IRLConfig.park_gain``, ``park_damping``; ``--park-damping`` takes several ratios), and a
+near time-optimal law that tracks the braking curve ``g* = -sign(e) sqrt(2 a |e|)`` with
+``a = U_M / 2`` (``U = U_M tanh(4 (g* - g) / U_M)``).
 Neither is a proof of what no law can do; both show what the input bound leaves.
 
 ``--suite DIR`` takes finished ``mtepp montecarlo`` folders run under a ``gust`` disturbance:
@@ -67,11 +68,11 @@ def gust_series(gust: dict, duration: float, step: float) -> np.ndarray:
     return out
 
 
-def park_law(omega: float):
-    """The learner's parking PD on the exact ground velocity."""
+def park_law(omega: float, damping: float = 1.0):
+    """The learner's parking PD on the exact ground velocity (gain ``omega``, damping ratio)."""
 
     def law(e: np.ndarray, g: np.ndarray) -> np.ndarray:
-        return INPUT_BOUND * np.tanh(-(omega**2 * e + 2 * omega * g) / INPUT_BOUND)
+        return INPUT_BOUND * np.tanh(-(omega**2 * e + 2 * damping * omega * g) / INPUT_BOUND)
 
     return law
 
@@ -139,7 +140,14 @@ def _row(name: str, runs: int, worst: dict[str, np.ndarray], band: float) -> str
     return "| " + " | ".join(cells) + " |"
 
 
-def from_suite(folder: Path, omega: float, period: float) -> tuple[int, dict[str, np.ndarray]]:
+def laws(omega: float, dampings: list[float]) -> dict:
+    """The laws compared: the parking PD at each damping ratio, then the braking law."""
+    out = {f"park PD zeta {zeta:g}": park_law(omega, zeta) for zeta in dampings}
+    out["braking law"] = braking_law
+    return out
+
+
+def from_suite(folder: Path, compared: dict, period: float) -> tuple[int, dict[str, np.ndarray]]:
     """Per run: the learner's worst goal drift and each law's over the same gust."""
     records = _records(folder)
     learner, winds, starts, owner = [], [], [], []
@@ -155,7 +163,7 @@ def from_suite(folder: Path, omega: float, period: float) -> tuple[int, dict[str
             owner.append(i)
     winds_a, starts_a, owner_a = np.array(winds), np.array(starts), np.array(owner)
     out = {"learner": np.array(learner)}
-    for name, law in (("park", park_law(omega)), ("braking", braking_law)):
+    for name, law in compared.items():
         per_robot = hold(winds_a, starts_a, law, step=PHYSICS_STEP, period=period)
         per_run = np.zeros(len(records))
         np.maximum.at(per_run, owner_a, per_robot)
@@ -169,7 +177,7 @@ def from_seeds(
     mean: tuple[float, float],
     runs: int,
     duration: float,
-    omega: float,
+    compared: dict,
     period: float,
 ) -> dict[str, np.ndarray]:
     """Each law from rest over ``runs`` gusts with seeds ``0 .. runs-1``."""
@@ -186,7 +194,7 @@ def from_seeds(
     starts = np.zeros(runs, dtype=int)
     return {
         name: hold(winds, starts, law, step=PHYSICS_STEP, period=period)
-        for name, law in (("park", park_law(omega)), ("braking", braking_law))
+        for name, law in compared.items()
     }
 
 
@@ -200,30 +208,34 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--hold", type=float, default=250.0, help="seconds held (no --suite)")
     parser.add_argument("--band", type=float, default=2.0, help="metres (default 2)")
     parser.add_argument("--park-gain", type=float, default=IRLConfig().park_gain)
+    parser.add_argument("--park-damping", type=float, nargs="+", default=[IRLConfig().park_damping])
     args = parser.parse_args(argv)
     if args.runs < 1 or args.hold <= 0 or args.band <= 0 or args.park_gain <= 0:
         parser.error("--runs, --hold, --band and --park-gain must be positive")
+    if min(args.park_damping) <= 0:
+        parser.error("--park-damping ratios must be positive")
+    compared = laws(args.park_gain, args.park_damping)
+    known = " | ".join(f"{name}, wind known" for name in compared)
+    rule = "|---" * (len(compared) + 3) + "|"
     period = IRLConfig().control_period
     cells = "runs beyond the band / median / worst of each run's worst distance (m)"
     if args.suite:
         rows = []
         for folder in args.suite:
             try:
-                runs, worst = from_suite(folder, args.park_gain, period)
+                runs, worst = from_suite(folder, compared, period)
             except GustHoldError as err:
                 print(f"bench/gust_hold.py: {err}", file=sys.stderr)
                 return 2
             rows.append(_row(folder.name, runs, worst, args.band))
-        header = (
-            f"| suite | runs | learner ({cells}) | park PD, wind known | braking law, wind known |"
-        )
-        print("\n".join([header, "|---|---|---|---|---|", *rows]))
+        header = f"| suite | runs | learner | {known} |"
+        print("\n".join([f"cells: {cells}", "", header, rule, *rows]))
         return 0
-    print(f"| gust sigma (m/s) | runs | park PD, wind known ({cells}) | braking law, wind known |")
-    print("|---|---|---|---|")
+    print(f"cells: {cells}\n\n| gust sigma (m/s) | runs | {known} |")
+    print(rule[: -len("|---|")] + "|")
     for sigma in args.sigma:
         worst = from_seeds(
-            sigma, args.tau, tuple(args.mean), args.runs, args.hold, args.park_gain, period
+            sigma, args.tau, tuple(args.mean), args.runs, args.hold, compared, period
         )
         print(_row(f"{sigma:g}", args.runs, worst, args.band))
     return 0

@@ -93,3 +93,4 @@ def test_a_gust_suite_gets_the_learner_and_both_laws(tmp_path):
     assert done.returncode == 0, done.stderr
     row = done.stdout.splitlines()[-1]
     assert row.startswith(f"| {tmp_path.name} | 1 | 0% / 0.25 / 0.25 |")
+    assert row.count("|") == 6  # suite, runs, learner, the parking PD, the braking law

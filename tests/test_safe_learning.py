@@ -175,3 +175,20 @@ def test_generated_layouts_learning_is_no_worse_than_its_prior_and_never_creeps(
     for i, arrived in enumerate(learned.arrival_times):
         entered = tr.times[np.argmax(distance[:, i] < 30.0)]
         assert arrived - entered < 15.0
+
+
+@pytest.mark.parametrize("damping", [1.0, 2.5])
+def test_a_parked_robot_holds_with_the_pd_of_its_gain_and_damping_ratio(damping: float) -> None:
+    """``B_s U = -(omega^2 e + 2 zeta omega g)`` for a parked robot, the learned law otherwise;
+    ``park_damping = 1`` is the critically damped PD exactly."""
+    controller = IRLController(park_gain=0.8, park_damping=damping)
+    run_exact_episode(ROBOT_1, controller, (2.0, 2.0), duration=1.0)
+    law = controller.law
+    z = np.array([[0.3, -0.2, 0.5, 0.1]])
+    arguments = np.array([[0.7, -0.7]])
+    assert np.array_equal(law.hold(z, arguments), arguments)  # not parked: unchanged
+    law.parked[:] = True
+    expected = -(0.64 * z[:, :2] + 2 * damping * 0.8 * z[:, 2:]) / ROBOT_1.input_gain
+    np.testing.assert_allclose(law.hold(z, arguments), expected, rtol=1e-15)
+    with pytest.raises(IRLConfigError, match="park_damping must be a positive number"):
+        IRLConfig(park_damping=0.0)

@@ -212,6 +212,7 @@ class BatchedIRL:
             _StackedProbe([c.law.probe for c in controllers]),
             initial_gains=first.gains,
             park_gain=first.park_gain,
+            park_damping=first.park_damping,
             pair=None,
             safety_filter=None,
             control_period=first.control_period,

@@ -214,6 +214,7 @@ class IRLController:
             probe,
             initial_gains=cfg.initial_gains,
             park_gain=cfg.park_gain,
+            park_damping=cfg.park_damping,
             pair=None if team is None else team.pair,
             safety_filter=None if team is None else team.safety_filter,
             control_period=cfg.control_period,

@@ -49,6 +49,8 @@ class InputLaw:
         ``(k_p, k_d)`` of the PD prior.
     park_gain : float
         rad/s of a parked robot's PD (0: keep the learned law).
+    park_damping : float
+        Its damping ratio (1: critically damped).
     pair : PairTerm or None
         ``None``: no pair term (each robot alone). Its lengths are resolved for the problem's
         ``r_s`` (:meth:`mtepp.irl.pair_term.PairTerm.at_safety_distance`); :attr:`pair` is
@@ -77,6 +79,7 @@ class InputLaw:
         *,
         initial_gains: tuple[float, float],
         park_gain: float,
+        park_damping: float = 1.0,
         pair: PairTerm | None,
         safety_filter: SafetyFilter | None,
         control_period: float,
@@ -90,6 +93,7 @@ class InputLaw:
         self.probe = probe
         self.gains = initial_gains
         self.park_gain = park_gain
+        self.park_damping = park_damping
         # the pair term's lengths in metres for this problem's r_s (PairTerm.at_safety_distance)
         self.pair = None if pair is None else pair.at_safety_distance(problem.safety_distance)
         self.safety_filter = safety_filter
@@ -319,12 +323,14 @@ class InputLaw:
 
     def hold(self, z: np.ndarray, arguments: np.ndarray) -> np.ndarray:
         """Parked robots' rows replaced by the argument of their goal-holding PD,
-        ``B_s U = -(omega^2 e + 2 omega g)`` (``omega = park_gain``), ``(n_robots, 2)``.
+        ``B_s U = -(omega^2 e + 2 zeta omega g)`` (``omega = park_gain``,
+        ``zeta = park_damping``), ``(n_robots, 2)``.
         """
         omega = self.park_gain
         if omega == 0 or not np.any(self.parked):
             return arguments
-        hold = -(omega**2 * z[:, :2] + 2 * omega * z[:, 2:]) / self._gain
+        damping = 2 * self.park_damping * omega  # 2 omega exactly when critically damped
+        hold = -(omega**2 * z[:, :2] + damping * z[:, 2:]) / self._gain
         return np.where(self.parked[:, None], hold, arguments)
 
     def noise(self, t: float) -> np.ndarray:

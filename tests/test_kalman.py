@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mtepp.estimation import (
+    KalmanWindBank,
     KalmanWindConfig,
     KalmanWindError,
     KalmanWindEstimator,
@@ -363,3 +364,104 @@ def test_the_differencing_setting_gives_the_learner_of_before_exactly():
         assert got["learner"][key] == DIFFERENCE_RECORD["learner"][key], key
     weights = np.array(got["learner"]["weights"])
     assert np.allclose(weights, DIFFERENCE_RECORD["learner"]["weights"], rtol=1e-7, atol=0)
+
+
+def _streams(runs: int, n: int, steps: int, rng: np.random.Generator):
+    """Each run's observations and inputs, the runs unlike each other: latency, lost
+    observations, noisy sensors, a clock offset, a robot stopped dead (eq. 1, ``B_s = 1.3``).
+    """
+    out = []
+    for b in range(runs):
+        L, V = np.zeros((n, 2)), np.zeros((n, 2))
+        W = rng.uniform(-2, 2, (n, 2))
+        noise = 0.1 * (b % 2)
+        sensed, seen, inputs = [], [], []
+        for k in range(steps):
+            t = k * H + (0.013 if b % 5 == 4 else 0.0)
+            sensed.append(
+                Observation(
+                    t, L + rng.normal(0, noise, L.shape), V + rng.normal(0, noise, V.shape), 0.0
+                )
+            )
+            late = max(0, k - b % 3)
+            if b % 4 == 1 and rng.uniform() < 0.2:  # lost: the one before comes again
+                late = max(0, late - 1)
+            seen.append(sensed[late])
+            u = rng.uniform(-1, 1, (n, 2))
+            inputs.append(u)
+            a = 1.3 * u
+            if b == 2 and k > 50:
+                a, V = 0.0 * a, -W
+            L = L + (V + W) * H + 0.5 * a * H * H
+            V = V + a * H
+        out.append((seen, inputs))
+    return out
+
+
+def test_a_bank_of_runs_gives_each_run_its_estimates_alone_to_the_bit():
+    """The array filter over the robots of several runs (a Monte Carlo batch) is element by
+    element: every run's estimates, state, covariance, noise and jumps are the ones it has
+    alone, whatever the others do (latency, lost observations, noise, a jump) and when a run
+    leaves the bank early."""
+    runs, n, steps = 7, 3, 200
+    data = _streams(runs, n, steps, np.random.default_rng(10))
+    gain = np.full((n, 2), 1.3)
+    alone = [KalmanWindEstimator(gain, control_period=H) for _ in range(runs)]
+    members = [KalmanWindEstimator(gain, control_period=H) for _ in range(runs)]
+    bank = KalmanWindBank.join(members)
+    assert bank is not None and bank.runs == runs
+    for k in range(steps):
+        live = [b for b in range(runs) if not (b == 6 and k > 120)]
+        seen = [data[b][0][k] for b in live]
+        expected = np.concatenate([alone[b].update(o) for b, o in zip(live, seen)])
+        got = bank.update(
+            live,
+            [o.time for o in seen],
+            np.concatenate([o.positions for o in seen]),
+            np.concatenate([o.velocities for o in seen]),
+        )
+        assert np.array_equal(got, expected), k
+        for b in live:
+            alone[b].hold(data[b][1][k])
+            members[b].hold(data[b][1][k])
+    for b in range(runs):
+        for name in ("estimate", "state", "covariance", "noise", "jumps", "positions"):
+            assert np.array_equal(getattr(members[b], name), getattr(alone[b], name)), (b, name)
+    assert alone[2].jumps.sum() > 0 and members[1].noise[0, 0] > 0.05  # the cases happened
+    other = KalmanWindEstimator(np.ones((n + 1, 2)), control_period=H)
+    assert KalmanWindBank.join([alone[0], other]) is None  # another team size: not joined
+
+
+def _joseph_update(P, x, y, variance):
+    """The textbook update of one robot: gain by ``np.linalg.solve``, Joseph form."""
+    R = np.diag(variance)
+    Hm = np.hstack([np.eye(2), np.zeros((2, 1))])
+    S = Hm @ P @ Hm.T + R
+    K = np.linalg.solve(S, Hm @ P).T
+    keep = np.eye(3) - K @ Hm
+    return x + (K @ (y - x[:, :2]).T).T, keep @ P @ keep.T + K @ R @ K.T
+
+
+def test_the_closed_form_update_is_the_textbook_one():
+    """The 2 x 2 closed form of the update (state and covariance) against the gain from
+    ``np.linalg.solve`` and the Joseph form, on random covariances and noise levels."""
+    rng = np.random.default_rng(11)
+    n = 50
+    estimator = _filter(n, noise_window=0.0)
+    first = Observation(0.0, rng.normal(size=(n, 2)), rng.normal(size=(n, 2)), 0.0)
+    estimator.update(first)
+    estimator.update(Observation(H, rng.normal(size=(n, 2)), rng.normal(size=(n, 2)), 0.0))
+    bank = estimator._bank
+    A = rng.normal(size=(n, 3, 3))
+    P = A @ A.transpose(0, 2, 1) + 0.1 * np.eye(3)
+    bank._cov[:] = [P[:, 0, 0], P[:, 0, 1], P[:, 0, 2], P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]]
+    bank._variance[:] = rng.uniform(0.01, 1.0, (n, 2))
+    x = estimator.state
+    y = x[..., :2] + 0.1 * rng.normal(size=(n, 2, 2))  # small: no velocity jump
+    variance = bank._variance.copy()
+    bank._correct(np.array([0]), slice(None), y)
+    for i in range(n):
+        state, cov = _joseph_update(P[i], x[i], y[i], variance[i])
+        assert np.allclose(estimator.state[i], state, rtol=1e-12, atol=1e-12)
+        assert np.allclose(estimator.covariance[i], cov, rtol=1e-10, atol=1e-12)
+    assert np.all(estimator.jumps == 0)

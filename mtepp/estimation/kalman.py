@@ -26,8 +26,20 @@ Discretised exactly over a step ``h`` with the input held (the state matrix ``A`
     h^2/2 & 0 & h \\end{pmatrix},
 
 ``x_k^- = F x_{k-1} + G U``, ``P_k^- = F P_{k-1} F^T + Q``, then the usual update with
-``H = (I_2, 0)`` (Joseph form). The two axes share ``F``, ``Q``, ``H`` and the noise levels, so
-one ``3 x 3`` covariance per robot serves both; everything is an array over robots.
+``H = (I_2, 0)`` and ``R = diag(sigma_L^2, sigma_V^2)``, in closed form: with
+``S = P_HH + R`` (``2 x 2``, inverted by its determinant) the gain is ``K = P H^T S^-1`` and the
+posterior covariance is written so that no entry is a difference of near-equal numbers,
+``P_HH^+ = K_H R`` and ``P_WH^+ = K_W R`` (``K_H``, ``K_W`` the gain's rows of ``L, V`` and of
+``W``) and ``P_WW^+ = P_WW - K_W P_HW``, the Joseph form's value for the optimal gain. The two
+axes share ``F``, ``Q``, ``H`` and the noise levels, so one ``3 x 3`` covariance per robot
+serves both.
+
+Everything is an array over robots, and over the robots of several runs:
+:class:`KalmanWindBank` is the filter of ``runs`` teams side by side (a Monte Carlo batch),
+each run with its own clock, inputs and noise estimate, every operation element by element
+over the rows (so a run's estimates are the same, to the bit, in a bank of any size);
+:class:`KalmanWindEstimator` is one run's filter, a bank of one run or a member of a larger
+bank (:meth:`KalmanWindBank.join`).
 
 The first two samples start it (two-point differencing, a diffuse prior on ``W``): ``L`` and
 ``V`` as sensed and ``W = (L_1 - L_0)/h - (V_0 + V_1)/2``, with the covariance of their sensor
@@ -81,13 +93,20 @@ Applications to Tracking and Navigation", Wiley, 2001 (two-point initialisation)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from mtepp.interface import Observation
 
-__all__ = ["GATE", "KalmanWindConfig", "KalmanWindError", "KalmanWindEstimator"]
+__all__ = [
+    "GATE",
+    "KalmanWindBank",
+    "KalmanWindConfig",
+    "KalmanWindError",
+    "KalmanWindEstimator",
+]
 
 GATE = 5.0
 """Standard deviations beyond which a sensed velocity is a jump, not noise (module notes)."""
@@ -140,19 +159,444 @@ class KalmanWindConfig:
                 )
 
 
-def _transition(h: float) -> np.ndarray:
-    return np.array([[1.0, h, h], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+def _rows(runs: np.ndarray, team_size: int) -> np.ndarray:
+    """The rows (robot ``i`` of run ``b`` at ``b n + i``) of the runs ``runs``."""
+    return (runs[:, None] * team_size + np.arange(team_size)).ravel()
 
 
-def _process_noise(h: float, config: KalmanWindConfig) -> np.ndarray:
-    qa, qw = config.acceleration_noise**2, config.wind_drift**2
-    return np.array(
-        [
-            [(qa + qw) * h**3 / 3, qa * h**2 / 2, qw * h**2 / 2],
-            [qa * h**2 / 2, qa * h, 0.0],
-            [qw * h**2 / 2, 0.0, qw * h],
-        ]
-    )
+class KalmanWindBank:
+    """The Kalman filter of the module notes for the robots of ``runs`` teams, as arrays.
+
+    Robot ``i`` of run ``b`` is row ``b n + i``. Each run has its own clock (the time of its
+    last observation, its first observation's time), its held inputs, its chain of samples for
+    the noise estimate, and each robot its own state, covariance and noise; a call updates the
+    runs it is given. Every operation is element by element over rows (or over runs), so a
+    run's estimates do not depend on the other runs of the bank nor on its size.
+
+    Parameters
+    ----------
+    input_gain : (runs, n_robots, 2) array
+        ``B_s`` per run, robot and axis.
+    control_period : float
+        Seconds between the controller's calls (the step of :meth:`hold`'s clock).
+    config : KalmanWindConfig, optional
+    """
+
+    def __init__(
+        self,
+        input_gain: np.ndarray,
+        *,
+        control_period: float,
+        config: KalmanWindConfig | None = None,
+    ) -> None:
+        gain = np.asarray(input_gain, dtype=float)
+        if gain.ndim != 3 or gain.shape[2] != 2 or not np.all(np.isfinite(gain) & (gain > 0)):
+            raise KalmanWindError(
+                "input_gain must be a positive (runs, n_robots, 2) array (B_s); got shape "
+                f"{gain.shape}"
+            )
+        if not (np.isfinite(control_period) and control_period > 0):
+            raise KalmanWindError(
+                f"control_period must be a positive number of seconds; got {control_period!r}"
+            )
+        self.runs, self.team_size = gain.shape[0], gain.shape[1]
+        self.input_gain = gain.reshape(-1, 2)  # (rows, 2)
+        self.control_period = float(control_period)
+        self.config = config or KalmanWindConfig()
+        self._floor = np.array([self.config.position_noise, self.config.velocity_noise]) ** 2
+        b, r = self.runs, self.runs * self.team_size
+        # per run
+        self._started = np.zeros(b, dtype=bool)
+        self._pending = np.zeros(b, dtype=bool)  # the next sample starts W (two-point)
+        self._time = np.zeros(b)  # the time of the filter's state
+        self._origin = np.zeros(b)  # the controller's clock: the first observation
+        self._last_step = np.full(b, self.control_period)
+        self._samples = np.zeros(b, dtype=np.int64)  # second differences averaged
+        self._chain_length = np.zeros(b, dtype=np.int64)  # samples kept for the next one
+        self._chain_time = np.zeros((b, 2))  # (older, newer)
+        self._ring = np.zeros((b, 4, self.team_size, 2))  # held inputs, one per hold()
+        self._ring_start = np.zeros(b, dtype=np.int64)
+        self._ring_count = np.zeros(b, dtype=np.int64)
+        self._first = np.zeros(b, dtype=np.int64)  # the control period of the oldest input
+        # per row
+        self._state = np.zeros((r, 2, 3))  # (L, V, W) per axis
+        self._cov = np.zeros((6, r))  # P00, P01, P02, P11, P12, P22
+        self._variance = np.tile(self._floor, (r, 1))  # R's diagonal
+        self._matched = np.zeros((r, 2))  # the averaged noise variances
+        self._estimate = np.zeros((r, 2))
+        self._jumps = np.zeros(r, dtype=np.int64)
+        self._first_sample = np.zeros((r, 2, 2))
+        self._chain_sample = np.zeros((2, r, 2, 2))  # (older, newer), (L, V) per axis
+        self._chain_input = np.zeros((r, 2))  # the input held before the newer sample
+
+    @classmethod
+    def join(cls, estimators: Sequence[KalmanWindEstimator]) -> KalmanWindBank | None:
+        """One bank for the runs of ``estimators`` (run ``k`` is ``estimators[k]``), each
+        estimator's state moved into it and the estimator made its member; ``None`` when they
+        differ in team size, control period or settings.
+        """
+        estimators = list(estimators)
+        if not estimators:
+            return None
+        first = estimators[0]
+        for e in estimators:
+            if (
+                e.input_gain.shape != first.input_gain.shape
+                or e.control_period != first.control_period
+                or e.config != first.config
+            ):
+                return None
+        bank = cls(
+            np.stack([e.input_gain for e in estimators]),
+            control_period=first.control_period,
+            config=first.config,
+        )
+        for k, e in enumerate(estimators):
+            bank._copy_run(e._bank, e._run, k)
+            e._bank, e._run = bank, k
+        return bank
+
+    def _copy_run(self, source: KalmanWindBank, run: int, to: int) -> None:
+        n = self.team_size
+        for name in (
+            "_started", "_pending", "_time", "_origin", "_last_step", "_samples",
+            "_chain_length", "_chain_time", "_first",
+        ):  # fmt: skip
+            getattr(self, name)[to] = getattr(source, name)[run]
+        a, b = slice(run * n, (run + 1) * n), slice(to * n, (to + 1) * n)
+        for name in (
+            "_state", "_variance", "_matched", "_estimate", "_jumps", "_first_sample",
+            "_chain_input",
+        ):  # fmt: skip
+            getattr(self, name)[b] = getattr(source, name)[a]
+        self._cov[:, b] = source._cov[:, a]
+        self._chain_sample[:, b] = source._chain_sample[:, a]
+        count = int(source._ring_count[run])
+        depth = source._ring.shape[1]
+        held = source._ring[run, (source._ring_start[run] + np.arange(count)) % depth]
+        self._grow(count)
+        self._ring[to, :count] = held
+        self._ring_start[to], self._ring_count[to] = 0, count
+
+    def _grow(self, count: int) -> None:
+        """Room for ``count`` held inputs per run (the ring's depth doubled, order kept)."""
+        depth = self._ring.shape[1]
+        if count <= depth:
+            return
+        new = max(count, 2 * depth)
+        order = (self._ring_start[:, None] + np.arange(depth)) % depth
+        ring = np.zeros((self.runs, new, self.team_size, 2))
+        ring[:, :depth] = np.take_along_axis(self._ring, order[:, :, None, None], axis=1)
+        self._ring, self._ring_start[:] = ring, 0
+
+    # -- per run -------------------------------------------------------------------------
+    def reset(self, run: int) -> None:
+        """Forget run ``run``'s observations and inputs."""
+        n = self.team_size
+        rows = slice(run * n, (run + 1) * n)
+        self._started[run] = self._pending[run] = False
+        self._last_step[run] = self.control_period
+        self._samples[run] = self._chain_length[run] = 0
+        self._ring_start[run] = self._ring_count[run] = self._first[run] = 0
+        self._variance[rows] = self._floor
+        self._matched[rows] = 0.0
+        self._jumps[rows] = 0
+
+    def started(self, run: int) -> bool:
+        """Whether run ``run`` has had an observation."""
+        return bool(self._started[run])
+
+    def hold(self, run: int, inputs: np.ndarray) -> None:
+        """Record run ``run``'s input ``(n_robots, 2)`` from now until its next call."""
+        count = int(self._ring_count[run])
+        if count == self._ring.shape[1]:
+            self._grow(count + 1)
+        depth = self._ring.shape[1]
+        self._ring[run, (self._ring_start[run] + count) % depth] = inputs
+        self._ring_count[run] = count + 1
+
+    def update(
+        self,
+        runs: Sequence[int] | np.ndarray,
+        times: Sequence[float] | np.ndarray,
+        positions: np.ndarray,
+        velocities: np.ndarray,
+    ) -> np.ndarray:
+        """Fold in one observation of each run of ``runs``; return their ``W_hat``.
+
+        Parameters
+        ----------
+        runs : (m,) ints
+            Distinct runs of the bank.
+        times : (m,) floats
+            Each observation's time stamp.
+        positions, velocities : (m n_robots, 2) arrays
+            The sensed ``L`` and ``V``, the runs' rows in the order of ``runs``.
+
+        Returns
+        -------
+        (m n_robots, 2) array
+            ``W_hat`` of those rows (a new array).
+        """
+        runs = np.asarray(runs, dtype=np.intp)
+        times = np.asarray(times, dtype=float)
+        n = self.team_size
+        measured = np.stack([positions, velocities], axis=-1)  # (rows, axes, 2)
+        started = self._started[runs]
+        if not np.all(started):
+            fresh = ~started
+            self._start(runs[fresh], times[fresh], measured[np.repeat(fresh, n)])
+        go = started & (times > self._time[runs])  # an older or repeated one changes nothing
+        if np.all(go):
+            self._advance(runs, times, measured)
+        elif np.any(go):
+            self._advance(runs[go], times[go], measured[np.repeat(go, n)])
+        if len(runs) == self.runs and np.array_equal(runs, np.arange(self.runs)):
+            return self._estimate.copy()
+        return self._estimate[_rows(runs, n)]
+
+    # -- internals ------------------------------------------------------------------------
+    def _start(self, runs: np.ndarray, times: np.ndarray, measured: np.ndarray) -> None:
+        rows = _rows(runs, self.team_size)
+        self._state[rows, :, :2] = measured
+        self._state[rows, :, 2] = 0.0
+        self._cov[:, rows] = 0.0
+        self._cov[0, rows] = self._variance[rows, 0]
+        self._cov[3, rows] = self._variance[rows, 1]
+        # W is unknown until the second sample starts it (_two_point), which sets P anew
+        self._estimate[rows] = 0.0
+        self._time[runs] = self._origin[runs] = times
+        self._ring_start[runs] = self._ring_count[runs] = self._first[runs] = 0
+        self._first_sample[rows] = measured
+        self._chain_sample[1, rows] = measured
+        self._chain_time[runs, 1] = times
+        self._chain_length[runs] = 1
+        self._started[runs] = self._pending[runs] = True
+
+    def _advance(self, runs: np.ndarray, t: np.ndarray, measured: np.ndarray) -> None:
+        """The prediction to ``t``, the noise estimate and the update of the runs ``runs``
+        (each started, ``t`` later than its filter's time).
+        """
+        n = self.team_size
+        every = len(runs) == self.runs and np.array_equal(runs, np.arange(self.runs))
+        rows = slice(None) if every else _rows(runs, n)
+        h = t - self._time[runs]
+        self._last_step[runs] = h
+        held, single = self._predict(runs, rows, t)
+        if self.config.noise_window > 0:
+            self._estimate_noise(runs, rows, t, h, measured, held, single)
+        pending = self._pending[runs]
+        if not np.any(pending):
+            self._correct(runs, rows, measured)
+        else:
+            starting = np.repeat(pending, n)
+            self._two_point(runs[pending], h[pending], measured[starting])
+            if not np.all(pending):
+                self._correct(runs[~pending], _rows(runs[~pending], n), measured[~starting])
+        self._estimate[rows] = self._state[rows, :, 2]
+
+    def _held(self, runs: np.ndarray, now: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The index of the control period that contains each ``now`` and its input
+        ``(rows, 2)`` (zero before the first :meth:`hold`).
+        """
+        period = self.control_period
+        index = np.floor((now - self._origin[runs]) / period + 1e-6).astype(np.int64)
+        count = self._ring_count[runs]
+        held = np.minimum(np.maximum(index - self._first[runs], 0), np.maximum(count - 1, 0))
+        slots = (self._ring_start[runs] + held) % self._ring.shape[1]
+        inputs = self._ring[runs, slots]  # (m, n, 2)
+        if not np.all(count):
+            inputs[count == 0] = 0.0
+        return index, inputs.reshape(-1, 2)
+
+    def _predict(
+        self, runs: np.ndarray, rows: slice | np.ndarray, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Step the states and covariances of ``runs`` to ``t`` (inputs held); returns the
+        input held over the step ``(rows, 2)`` and whether it was one input, ``(m,)``.
+        """
+        n, period = self.team_size, self.control_period
+        eps = 1e-9 * period
+        x = self._state[rows]
+        P = self._cov[:, rows]
+        if isinstance(rows, slice):
+            x, P = x.copy(), P.copy()
+        origin = self._origin[runs]
+        now = self._time[runs]
+        used = np.zeros(len(runs), dtype=np.int64)
+        first = None
+        active = now < t - eps
+        while np.any(active):
+            index, u = self._held(runs, now)
+            end = np.minimum(t, origin + (index + 1) * period)
+            redo = end <= now + eps  # rounding at a period's boundary
+            if np.any(redo):
+                end = np.where(redo, np.minimum(t, now + period), end)
+            if np.all(active):
+                self._step(x, P, np.repeat(end - now, n), self.input_gain[rows] * u)
+            else:
+                on = np.repeat(active, n)
+                xs, Ps = x[on], P[:, on]
+                gain = self.input_gain[rows][on]
+                self._step(xs, Ps, np.repeat((end - now)[active], n), gain * u[on])
+                x[on], P[:, on] = xs, Ps
+            if first is None:
+                first = u
+            else:  # the runs whose first step this is (a run that was at t already)
+                new = np.repeat(active & (used == 0), n)
+                first[new] = u[new]
+            used += active
+            now = np.where(active, end, now)
+            active = now < t - eps
+        self._state[rows], self._cov[:, rows], self._time[runs] = x, P, t
+        index = np.floor((t - origin) / period + 1e-6).astype(np.int64)
+        count = self._ring_count[runs]
+        drop = np.minimum(np.maximum(index - self._first[runs], 0), np.maximum(count - 1, 0))
+        if np.any(drop):  # the inputs of periods before the filter's time are not needed again
+            self._ring_start[runs] = (self._ring_start[runs] + drop) % self._ring.shape[1]
+            self._ring_count[runs] = count - drop
+            self._first[runs] += drop
+        if first is None:
+            first = np.zeros((len(runs) * n, 2))
+        return first, used == 1
+
+    def _step(self, x: np.ndarray, P: np.ndarray, h: np.ndarray, acc: np.ndarray) -> None:
+        """One step ``h`` ``(rows,)`` of eq. 1 with the accelerations ``acc`` ``(rows, 2)``
+        held, in place: ``x = F x + G U``, ``P = F P F^T + Q`` (module notes).
+        """
+        hh = h[:, None]
+        x[..., 0] += hh * (x[..., 1] + x[..., 2]) + 0.5 * hh * hh * acc
+        x[..., 1] += hh * acc
+        qa, qw = self.config.acceleration_noise**2, self.config.wind_drift**2
+        a, b, c, d, e, f = P
+        h2 = h * h
+        along = b + h * (d + e)  # (F P)_01 = P01 + h (P11 + P12)
+        across = c + h * (e + f)  # (F P)_02
+        P[0] = a + h * (b + c) + h * (along + across) + (qa + qw) * (h2 * h) / 3
+        P[1] = along + qa * h2 / 2
+        P[2] = across + qw * h2 / 2
+        P[3] = d + qa * h
+        P[5] = f + qw * h
+
+    def _estimate_noise(
+        self,
+        runs: np.ndarray,
+        rows: slice | np.ndarray,
+        t: np.ndarray,
+        h: np.ndarray,
+        measured: np.ndarray,
+        held: np.ndarray,
+        single: np.ndarray,
+    ) -> None:
+        """The sensors' noise from the input-corrected second differences of the samples.
+
+        Over two equal steps ``h`` with inputs ``U_a`` then ``U_b`` eq. 1 gives exactly
+        ``L_k - 2 L_{k-1} + L_{k-2} = B_s h^2 (U_a + U_b) / 2`` and
+        ``V_k - 2 V_{k-1} + V_{k-2} = B_s h (U_b - U_a)``; white sensor noise adds ``6 sigma^2``
+        to their mean squares, a constant wind and a constant missing acceleration nothing.
+        A run whose step held several inputs (a lost observation) starts its chain again.
+        """
+        n, period = self.team_size, self.control_period
+        length = self._chain_length[runs]
+        older, newer = self._chain_time[runs, 0], self._chain_time[runs, 1]
+        ready = single & (length >= 2)
+        ready &= ~(np.abs((t - newer) - (newer - older)) > 1e-6 * h)
+        if np.any(ready):
+            on = np.repeat(ready, n)
+            if isinstance(rows, slice) and np.all(ready):
+                sub = rows
+            else:
+                sub = np.arange(len(runs) * n)[on] if isinstance(rows, slice) else rows[on]
+            hh = np.repeat(h[ready], n)[:, None]
+            ua, ub = self._chain_input[sub], held[on]
+            gain = self.input_gain[sub]
+            second = measured[on] - 2 * self._chain_sample[1, sub] + self._chain_sample[0, sub]
+            second[..., 0] -= gain * hh * hh * (ua + ub) / 2
+            second[..., 1] -= gain * hh * (ub - ua)
+            done = runs[ready]
+            self._samples[done] += 1
+            blend = np.maximum(
+                1.0 / self._samples[done], period / (self.config.noise_window + period)
+            )
+            # winsorised at GATE standard deviations of the noise in use: a jump (a robot
+            # stopped dead) is not noise, while a noisier sensor still raises the estimate
+            # geometrically
+            sample = np.minimum(np.mean(second**2, axis=1) / 6, GATE**2 * self._variance[sub])
+            matched = self._matched[sub]
+            matched += np.repeat(blend, n)[:, None] * (sample - matched)
+            self._matched[sub] = matched
+            self._variance[sub] = np.maximum(matched, self._floor)
+        # the chain: the newer sample becomes the older, this one the newer
+        self._chain_sample[0, rows] = self._chain_sample[1, rows]
+        self._chain_sample[1, rows] = measured
+        self._chain_input[rows] = held
+        self._chain_time[runs, 0] = newer
+        self._chain_time[runs, 1] = t
+        self._chain_length[runs] = np.where(single, np.minimum(length + 1, 2), 1)
+
+    def _two_point(self, runs: np.ndarray, h: np.ndarray, measured: np.ndarray) -> None:
+        """The state from the first two samples (two-point differencing, a diffuse prior on
+        ``W``): ``W = (L_1 - L_0) / h - (V_0 + V_1) / 2``, exact for a constant wind and a
+        held input, with the covariance of its sensor noise.
+        """
+        n = self.team_size
+        rows = _rows(runs, n)
+        first = self._first_sample[rows]
+        hh = np.repeat(h, n)
+        wind = (measured[..., 0] - first[..., 0]) / hh[:, None] - 0.5 * (
+            measured[..., 1] + first[..., 1]
+        )
+        self._state[rows] = np.concatenate([measured, wind[..., None]], axis=-1)
+        var_l, var_v = self._variance[rows, 0], self._variance[rows, 1]
+        P = np.zeros((6, len(rows)))
+        P[0], P[3] = var_l, var_v
+        P[5] = 2 * var_l / hh**2 + var_v / 2 + self.config.wind_drift**2 * hh / 3
+        P[2] = var_l / hh
+        P[4] = -var_v / 2
+        self._cov[:, rows] = P
+        self._pending[runs] = False
+
+    def _correct(self, runs: np.ndarray, rows: slice | np.ndarray, measured: np.ndarray) -> None:
+        """The measurement update with ``y = (L, V)`` per robot and axis (module notes)."""
+        x = self._state[rows]
+        P = self._cov[:, rows]
+        if isinstance(rows, slice):
+            P = P.copy()
+        var_l, var_v = self._variance[rows, 0], self._variance[rows, 1]
+        innovation = measured - x[..., :2]  # (rows, axes, 2)
+        jump = np.max(innovation[..., 1] ** 2, axis=1)  # the velocity's, worst axis
+        jumped = jump > GATE**2 * (P[3] + var_v)
+        if np.any(jumped):  # a velocity jump at the start of the step, moving L with it
+            h = np.repeat(self._last_step[runs], self.team_size)[jumped]
+            big = jump[jumped]
+            P[0, jumped] += big * (h * h)
+            P[1, jumped] += big * h
+            P[3, jumped] += big
+            self._jumps[rows] += jumped
+        a, b, c, d, e, f = P
+        s_l, s_v = a + var_l, d + var_v  # S = P_HH + R
+        det = s_l * s_v - b * b
+        k_ll = (a * s_v - b * b) / det  # K = P H^T S^-1, row L
+        k_lv = b * var_l / det
+        k_vl = b * var_v / det  # row V
+        k_vv = (d * s_l - b * b) / det
+        k_wl = (c * s_v - e * b) / det  # row W
+        k_wv = (e * s_l - c * b) / det
+        nu_l, nu_v = innovation[..., 0], innovation[..., 1]  # (rows, axes)
+        state = np.empty_like(x)
+        state[..., 0] = x[..., 0] + (k_ll[:, None] * nu_l + k_lv[:, None] * nu_v)
+        state[..., 1] = x[..., 1] + (k_vl[:, None] * nu_l + k_vv[:, None] * nu_v)
+        state[..., 2] = x[..., 2] + (k_wl[:, None] * nu_l + k_wv[:, None] * nu_v)
+        self._state[rows] = state
+        # the posterior (I - K H) P: P_HH = K_H R, P_WH = K_W R, P_WW = P_WW - K_W P_HW
+        self._cov[:, rows] = (
+            k_ll * var_l,
+            k_lv * var_v,
+            k_wl * var_l,
+            k_vv * var_v,
+            k_wv * var_v,
+            f - (k_wl * c + k_wv * e),
+        )
 
 
 class KalmanWindEstimator:
@@ -160,7 +604,8 @@ class KalmanWindEstimator:
 
     The model and the noise estimate are in the module notes. Implements the interface of
     :class:`mtepp.estimation.wind.WindEstimator` (``update``, ``hold``, ``reset``,
-    ``estimate``).
+    ``estimate``). One run's filter: a :class:`KalmanWindBank` of one run, or one run of a
+    larger bank after :meth:`KalmanWindBank.join` (its estimates are the same either way).
 
     Parameters
     ----------
@@ -186,6 +631,8 @@ class KalmanWindEstimator:
         The sensor noise standard deviations in use, ``(sigma_L, sigma_V)`` per robot.
     jumps : (n_robots,) int array
         Observations whose sensed velocity was a jump (module notes).
+
+    Each attribute is a copy: changing it does not change the filter.
     """
 
     def __init__(
@@ -200,50 +647,69 @@ class KalmanWindEstimator:
             raise KalmanWindError(
                 f"input_gain must be a positive (n_robots, 2) array (B_s); got shape {gain.shape}"
             )
-        if not (np.isfinite(control_period) and control_period > 0):
-            raise KalmanWindError(
-                f"control_period must be a positive number of seconds; got {control_period!r}"
-            )
         self.input_gain = gain
-        self.control_period = float(control_period)
-        self.config = config or KalmanWindConfig()
-        self._floor = np.array([self.config.position_noise, self.config.velocity_noise]) ** 2
-        self.reset()
+        self._bank = KalmanWindBank(gain[None], control_period=control_period, config=config)
+        self._run = 0
+        self.control_period = self._bank.control_period
+        self.config = self._bank.config
 
     def reset(self) -> None:
         """Forget all observations and inputs."""
+        self._bank.reset(self._run)
+
+    def _rows(self) -> slice:
         n = len(self.input_gain)
-        self.estimate: np.ndarray | None = None
-        self.state: np.ndarray | None = None
-        self.covariance: np.ndarray | None = None
-        self._variance = np.tile(self._floor, (n, 1))  # (n, 2): R's diagonal
-        self._matched = np.zeros((n, 2))  # the averaged noise variances, (sigma_L^2, sigma_V^2)
-        self._chain: list[tuple[float, np.ndarray, np.ndarray | None]] = []  # the last samples
-        self._start_pending = False  # the second sample starts W (two-point differencing)
-        self._samples = 0
-        self._last_step = self.control_period
-        self.jumps = np.zeros(n, dtype=int)
-        self._time: float | None = None  # the time of the filter's state
-        self._origin: float | None = None  # the controller's clock: the first observation
-        self._inputs: list[np.ndarray] = []  # held inputs, one per call of hold()
-        self._first = 0  # the control period of self._inputs[0]
+        return slice(self._run * n, (self._run + 1) * n)
+
+    @property
+    def estimate(self) -> np.ndarray | None:
+        """``W_hat`` per robot, m/s, ``(n_robots, 2)`` (``None`` before the first update)."""
+        if not self._bank.started(self._run):
+            return None
+        return self._bank._estimate[self._rows()].copy()
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """``(L, V, W)`` per robot and axis, ``(n_robots, 2, 3)``."""
+        if not self._bank.started(self._run):
+            return None
+        return self._bank._state[self._rows()].copy()
+
+    @property
+    def covariance(self) -> np.ndarray | None:
+        """The error covariance of ``(L, V, W)`` per robot, ``(n_robots, 3, 3)``."""
+        if not self._bank.started(self._run):
+            return None
+        a, b, c, d, e, f = self._bank._cov[:, self._rows()]
+        return np.stack(
+            [np.stack([a, b, c], -1), np.stack([b, d, e], -1), np.stack([c, e, f], -1)], 1
+        )
 
     @property
     def noise(self) -> np.ndarray:
         """``(sigma_L, sigma_V)`` per robot, ``(n_robots, 2)``."""
-        return np.sqrt(self._variance)
+        return np.sqrt(self._bank._variance[self._rows()])
+
+    @property
+    def jumps(self) -> np.ndarray:
+        """Observations whose sensed velocity was a jump, per robot, ``(n_robots,)``."""
+        return self._bank._jumps[self._rows()].copy()
 
     @property
     def positions(self) -> np.ndarray | None:
         """Filtered positions ``L``, m, ``(n_robots, 2)`` (``None`` before the first update)."""
-        return None if self.state is None else self.state[..., 0].copy()
+        if not self._bank.started(self._run):
+            return None
+        return self._bank._state[self._rows(), :, 0].copy()
 
     @property
     def velocities(self) -> np.ndarray | None:
         """Filtered own velocities ``V``, m/s, ``(n_robots, 2)`` (``None`` before the first
         update).
         """
-        return None if self.state is None else self.state[..., 1].copy()
+        if not self._bank.started(self._run):
+            return None
+        return self._bank._state[self._rows(), :, 1].copy()
 
     def hold(self, inputs: np.ndarray) -> None:
         """Record the input the controller applies from now until its next call.
@@ -259,7 +725,7 @@ class KalmanWindEstimator:
             raise KalmanWindError(
                 f"inputs must have shape {self.input_gain.shape}; got {inputs.shape}"
             )
-        self._inputs.append(inputs.copy())
+        self._bank.hold(self._run, inputs)
 
     def update(self, observation: Observation) -> np.ndarray:
         """Fold in one observation; return ``W_hat``, ``(n_robots, 2)``.
@@ -276,147 +742,4 @@ class KalmanWindEstimator:
                 f"positions and velocities must have shape {self.input_gain.shape}; got "
                 f"{positions.shape} and {velocities.shape}"
             )
-        t = float(observation.time)
-        measured = np.stack([positions, velocities], axis=-1)  # (n, axes, 2)
-        if self.state is None:
-            self._start(t, measured)
-            return self.estimate
-        if t <= self._time:
-            return self.estimate
-        h = t - self._time
-        self._last_step = h
-        first = self._chain[0][1] if self._start_pending else None
-        held = self._predict(t)
-        self._estimate_noise(t, h, measured, held)
-        if first is not None:
-            self._two_point(h, first, measured)
-        else:
-            self._correct(measured)
-        self.estimate = self.state[..., 2].copy()
-        return self.estimate
-
-    # -- internals ------------------------------------------------------------------------
-    def _start(self, t: float, measured: np.ndarray) -> None:
-        n = len(measured)
-        self.state = np.concatenate([measured, np.zeros((n, 2, 1))], axis=-1)
-        self.covariance = np.zeros((n, 3, 3))
-        self.covariance[:, 0, 0] = self._variance[:, 0]
-        self.covariance[:, 1, 1] = self._variance[:, 1]
-        # W is unknown until the second sample starts it (_two_point), which sets P anew
-        self.estimate = np.zeros((n, 2))
-        self._time = self._origin = t
-        self._inputs, self._first = [], 0
-        self._chain = [(t, measured, None)]
-        self._start_pending = True
-
-    def _two_point(self, h: float, first: np.ndarray, measured: np.ndarray) -> None:
-        """The state from the first two samples (two-point differencing, a diffuse prior on
-        ``W``): ``W = (L_1 - L_0) / h - (V_0 + V_1) / 2``, exact for a constant wind and a
-        held input, with the covariance of its sensor noise.
-        """
-        n = len(measured)
-        wind = (measured[..., 0] - first[..., 0]) / h - 0.5 * (measured[..., 1] + first[..., 1])
-        self.state = np.concatenate([measured, wind[..., None]], axis=-1)
-        var_l, var_v = self._variance[:, 0], self._variance[:, 1]
-        P = np.zeros((n, 3, 3))
-        P[:, 0, 0], P[:, 1, 1] = var_l, var_v
-        P[:, 2, 2] = 2 * var_l / h**2 + var_v / 2 + self.config.wind_drift**2 * h / 3
-        P[:, 0, 2] = P[:, 2, 0] = var_l / h
-        P[:, 1, 2] = P[:, 2, 1] = -var_v / 2
-        self.covariance = P
-        self._start_pending = False
-
-    def _held(self, t: float) -> tuple[int, np.ndarray]:
-        """The index of the control period that contains ``t`` and its input."""
-        index = int(np.floor((t - self._origin) / self.control_period + 1e-6))
-        if not self._inputs:
-            return index, np.zeros_like(self.input_gain)
-        held = min(max(index - self._first, 0), len(self._inputs) - 1)
-        return index, self._inputs[held]
-
-    def _predict(self, t: float) -> np.ndarray | None:
-        """Step the state and covariance from the filter's time to ``t`` (inputs held).
-
-        Returns the input held over the step when it was one input, else ``None``.
-        """
-        x, P = self.state, self.covariance
-        now = self._time
-        used = []
-        while now < t - 1e-9 * self.control_period:
-            index, u = self._held(now)
-            end = min(t, self._origin + (index + 1) * self.control_period)
-            if end <= now + 1e-9 * self.control_period:  # rounding at a period's boundary
-                end = min(t, now + self.control_period)
-            h = end - now
-            F = _transition(h)
-            acc = self.input_gain * u
-            x = x.copy()
-            x[..., 0] += h * (x[..., 1] + x[..., 2]) + 0.5 * h * h * acc
-            x[..., 1] += h * acc
-            P = F @ P @ F.T + _process_noise(h, self.config)
-            used.append(u)
-            now = end
-        self.state, self.covariance, self._time = x, P, t
-        index, _ = self._held(t)
-        drop = min(max(index - self._first, 0), max(len(self._inputs) - 1, 0))
-        if drop:  # the inputs of periods before the filter's time are not needed again
-            del self._inputs[:drop]
-            self._first += drop
-        return used[0] if len(used) == 1 else None
-
-    def _estimate_noise(
-        self, t: float, h: float, measured: np.ndarray, held: np.ndarray | None
-    ) -> None:
-        """The sensors' noise from the input-corrected second differences of the samples.
-
-        Over two equal steps ``h`` with inputs ``U_a`` then ``U_b`` eq. 1 gives exactly
-        ``L_k - 2 L_{k-1} + L_{k-2} = B_s h^2 (U_a + U_b) / 2`` and
-        ``V_k - 2 V_{k-1} + V_{k-2} = B_s h (U_b - U_a)``; white sensor noise adds ``6 sigma^2``
-        to their mean squares, a constant wind and a constant missing acceleration nothing.
-        """
-        window = self.config.noise_window
-        if window <= 0:
-            return
-        chain = self._chain
-        if held is None:  # several inputs (a lost observation): start the differences again
-            self._chain = [(t, measured, None)]
-            return
-        chain.append((t, measured, held))
-        if len(chain) < 3:
-            return
-        del chain[:-3]
-        (t0, y0, _), (t1, y1, ua), (t2, y2, ub) = chain
-        if abs((t2 - t1) - (t1 - t0)) > 1e-6 * h:
-            return
-        gain = self.input_gain
-        second = y2 - 2 * y1 + y0  # (n, axes, 2)
-        second[..., 0] -= gain * h * h * (ua + ub) / 2
-        second[..., 1] -= gain * h * (ub - ua)
-        self._samples += 1
-        blend = max(1.0 / self._samples, self.control_period / (window + self.control_period))
-        # winsorised at GATE standard deviations of the noise in use: a jump (a robot stopped
-        # dead) is not noise, while a noisier sensor still raises the estimate geometrically
-        sample = np.minimum(np.mean(second**2, axis=1) / 6, GATE**2 * self._variance)
-        self._matched += blend * (sample - self._matched)
-        self._variance = np.maximum(self._matched, self._floor)
-
-    def _correct(self, measured: np.ndarray) -> None:
-        """The measurement update with ``y = (L, V)`` per robot and axis, ``(n, 2, 2)``."""
-        x, P = self.state, self.covariance
-        innovation = measured - x[..., :2]  # (n, axes, 2)
-        jump = np.max(innovation[..., 1] ** 2, axis=1)  # (n,): the velocity's, worst axis
-        jumped = jump > GATE**2 * (P[:, 1, 1] + self._variance[:, 1])
-        if np.any(jumped):  # a velocity jump at the start of the step, moving L with it
-            h = self._last_step
-            P = P.copy()
-            P[jumped] += jump[jumped, None, None] * np.array(
-                [[h * h, h, 0.0], [h, 1.0, 0.0], [0.0, 0.0, 0.0]]
-            )
-        self.jumps += jumped
-        R = np.zeros((len(x), 2, 2))
-        R[:, 0, 0], R[:, 1, 1] = self._variance[:, 0], self._variance[:, 1]
-        S = P[:, :2, :2] + R
-        gain = np.linalg.solve(S, P[:, :2, :]).transpose(0, 2, 1)  # K = P H^T S^-1, (n, 3, 2)
-        self.state = x + np.einsum("nij,naj->nai", gain, innovation)
-        keep = np.eye(3)[None] - np.concatenate([gain, np.zeros((len(x), 3, 1))], axis=2)
-        self.covariance = keep @ P @ keep.transpose(0, 2, 1) + gain @ R @ gain.transpose(0, 2, 1)
+        return self._bank.update([self._run], [float(observation.time)], positions, velocities)

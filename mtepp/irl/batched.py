@@ -8,6 +8,9 @@ alone (:meth:`~mtepp.irl.controller.IRLController.act`'s phases ``_sense``, ``_l
 ``_applying``). What is done once for the batch is the per-period array work over its ``B N``
 robots, robot ``i`` of run ``b`` at row ``b N + i``:
 
+* the Kalman wind estimates of the runs (:class:`mtepp.estimation.kalman.KalmanWindBank`, the
+  runs' filters as one array filter, each run's clock, inputs and noise estimate its own; a
+  row's arithmetic is the same as alone, to the bit);
 * the shared basis at every robot's state (one :meth:`~mtepp.irl.basis.TimeToGoBasis.
   evaluate_with_time`; a row depends on its state alone, to the bit);
 * the input law (:class:`mtepp.irl.input_law.InputLaw` over the batch's robots): the own
@@ -31,6 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mtepp.estimation.kalman import KalmanWindBank, KalmanWindEstimator
 from mtepp.interface import Observation
 from mtepp.irl.input_law import InputLaw
 from mtepp.irl.neighbours import Neighbours
@@ -162,6 +166,7 @@ class BatchedIRL:
         self.n_robots = first.problem.n_robots
         self._laws: dict[tuple[int, ...], _BatchLaw] = {}
         self._first = first
+        self._bank: KalmanWindBank | None = None
 
     @classmethod
     def make(cls, controllers: Sequence[IRLController]) -> BatchedIRL | None:
@@ -234,7 +239,7 @@ class BatchedIRL:
         :meth:`~mtepp.irl.controller.IRLController.act`.
         """
         controllers = [self.controllers[m] for m in members]
-        zs = [c._sense(o) for c, o in zip(controllers, observations)]
+        zs = self._sense(controllers, observations)
         if not all(c.law.shared for c in controllers):  # a basis changed: each alone
             return [c._after_sense(o, z) for c, o, z in zip(controllers, observations, zs)]
         n = self.n_robots
@@ -269,6 +274,44 @@ class BatchedIRL:
                 c.law.pair_active_periods += 1
             out.append(c._applying(u_all[b * n : (b + 1) * n].copy(), o))
         return out
+
+    def _filters(self, controllers: Sequence[IRLController]) -> KalmanWindBank | None:
+        """The bank that holds every controller's Kalman filter (joined once), or ``None``
+        when they do not use that filter.
+        """
+        bank = self._bank
+        if bank is not None and all(c.estimator._bank is bank for c in controllers):
+            return bank
+        if not all(type(c.estimator) is KalmanWindEstimator for c in self.controllers):
+            return None
+        self._bank = KalmanWindBank.join([c.estimator for c in self.controllers])
+        return self._bank
+
+    def _sense(
+        self, controllers: Sequence[IRLController], observations: Sequence[Observation]
+    ) -> list[np.ndarray]:
+        """Each run's :meth:`~mtepp.irl.controller.IRLController._sense`, the wind estimates
+        of all the runs in one update of their bank.
+        """
+        bank = self._filters(controllers)
+        n = self.n_robots
+        shape = (n, 2)
+        if bank is None or not all(
+            np.shape(o.positions) == shape and np.shape(o.velocities) == shape for o in observations
+        ):  # each alone (a bad observation raises there)
+            return [c._sense(o) for c, o in zip(controllers, observations)]
+        for c, o in zip(controllers, observations):
+            c._sense_shares(o)
+        winds = bank.update(
+            [c.estimator._run for c in controllers],
+            [float(o.time) for o in observations],
+            np.concatenate([o.positions for o in observations]).astype(float, copy=False),
+            np.concatenate([o.velocities for o in observations]).astype(float, copy=False),
+        )
+        return [
+            c._sense_wind(o, winds[b * n : (b + 1) * n])
+            for b, (c, o) in enumerate(zip(controllers, observations))
+        ]
 
 
 def _pending_features(controllers: Sequence[IRLController], basis: object) -> None:

@@ -357,21 +357,29 @@ class IRLController:
         """Fold ``observation`` into the estimates, the recorder's last input and the arrival
         rules; return the ground-frame state ``z`` ``(n_robots, 4)``.
         """
+        self._sense_shares(observation)
+        return self._sense_wind(observation, self.estimator.update(observation))
+
+    def _sense_shares(self, observation: Observation) -> None:
+        """The first part of :meth:`_sense`, before the wind estimate's update: team time
+        shares once the first wind estimate is there.
+        """
+        if not self._pending_shares or self._prev_obs is None:
+            return
+        estimate = self.estimator.estimate
+        if estimate is not None and np.any(estimate):
+            self._set_shares(
+                observation.positions - self.problem.goals, observation.velocities + estimate
+            )
+            self._pending_shares = False
+
+    def _sense_wind(self, observation: Observation, wind: np.ndarray) -> np.ndarray:
+        """The rest of :meth:`_sense`, with ``wind`` the estimator's update for
+        ``observation`` (:mod:`mtepp.irl.batched` updates the runs' filters in one call).
+        """
         cfg = self.config
         problem = self.problem
         t = observation.time
-        estimate = self.estimator.estimate
-        if (
-            self._pending_shares
-            and self._prev_obs is not None
-            and estimate is not None
-            and np.any(estimate)
-        ):
-            self._set_shares(
-                observation.positions - problem.goals, observation.velocities + estimate
-            )
-            self._pending_shares = False
-        wind = self.estimator.update(observation)
         recorder = self.recorder
         if self.observer is not None:
             self.observer.update(t, observation.velocities, self._applied)

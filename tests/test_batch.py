@@ -255,3 +255,64 @@ def test_a_batch_plans_around_walls_run_by_run() -> None:
     for alone, member in zip(singles, together):
         _same(alone, member)
         assert alone.to_dict()["learner"]["pair_term"]["plan_periods"] > 0
+
+
+def test_the_batch_plans_only_for_the_runs_that_may_be_given_a_plan(monkeypatch) -> None:
+    """The plan round parked robots, for four runs of one team (robot 1 parked on robot 0's
+    path, or not): the batch calls each run's own plan only where it may give one (a stuck
+    robot, a robot already planning) and gives every run the plan, planning state and count
+    it has alone."""
+    from mtepp.irl.batched import BatchedIRL
+    from mtepp.irl.plan_around import PlanAround
+    from mtepp.irl.team import TeamIRLController
+    from mtepp.problem import TeamProblem
+
+    problem = TeamProblem(
+        starts=np.array([[0.0, 0.0], [100.0, 0.0]]),
+        goals=np.array([[200.0, 0.0], [100.0, 0.0]]),
+        safety_distance=30.0,
+    )
+    still = np.array([[-150.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])  # robot 0 at (50, 0)
+    moving = still.copy()
+    moving[0, 2:] = [3.0, 0.0]  # towards its goal, above plan_progress
+    cases = [  # (z, robot 1 parked, robot 0 already planning)
+        (still, True, False),  # stuck behind the parked robot: planned
+        (moving, True, False),  # making progress: not asked
+        (still, False, False),  # nothing parked: not asked
+        (moving, True, True),  # planning already: asked, the plan kept
+    ]
+
+    def team(parked: bool, planning: bool) -> TeamIRLController:
+        controller = TeamIRLController()
+        controller.reset(problem, rng=0)
+        controller.law.parked[1] = parked
+        controller.law.planning[0] = planning
+        return controller
+
+    alone = [team(p, q) for _, p, q in cases]
+    expected = [c.law.plan_around(z) for c, (z, _, _) in zip(alone, cases)]
+    members = [team(p, q) for _, p, q in cases]
+    group = BatchedIRL.make(members)
+    assert group is not None
+    law = group._law(tuple(range(len(cases))))
+    law.parked = np.concatenate([c.law.parked for c in members])
+    calls = []
+    headings = PlanAround.headings
+
+    def counted(self, *args, **kwargs):
+        calls.append(self)
+        return headings(self, *args, **kwargs)
+
+    monkeypatch.setattr(PlanAround, "headings", counted)
+    read = law.plan_around(np.concatenate([z for z, _, _ in cases]))
+    assert [c.law.planner for c in (members[0], members[3])] == calls
+    assert read is not None
+    for b, (a, m) in enumerate(zip(alone, members)):
+        rows = slice(2 * b, 2 * b + 2)
+        want = cases[b][0] if expected[b] is None else expected[b]
+        assert np.array_equal(read[rows], want), b
+        assert np.array_equal(m.law.planning, a.law.planning), b
+        assert np.array_equal(m.law.planner.by_map, a.law.planner.by_map), b
+        assert m.law.plan_periods == a.law.plan_periods, b
+    assert alone[0].law.planning[0] and alone[3].law.planning[0]
+    assert not alone[1].law.planning[0] and not alone[2].law.planning[0]

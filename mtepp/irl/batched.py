@@ -18,7 +18,10 @@ robots, robot ``i`` of run ``b`` at row ``b N + i``:
   (:class:`mtepp.irl.neighbours.Neighbours` with ``runs = B``), the detour rule for the runs
   whose pair term acts, the parked robots' hold, each run's probing signal (zero, as ``-0.0``,
   for the runs that no longer probe), the saturation; the plan around parked robots and walls
-  (``PairTerm.plan_around``) is each run's own, with its own planning state, spliced in.
+  (``PairTerm.plan_around``) is each run's own, with its own planning state, spliced in, and
+  called only for the runs whose robots it may plan for (``_BatchLaw._may_plan``, for the
+  batch at once: on a map without walls, a run with a parked robot and a moving one that is
+  stuck or already planning).
 
 Every step of the law is row by row or pair by pair, so each run's inputs are the ones it gets
 alone, to the bit (``tests/test_batch.py`` checks the records). The settings it cannot batch
@@ -114,10 +117,16 @@ class _BatchLaw(InputLaw):
         self.active_runs[pairs[acting, 0] // self.team_size] = True
 
     def plan_around(self, z: np.ndarray) -> np.ndarray | None:
-        # each run's own plan (its parked robots, its planning state and count), spliced
+        # each run's own plan (its parked robots, its planning state and count), spliced; the
+        # runs that cannot be given a plan are found for the whole batch first (_may_plan)
         n = self.team_size
         read = None
+        may = self._may_plan(z)
         for b, law in enumerate(self.run_laws):
+            if not may[b]:  # what law.plan_around does for such a run, without its geometry
+                law.planning = np.zeros(n, dtype=bool)
+                law.planner.by_map = np.zeros(n, dtype=bool)
+                continue
             rows = slice(b * n, (b + 1) * n)
             virtual = law.plan_around(z[rows])
             if virtual is not None:
@@ -125,6 +134,35 @@ class _BatchLaw(InputLaw):
                     read = z.copy()
                 read[rows] = virtual
         return read
+
+    def _may_plan(self, z: np.ndarray) -> np.ndarray:
+        """Per run, ``(runs,)``: whether its :meth:`InputLaw.plan_around` may give a robot a
+        plan (then it is called); ``False`` only where it certainly gives none and has only
+        to clear the run's planning state.
+
+        :meth:`InputLaw.plan_around` returns at once for a run without a planner or with
+        every robot parked (``True`` here: it changes nothing). Otherwise
+        :meth:`mtepp.irl.plan_around.PlanAround.headings` plans only for an unparked robot
+        that is allowed (already planning, or stuck: its progress below ``plan_progress``) or
+        whose straight path a wall of the map blocks; without walls, a run with no parked
+        robot or no allowed unparked one gets no plan (its ``planning`` and ``by_map`` are
+        all false). The progress is computed here as there, row by row, and compared with a
+        margin, so a doubtful run is left to its own call.
+        """
+        n, runs = self.team_size, self.runs
+        may = np.ones(runs, dtype=bool)
+        first = self.run_laws[0]
+        if first.planner is None or first.planner.obstacles:
+            return may
+        parked = self.parked.reshape(runs, n)
+        planning = np.concatenate([law.planning for law in self.run_laws]).reshape(runs, n)
+        dist = np.linalg.norm(z[:, :2], axis=1)
+        progress = -np.sum(z[:, :2] * z[:, 2:], axis=1) / np.maximum(dist, 1e-9)
+        level = first.pair.plan_progress
+        stuck = ~(progress >= level + 1e-9 * (1.0 + abs(level)))  # NaN counts as stuck
+        allowed = (planning | stuck.reshape(runs, n)) & ~parked
+        every = parked.all(axis=1)
+        return every | (parked.any(axis=1) & allowed.any(axis=1))
 
     def detour_speed(
         self,

@@ -316,3 +316,41 @@ def test_the_batch_plans_only_for_the_runs_that_may_be_given_a_plan(monkeypatch)
         assert m.law.plan_periods == a.law.plan_periods, b
     assert alone[0].law.planning[0] and alone[3].law.planning[0]
     assert not alone[1].law.planning[0] and not alone[2].law.planning[0]
+
+
+def test_the_batch_watch_hands_over_only_periods_that_change_the_report() -> None:
+    """Six runs of five robots (random walks that meet, overlap and part): the separations
+    measured over the runs at once are each run's own to the bit, and a watch called only
+    for the periods that can change it (SeparationWatch.changes) gives each run's monitor the
+    report of every sample."""
+    from harness.runner.batch import _nearest_together
+    from harness.runner.stepping import SeparationWatch
+    from harness.world.safety import SafetyMonitor
+
+    rng = np.random.default_rng(5)
+    runs, periods, substeps, n = 6, 60, 5, 5
+    start = rng.uniform(0, 60, size=(runs, 1, n, 2))
+    steps = rng.normal(scale=0.8, size=(runs, periods * substeps, n, 2))
+    path = (start + np.cumsum(steps, axis=1)).reshape(runs, periods, substeps, n, 2)
+    times = np.arange(periods * substeps, dtype=float).reshape(periods, substeps) * 0.01
+    names = [f"robot_{k}" for k in range(1, n + 1)]
+    radius = np.full(n, 0.5)
+    every = [SafetyMonitor(names, radius, 6.0) for _ in range(runs)]
+    watches = [SeparationWatch(SafetyMonitor(names, radius, 6.0), radius, 6.0) for _ in range(runs)]
+    assert watches[0].measured
+    skipped = 0
+    for k in range(periods):
+        nearest = _nearest_together(watches[0], path[:, k])
+        for b in range(runs):
+            for t, p in zip(times[k], path[b, k]):
+                every[b].update(float(t), p)
+            alone = watches[b].nearest(path[b, k], np.inf)
+            assert np.array_equal(nearest[b], alone)
+            if watches[b].changes(nearest[b]):
+                watches[b](times[k], path[b, k], nearest[b])
+            else:
+                skipped += 1
+    end = float(times[-1, -1]) + 0.01
+    for b in range(runs):
+        assert watches[b].monitor.report(end) == every[b].report(end), b
+    assert skipped > periods and any(e.report(end).violations for e in every)

@@ -287,11 +287,16 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
         own.cost_integral += (
             float(weights @ (declared_time[row] + declared_collision[row])) + energy
         )
-    # EpisodeRun._after_period, for every run at once (the safety watch run by run)
+    # EpisodeRun._after_period, for every run at once (the safety watch run by run, called
+    # only where the period's separations can change it)
     after = positions[:, 1:]
+    nearest = _nearest_together(first.watch, after) if first.watch.measured else None
     for row, (index, run, _) in enumerate(delivered):
         try:
-            run.watch(times[row], after[row])
+            if nearest is None or not np.isfinite(nearest[row]).all():
+                run.watch(times[row], after[row])
+            elif run.watch.changes(nearest[row]):
+                run.watch(times[row], after[row], nearest[row])
         except Exception as exc:
             failed[index] = exc
     offsets = after - first.problem.goals
@@ -314,6 +319,16 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
         except Exception as exc:
             failed[index] = exc
     return failed
+
+
+def _nearest_together(watch: SeparationWatch, positions: np.ndarray) -> np.ndarray:
+    """:meth:`SeparationWatch.nearest` of every run (every pair measured, the same operations
+    element by element): ``positions`` ``(runs, n_samples, n_robots, 2)``, the smallest
+    separation at each sample ``(runs, n_samples)`` (NaN where a position is not finite).
+    """
+    i, j = watch._pairs
+    offsets = positions[:, :, i] - positions[:, :, j]
+    return (np.sqrt((offsets * offsets).sum(axis=3)) - watch._pair_radii).min(axis=2)
 
 
 def _arrivals_together(held: np.ndarray, times: np.ndarray, arrived: np.ndarray) -> np.ndarray:

@@ -276,12 +276,38 @@ class SeparationWatch:
         offsets = positions[:, i] - positions[:, j]
         return (np.sqrt((offsets * offsets).sum(axis=2)) - pair_radii).min(axis=1)
 
-    def __call__(self, times: np.ndarray, positions: np.ndarray) -> None:
+    @property
+    def measured(self) -> bool:
+        """Whether :meth:`__call__` reads :meth:`nearest` with every pair measured (a team of
+        at least two disc robots, at most :attr:`BRUTE_FORCE_PAIRS` pairs, a monitor that does
+        not need every sample): then the separations of a period, computed elsewhere the same
+        way, tell whether the call changes anything (:meth:`changes`).
+        """
+        return (
+            2 <= len(self.radius)
+            and len(self._pair_radii) <= self.BRUTE_FORCE_PAIRS
+            and not self.monitor.needs_every_sample
+        )
+
+    def changes(self, nearest: np.ndarray) -> bool:
+        """Whether a period whose finite samples have the smallest separations ``nearest``
+        ``(n_samples,)`` (:meth:`nearest`'s) can change the monitor or this watch: ``False``
+        when no violation is open and every sample is outside ``r_s`` and not below the
+        running minimum, by ``slack`` (then :meth:`__call__` hands nothing over and keeps its
+        state).
+        """
+        level = max(self.safety_distance, self.lowest) + self.slack
+        return self.inside or not bool(np.all(nearest >= level))
+
+    def __call__(
+        self, times: np.ndarray, positions: np.ndarray, nearest: np.ndarray | None = None
+    ) -> None:
         """Watch one period's samples: ``times`` ``(n_samples,)``, ``positions``
-        ``(n_samples, n_robots, 2)``.
+        ``(n_samples, n_robots, 2)``; ``nearest``: their :meth:`nearest`, if already
+        computed (finite positions, a :attr:`measured` team).
         """
         monitor, slack, r_s = self.monitor, self.slack, self.safety_distance
-        if (
+        if nearest is None and (
             len(self.radius) < 2
             or monitor.needs_every_sample  # obstacles (checked between samples) or shaped robots
             or not np.all(np.isfinite(positions))
@@ -289,7 +315,9 @@ class SeparationWatch:
             for t, p in zip(times, positions):  # the monitor validates every sample
                 monitor.update(float(t), p)
             return
-        nearest = self.nearest(positions, max(r_s, self.lowest) + slack).tolist()
+        if nearest is None:
+            nearest = self.nearest(positions, max(r_s, self.lowest) + slack)
+        nearest = nearest.tolist()
         # samples that only lower the running minimum (outside r_s, no violation open) are
         # handed over at the end of their stretch, only those within slack of its lowest: the
         # monitor's minimum, pair and time are the same (the others cannot be its minimum)

@@ -204,7 +204,10 @@ class KalmanWindBank:
         self.control_period = float(control_period)
         self.config = config or KalmanWindConfig()
         self._floor = np.array([self.config.position_noise, self.config.velocity_noise]) ** 2
+        self._qa, self._qw = self.config.acceleration_noise**2, self.config.wind_drift**2
+        self._window = self.config.noise_window
         b, r = self.runs, self.runs * self.team_size
+        self._order, self._every = list(range(b)), np.arange(b)
         # per run
         self._started = np.zeros(b, dtype=bool)
         self._pending = np.zeros(b, dtype=bool)  # the next sample starts W (two-point)
@@ -338,22 +341,23 @@ class KalmanWindBank:
         (m n_robots, 2) array
             ``W_hat`` of those rows (a new array).
         """
-        runs = np.asarray(runs, dtype=np.intp)
-        times = np.asarray(times, dtype=float)
         n = self.team_size
+        every = len(runs) == self.runs and list(runs) == self._order
+        runs = self._every if every else np.asarray(runs, dtype=np.intp)
+        sel = slice(None) if every else runs
+        times = np.asarray(times, dtype=float)
         measured = np.stack([positions, velocities], axis=-1)  # (rows, axes, 2)
-        started = self._started[runs]
-        if not np.all(started):
+        started = self._started[sel].copy()  # (a view for every run; _start changes it)
+        if not started.all():
             fresh = ~started
             self._start(runs[fresh], times[fresh], measured[np.repeat(fresh, n)])
-        go = started & (times > self._time[runs])  # an older or repeated one changes nothing
-        if np.all(go):
-            self._advance(runs, times, measured)
-        elif np.any(go):
-            self._advance(runs[go], times[go], measured[np.repeat(go, n)])
-        if len(runs) == self.runs and np.array_equal(runs, np.arange(self.runs)):
-            return self._estimate.copy()
-        return self._estimate[_rows(runs, n)]
+        go = started & (times > self._time[sel])  # an older or repeated one changes nothing
+        if go.all():
+            self._advance(runs, sel, times, measured)
+        elif go.any():
+            part = runs[go]
+            self._advance(part, part, times[go], measured[np.repeat(go, n)])
+        return self._estimate.copy() if every else self._estimate[_rows(runs, n)]
 
     # -- internals ------------------------------------------------------------------------
     def _start(self, runs: np.ndarray, times: np.ndarray, measured: np.ndarray) -> None:
@@ -373,91 +377,93 @@ class KalmanWindBank:
         self._chain_length[runs] = 1
         self._started[runs] = self._pending[runs] = True
 
-    def _advance(self, runs: np.ndarray, t: np.ndarray, measured: np.ndarray) -> None:
+    def _advance(
+        self, runs: np.ndarray, sel: slice | np.ndarray, t: np.ndarray, measured: np.ndarray
+    ) -> None:
         """The prediction to ``t``, the noise estimate and the update of the runs ``runs``
-        (each started, ``t`` later than its filter's time).
+        (each started, ``t`` later than its filter's time; ``sel`` selects them in the
+        per-run arrays: ``runs`` or, for every run in order, all).
         """
         n = self.team_size
-        every = len(runs) == self.runs and np.array_equal(runs, np.arange(self.runs))
-        rows = slice(None) if every else _rows(runs, n)
-        h = t - self._time[runs]
-        self._last_step[runs] = h
-        held, single = self._predict(runs, rows, t)
+        rows = slice(None) if isinstance(sel, slice) else _rows(runs, n)
+        h = t - self._time[sel]
+        self._last_step[sel] = h
+        held, single = self._predict(runs, sel, rows, t)
         if self.config.noise_window > 0:
-            self._estimate_noise(runs, rows, t, h, measured, held, single)
-        pending = self._pending[runs]
-        if not np.any(pending):
-            self._correct(runs, rows, measured)
+            self._estimate_noise(runs, sel, rows, t, h, measured, held, single)
+        pending = self._pending[sel].copy()  # (_two_point changes it)
+        if not pending.any():
+            self._correct(sel, rows, measured)
         else:
             starting = np.repeat(pending, n)
             self._two_point(runs[pending], h[pending], measured[starting])
-            if not np.all(pending):
-                self._correct(runs[~pending], _rows(runs[~pending], n), measured[~starting])
+            if not pending.all():
+                rest = runs[~pending]
+                self._correct(rest, _rows(rest, n), measured[~starting])
         self._estimate[rows] = self._state[rows, :, 2]
 
-    def _held(self, runs: np.ndarray, now: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _held(
+        self, runs: np.ndarray, sel: slice | np.ndarray, origin: np.ndarray, now: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The index of the control period that contains each ``now`` and its input
         ``(rows, 2)`` (zero before the first :meth:`hold`).
         """
-        period = self.control_period
-        index = np.floor((now - self._origin[runs]) / period + 1e-6).astype(np.int64)
-        count = self._ring_count[runs]
-        held = np.minimum(np.maximum(index - self._first[runs], 0), np.maximum(count - 1, 0))
-        slots = (self._ring_start[runs] + held) % self._ring.shape[1]
-        inputs = self._ring[runs, slots]  # (m, n, 2)
-        if not np.all(count):
+        index = np.floor((now - origin) / self.control_period + 1e-6).astype(np.int64)
+        count = self._ring_count[sel]
+        held = np.minimum(np.maximum(index - self._first[sel], 0), np.maximum(count - 1, 0))
+        inputs = self._ring[runs, (self._ring_start[sel] + held) % self._ring.shape[1]]
+        if not count.all():
             inputs[count == 0] = 0.0
         return index, inputs.reshape(-1, 2)
 
     def _predict(
-        self, runs: np.ndarray, rows: slice | np.ndarray, t: np.ndarray
+        self, runs: np.ndarray, sel: slice | np.ndarray, rows: slice | np.ndarray, t: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Step the states and covariances of ``runs`` to ``t`` (inputs held); returns the
         input held over the step ``(rows, 2)`` and whether it was one input, ``(m,)``.
         """
         n, period = self.team_size, self.control_period
         eps = 1e-9 * period
-        x = self._state[rows]
-        P = self._cov[:, rows]
-        if isinstance(rows, slice):
-            x, P = x.copy(), P.copy()
-        origin = self._origin[runs]
-        now = self._time[runs]
-        used = np.zeros(len(runs), dtype=np.int64)
-        first = None
-        active = now < t - eps
-        while np.any(active):
-            index, u = self._held(runs, now)
+        origin = self._origin[sel]
+        now = self._time[sel]
+        limit = t - eps
+        active = now < limit
+        x, P = self._state[rows], self._cov[:, rows]  # views for every run, else copies
+        gain = self.input_gain[rows]
+        first = used = None
+        while active.any():
+            index, u = self._held(runs, sel, origin, now)
             end = np.minimum(t, origin + (index + 1) * period)
             redo = end <= now + eps  # rounding at a period's boundary
-            if np.any(redo):
+            if redo.any():
                 end = np.where(redo, np.minimum(t, now + period), end)
-            if np.all(active):
-                self._step(x, P, np.repeat(end - now, n), self.input_gain[rows] * u)
+            if active.all():
+                self._step(x, P, np.repeat(end - now, n), gain * u)
             else:
                 on = np.repeat(active, n)
                 xs, Ps = x[on], P[:, on]
-                gain = self.input_gain[rows][on]
-                self._step(xs, Ps, np.repeat((end - now)[active], n), gain * u[on])
+                self._step(xs, Ps, np.repeat((end - now)[active], n), gain[on] * u[on])
                 x[on], P[:, on] = xs, Ps
             if first is None:
-                first = u
+                first, used = u, active.astype(np.int64)
             else:  # the runs whose first step this is (a run that was at t already)
                 new = np.repeat(active & (used == 0), n)
                 first[new] = u[new]
-            used += active
+                used += active
             now = np.where(active, end, now)
-            active = now < t - eps
-        self._state[rows], self._cov[:, rows], self._time[runs] = x, P, t
+            active = now < limit
+        if not isinstance(rows, slice):
+            self._state[rows], self._cov[:, rows] = x, P
+        self._time[sel] = t
         index = np.floor((t - origin) / period + 1e-6).astype(np.int64)
-        count = self._ring_count[runs]
-        drop = np.minimum(np.maximum(index - self._first[runs], 0), np.maximum(count - 1, 0))
-        if np.any(drop):  # the inputs of periods before the filter's time are not needed again
-            self._ring_start[runs] = (self._ring_start[runs] + drop) % self._ring.shape[1]
-            self._ring_count[runs] = count - drop
-            self._first[runs] += drop
+        count = self._ring_count[sel]
+        drop = np.minimum(np.maximum(index - self._first[sel], 0), np.maximum(count - 1, 0))
+        if drop.any():  # the inputs of periods before the filter's time are not needed again
+            self._ring_start[sel] = (self._ring_start[sel] + drop) % self._ring.shape[1]
+            self._ring_count[sel] = count - drop
+            self._first[sel] += drop
         if first is None:
-            first = np.zeros((len(runs) * n, 2))
+            return np.zeros((len(runs) * n, 2)), np.zeros(len(runs), dtype=bool)
         return first, used == 1
 
     def _step(self, x: np.ndarray, P: np.ndarray, h: np.ndarray, acc: np.ndarray) -> None:
@@ -467,7 +473,7 @@ class KalmanWindBank:
         hh = h[:, None]
         x[..., 0] += hh * (x[..., 1] + x[..., 2]) + 0.5 * hh * hh * acc
         x[..., 1] += hh * acc
-        qa, qw = self.config.acceleration_noise**2, self.config.wind_drift**2
+        qa, qw = self._qa, self._qw
         a, b, c, d, e, f = P
         h2 = h * h
         along = b + h * (d + e)  # (F P)_01 = P01 + h (P11 + P12)
@@ -481,6 +487,7 @@ class KalmanWindBank:
     def _estimate_noise(
         self,
         runs: np.ndarray,
+        sel: slice | np.ndarray,
         rows: slice | np.ndarray,
         t: np.ndarray,
         h: np.ndarray,
@@ -497,42 +504,45 @@ class KalmanWindBank:
         A run whose step held several inputs (a lost observation) starts its chain again.
         """
         n, period = self.team_size, self.control_period
-        length = self._chain_length[runs]
-        older, newer = self._chain_time[runs, 0], self._chain_time[runs, 1]
+        length = self._chain_length[sel]
+        older, newer = self._chain_time[sel, 0], self._chain_time[sel, 1]
+        chain, inputs = self._chain_sample, self._chain_input
         ready = single & (length >= 2)
-        ready &= ~(np.abs((t - newer) - (newer - older)) > 1e-6 * h)
-        if np.any(ready):
-            on = np.repeat(ready, n)
-            if isinstance(rows, slice) and np.all(ready):
-                sub = rows
+        if ready.any():
+            ready &= ~(np.abs((t - newer) - (newer - older)) > 1e-6 * h)
+        if ready.any():
+            if ready.all():
+                sub, y, ub, hh, done = rows, measured, held, h, sel
             else:
+                on = np.repeat(ready, n)
                 sub = np.arange(len(runs) * n)[on] if isinstance(rows, slice) else rows[on]
-            hh = np.repeat(h[ready], n)[:, None]
-            ua, ub = self._chain_input[sub], held[on]
+                y, ub, hh, done = measured[on], held[on], h[ready], runs[ready]
+            hh = np.repeat(hh, n)[:, None]
+            ua = inputs[sub]
             gain = self.input_gain[sub]
-            second = measured[on] - 2 * self._chain_sample[1, sub] + self._chain_sample[0, sub]
+            second = y - 2 * chain[1, sub] + chain[0, sub]  # (rows, axes, 2)
             second[..., 0] -= gain * hh * hh * (ua + ub) / 2
             second[..., 1] -= gain * hh * (ub - ua)
-            done = runs[ready]
             self._samples[done] += 1
-            blend = np.maximum(
-                1.0 / self._samples[done], period / (self.config.noise_window + period)
-            )
+            blend = np.maximum(1.0 / self._samples[done], period / (self._window + period))
+            squares = second * second
+            mean = (squares[:, 0] + squares[:, 1]) / 2  # over the axes
             # winsorised at GATE standard deviations of the noise in use: a jump (a robot
             # stopped dead) is not noise, while a noisier sensor still raises the estimate
             # geometrically
-            sample = np.minimum(np.mean(second**2, axis=1) / 6, GATE**2 * self._variance[sub])
+            sample = np.minimum(mean / 6, GATE**2 * self._variance[sub])
             matched = self._matched[sub]
             matched += np.repeat(blend, n)[:, None] * (sample - matched)
-            self._matched[sub] = matched
+            if not isinstance(sub, slice):
+                self._matched[sub] = matched
             self._variance[sub] = np.maximum(matched, self._floor)
         # the chain: the newer sample becomes the older, this one the newer
-        self._chain_sample[0, rows] = self._chain_sample[1, rows]
-        self._chain_sample[1, rows] = measured
-        self._chain_input[rows] = held
-        self._chain_time[runs, 0] = newer
-        self._chain_time[runs, 1] = t
-        self._chain_length[runs] = np.where(single, np.minimum(length + 1, 2), 1)
+        chain[0, rows] = chain[1, rows]
+        chain[1, rows] = measured
+        inputs[rows] = held
+        self._chain_time[sel, 0] = newer
+        self._chain_time[sel, 1] = t
+        self._chain_length[sel] = np.where(single, np.minimum(length + 1, 2), 1)
 
     def _two_point(self, runs: np.ndarray, h: np.ndarray, measured: np.ndarray) -> None:
         """The state from the first two samples (two-point differencing, a diffuse prior on
@@ -556,18 +566,21 @@ class KalmanWindBank:
         self._cov[:, rows] = P
         self._pending[runs] = False
 
-    def _correct(self, runs: np.ndarray, rows: slice | np.ndarray, measured: np.ndarray) -> None:
+    def _correct(
+        self, sel: slice | np.ndarray, rows: slice | np.ndarray, measured: np.ndarray
+    ) -> None:
         """The measurement update with ``y = (L, V)`` per robot and axis (module notes)."""
-        x = self._state[rows]
+        x = self._state[rows]  # a view for every run, else a copy
         P = self._cov[:, rows]
-        if isinstance(rows, slice):
-            P = P.copy()
         var_l, var_v = self._variance[rows, 0], self._variance[rows, 1]
         innovation = measured - x[..., :2]  # (rows, axes, 2)
-        jump = np.max(innovation[..., 1] ** 2, axis=1)  # the velocity's, worst axis
+        nu_l, nu_v = innovation[..., 0], innovation[..., 1]  # (rows, axes)
+        jump = (nu_v * nu_v).max(axis=1)  # the velocity's, worst axis
         jumped = jump > GATE**2 * (P[3] + var_v)
-        if np.any(jumped):  # a velocity jump at the start of the step, moving L with it
-            h = np.repeat(self._last_step[runs], self.team_size)[jumped]
+        if jumped.any():  # a velocity jump at the start of the step, moving L with it
+            if isinstance(rows, slice):
+                P = P.copy()
+            h = np.repeat(self._last_step[sel], self.team_size)[jumped]
             big = jump[jumped]
             P[0, jumped] += big * (h * h)
             P[1, jumped] += big * h
@@ -582,12 +595,11 @@ class KalmanWindBank:
         k_vv = (d * s_l - b * b) / det
         k_wl = (c * s_v - e * b) / det  # row W
         k_wv = (e * s_l - c * b) / det
-        nu_l, nu_v = innovation[..., 0], innovation[..., 1]  # (rows, axes)
-        state = np.empty_like(x)
-        state[..., 0] = x[..., 0] + (k_ll[:, None] * nu_l + k_lv[:, None] * nu_v)
-        state[..., 1] = x[..., 1] + (k_vl[:, None] * nu_l + k_vv[:, None] * nu_v)
-        state[..., 2] = x[..., 2] + (k_wl[:, None] * nu_l + k_wv[:, None] * nu_v)
-        self._state[rows] = state
+        x[..., 0] += k_ll[:, None] * nu_l + k_lv[:, None] * nu_v
+        x[..., 1] += k_vl[:, None] * nu_l + k_vv[:, None] * nu_v
+        x[..., 2] += k_wl[:, None] * nu_l + k_wv[:, None] * nu_v
+        if not isinstance(rows, slice):
+            self._state[rows] = x
         # the posterior (I - K H) P: P_HH = K_H R, P_WH = K_W R, P_WW = P_WW - K_W P_HW
         self._cov[:, rows] = (
             k_ll * var_l,

@@ -24,6 +24,7 @@ measured effect, are in ``docs/observer.md``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,6 +145,65 @@ class DisturbanceObserver:
         self.samples += 1
         self._sum_abs += float(np.mean(np.linalg.norm(self.estimate, axis=1)))
         return self.estimate
+
+    @staticmethod
+    def update_together(
+        observers: Sequence[DisturbanceObserver],
+        times: Sequence[float],
+        velocities: np.ndarray,
+        applied: Sequence[np.ndarray | None],
+    ) -> bool:
+        """:meth:`update` of several observers of equal teams and settings at once (the runs of
+        a Monte Carlo batch), element by element over their robots: each ends as its own
+        :meth:`update` leaves it, to the bit. Returns ``False`` (and changes nothing) for
+        observers it cannot take together (other team sizes or settings).
+
+        Parameters
+        ----------
+        observers : sequence of DisturbanceObserver
+        times : (m,) floats
+        velocities : (m n_robots, 2) array
+            Each observer's sensed velocities, in the order of ``observers``.
+        applied : sequence of (n_robots, 2) arrays or None
+        """
+        first = observers[0]
+        n = len(first.input_gain)
+        if any(o.config != first.config or o.input_gain.shape != (n, 2) for o in observers):
+            return False
+        velocities = np.asarray(velocities, dtype=float)
+        if velocities.shape != (len(observers) * n, 2):
+            return False
+        times = [float(t) for t in times]
+        sample = [
+            o._last is not None and u is not None and t > o._last[0]
+            for o, t, u in zip(observers, times, applied)
+        ]
+        taken = [b for b, ok in enumerate(sample) if ok]
+        if taken:
+            rows = np.concatenate([np.arange(b * n, (b + 1) * n) for b in taken])
+            group = [observers[b] for b in taken]
+            dt = np.array([times[b] - observers[b]._last[0] for b in taken])
+            dt_rows = np.repeat(dt, n)[:, None]
+            before = np.concatenate([o._last[1] for o in group])
+            held = np.concatenate([np.asarray(applied[b], dtype=float) for b in taken])
+            gain = np.tile(first.input_gain, (len(taken), 1))
+            raw = (velocities[rows] - before) / dt_rows - gain * held
+            cap = first.config.max_acceleration
+            raw = np.clip(raw, -cap, cap)
+            estimate = np.concatenate([o.estimate for o in group])
+            blend = np.repeat(dt / (dt + first.config.time_constant), n)[:, None]
+            starting = np.repeat([o.samples == 0 for o in group], n)
+            estimate = np.where(starting[:, None], raw, estimate + blend * (raw - estimate))
+            norms = np.linalg.norm(estimate, axis=1).reshape(len(taken), n)
+            means = np.mean(norms, axis=1).tolist()
+            for k, o in enumerate(group):
+                o.estimate = estimate[k * n : (k + 1) * n]
+                o.last_sample = raw[k * n : (k + 1) * n]
+                o.samples += 1
+                o._sum_abs += means[k]
+        for b, o in enumerate(observers):
+            o._last = (times[b], velocities[b * n : (b + 1) * n].copy())
+        return True
 
     def compensate(self, inputs: np.ndarray, bound: np.ndarray) -> np.ndarray:
         """``phi(inputs - d_hat / B_s)``, clipped to ``bound`` per axis, ``(n_robots, 2)``.

@@ -10,7 +10,8 @@ robots, robot ``i`` of run ``b`` at row ``b N + i``:
 
 * the Kalman wind estimates of the runs (:class:`mtepp.estimation.kalman.KalmanWindBank`, the
   runs' filters as one array filter, each run's clock, inputs and noise estimate its own; a
-  row's arithmetic is the same as alone, to the bit);
+  row's arithmetic is the same as alone, to the bit), and their disturbance observers
+  (:meth:`mtepp.estimation.observer.DisturbanceObserver.update_together`);
 * the shared basis at every robot's state (one :meth:`~mtepp.irl.basis.TimeToGoBasis.
   evaluate_with_time`; a row depends on its state alone, to the bit);
 * the input law (:class:`mtepp.irl.input_law.InputLaw` over the batch's robots): the own
@@ -38,6 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mtepp.estimation.kalman import KalmanWindBank, KalmanWindEstimator
+from mtepp.estimation.observer import DisturbanceObserver
 from mtepp.interface import Observation
 from mtepp.irl.input_law import InputLaw
 from mtepp.irl.neighbours import Neighbours
@@ -340,14 +342,21 @@ class BatchedIRL:
             return [c._sense(o) for c, o in zip(controllers, observations)]
         for c, o in zip(controllers, observations):
             c._sense_shares(o)
+        times = [float(o.time) for o in observations]
+        velocities = np.concatenate([o.velocities for o in observations]).astype(float, copy=False)
         winds = bank.update(
             [c.estimator._run for c in controllers],
-            [float(o.time) for o in observations],
+            times,
             np.concatenate([o.positions for o in observations]).astype(float, copy=False),
-            np.concatenate([o.velocities for o in observations]).astype(float, copy=False),
+            velocities,
         )
+        observers = [c.observer for c in controllers]
+        observed = all(type(o) is DisturbanceObserver for o in observers)
+        if observed:
+            applied = [c._applied for c in controllers]
+            observed = DisturbanceObserver.update_together(observers, times, velocities, applied)
         return [
-            c._sense_wind(o, winds[b * n : (b + 1) * n])
+            c._sense_wind(o, winds[b * n : (b + 1) * n], observed=observed)
             for b, (c, o) in enumerate(zip(controllers, observations))
         ]
 

@@ -373,16 +373,20 @@ class IRLController:
             )
             self._pending_shares = False
 
-    def _sense_wind(self, observation: Observation, wind: np.ndarray) -> np.ndarray:
+    def _sense_wind(
+        self, observation: Observation, wind: np.ndarray, *, observed: bool = False
+    ) -> np.ndarray:
         """The rest of :meth:`_sense`, with ``wind`` the estimator's update for
-        ``observation`` (:mod:`mtepp.irl.batched` updates the runs' filters in one call).
+        ``observation``; ``observed``: the disturbance observer has folded it in already
+        (:mod:`mtepp.irl.batched` updates the runs' filters and observers in one call each).
         """
         cfg = self.config
         problem = self.problem
         t = observation.time
         recorder = self.recorder
         if self.observer is not None:
-            self.observer.update(t, observation.velocities, self._applied)
+            if not observed:
+                self.observer.update(t, observation.velocities, self._applied)
             if self._applied is not None and recorder.has_input:
                 # the period that just ended: record the input the double integrator saw
                 recorder.set_last_model_input(self.observer.model_inputs(self._applied))

@@ -354,3 +354,73 @@ def test_the_batch_watch_hands_over_only_periods_that_change_the_report() -> Non
     for b in range(runs):
         assert watches[b].monitor.report(end) == every[b].report(end), b
     assert skipped > periods and any(e.report(end).violations for e in every)
+
+
+def test_disturbance_observers_updated_together_equal_each_alone() -> None:
+    """DisturbanceObserver.update_together over five runs of four robots (a first observation
+    without an applied input, a repeated time, runs that start later): every observer's
+    estimate, last sample, count and mean equal its own update's, to the bit."""
+    from mtepp.estimation.observer import DisturbanceObserver, DisturbanceObserverConfig
+
+    rng = np.random.default_rng(6)
+    runs, n, steps = 5, 4, 60
+    gain = rng.uniform(0.5, 2.0, (n, 2))
+    config = DisturbanceObserverConfig(time_constant=0.2, max_acceleration=3.0)
+    alone = [DisturbanceObserver(gain, config=config) for _ in range(runs)]
+    together = [DisturbanceObserver(gain, config=config) for _ in range(runs)]
+    applied: list[np.ndarray | None] = [None] * runs
+    for k in range(steps):
+        live = [b for b in range(runs) if k >= 3 * b]  # run b starts at period 3 b
+        times = [0.05 * (k - 1 if (k == 10 and b == 1) else k) for b in live]  # a repeat
+        velocities = rng.normal(size=(len(live) * n, 2))
+        for row, b in enumerate(live):
+            alone[b].update(times[row], velocities[row * n : (row + 1) * n], applied[b])
+        assert DisturbanceObserver.update_together(
+            [together[b] for b in live], times, velocities, [applied[b] for b in live]
+        )
+        for b in live:
+            applied[b] = rng.uniform(-1, 1, (n, 2))
+    for a, t in zip(alone, together):
+        assert np.array_equal(a.estimate, t.estimate)
+        assert np.array_equal(a.last_sample, t.last_sample)
+        assert (a.samples, a.mean_abs) == (t.samples, t.mean_abs)
+    assert alone[0].samples == steps - 1 and np.max(np.abs(alone[0].last_sample)) == 3.0
+    other = DisturbanceObserver(gain, config=DisturbanceObserverConfig(time_constant=0.5))
+    assert not DisturbanceObserver.update_together(
+        [alone[0], other], [1.0, 1.0], np.zeros((2 * n, 2)), [None, None]
+    )
+
+
+def test_inputs_checked_for_the_batch_at_once_keep_each_runs_message() -> None:
+    """The batch checks its runs' inputs together; a run whose inputs fail (above U_M, the
+    wrong shape) gets the message it gets alone, and the others finish as alone."""
+    from mtepp.pd import PDController
+
+    scenario = load_scenario(PAPER)
+
+    class Bad(PDController):
+        def __init__(self, inputs):
+            super().__init__()
+            self.bad = inputs
+
+        def act(self, observation):
+            return self.bad if observation.time > 1.0 else super().act(observation)
+
+    controllers = [Bad(np.full((3, 2), 5.0)), PDController(), Bad(np.zeros((2, 2)))]
+    out = run_batch(
+        scenario,
+        controllers,
+        disturbances=["constant:1,0"] * 3,
+        settings=RunSettings(duration=3.0),
+        rngs=[4, 5, 6],
+    )
+    assert isinstance(out[0], Exception) and "above its bound U_M" in str(out[0])
+    assert isinstance(out[2], Exception) and "inputs of shape (2, 2)" in str(out[2])
+    alone = run_episode(
+        scenario,
+        PDController(),
+        disturbance="constant:1,0",
+        settings=RunSettings(duration=3.0),
+        rng=5,
+    )
+    _same(alone, out[1])

@@ -240,9 +240,10 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
     """
     failed: dict[int, Exception] = {}
     delivered: list[tuple[int, EpisodeRun, np.ndarray]] = []
+    checked = _checked_together(pending)
     for index, (run, inputs) in enumerate(pending):
         try:
-            delivered.append((index, run, run.deliver(inputs)))
+            delivered.append((index, run, run.deliver(inputs, checked=checked[index])))
         except Exception as exc:
             failed[index] = exc
     if not delivered:
@@ -308,6 +309,14 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
     drift = np.array([d[1].goal_drift for d in delivered])
     held = _arrivals_together(held, times, at_goal)
     reached, drift = _reached_together(reached, drift, times, distance, at_goal)
+    # the samples' separations (PeriodStepper.separations of each run's last positions, which
+    # its world reads again: the same numbers)
+    i, j = stepper._pair_i, stepper._pair_j
+    last = after[:, -1]
+    offsets = last[:, i] - last[:, j]
+    separations = (
+        np.sqrt(np.add.reduce(offsets * offsets, axis=2)) - stepper.radius[i] - stepper.radius[j]
+    )
     for row, (index, run, _) in enumerate(delivered):
         if index in failed:
             continue
@@ -315,10 +324,33 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
         run.reached_at[:] = reached[row]
         run.goal_drift[:] = drift[row]
         try:
-            run.close_period()
+            run.close_period(separations=separations[row])
         except Exception as exc:
             failed[index] = exc
     return failed
+
+
+def _checked_together(pending: Sequence[tuple[EpisodeRun, object]]) -> list[np.ndarray | None]:
+    """Each run's inputs as :func:`~harness.runner.stepping.checked_inputs` returns them where
+    they pass its checks (shape, finite, ``|u| <= U_M``), tested for all the runs at once;
+    ``None`` where they do not (the run's own check then raises its message).
+    """
+    out: list[np.ndarray | None] = [None] * len(pending)
+    bound = pending[0][0].problem.input_bound
+    arrays = []
+    for run, inputs in pending:
+        try:
+            array = np.asarray(inputs, dtype=float)
+        except Exception:
+            return out
+        if array.shape != bound.shape or run.problem.input_bound is not bound:
+            return out
+        arrays.append(array)
+    stacked = np.stack(arrays)
+    passed = np.isfinite(stacked).all(axis=(1, 2)) & ~(
+        (np.abs(stacked) - bound) > 1e-9 * bound
+    ).any(axis=(1, 2))
+    return [a if ok else None for a, ok in zip(arrays, passed.tolist())]
 
 
 def _nearest_together(watch: SeparationWatch, positions: np.ndarray) -> np.ndarray:

@@ -173,24 +173,30 @@ class EpisodeRun:
         self._after_period(*self.stepper.period(delivered, self.substeps))
         self.close_period()
 
-    def deliver(self, inputs: object) -> np.ndarray:
+    def deliver(self, inputs: object, *, checked: np.ndarray | None = None) -> np.ndarray:
         """The first part of :meth:`advance`: the checked ``inputs`` through the motor faults,
-        kept as this period's inputs (returned).
+        kept as this period's inputs (returned). ``checked``: ``inputs`` as the float array
+        :func:`checked_inputs` would return, already checked (a batch checks its runs' at
+        once).
         """
         k, world = self.k, self.world
-        self.inputs[k] = self.faults.actuate(  # the motors deliver this (harness.faults)
-            checked_inputs(inputs, self.problem.input_bound, self.controller.name, world.time)
-        )
+        if checked is None:
+            checked = checked_inputs(
+                inputs, self.problem.input_bound, self.controller.name, world.time
+            )
+        self.inputs[k] = self.faults.actuate(checked)  # the motors deliver this (harness.faults)
         return self.inputs[k]
 
-    def close_period(self) -> None:
+    def close_period(self, *, separations: np.ndarray | None = None) -> None:
         """The last part of :meth:`advance`, after the period was stepped and measured: the
-        new observation and sample.
+        new observation and sample (``separations``: the sample's, if already measured).
         """
-        self._observe_and_sample(self.inputs[self.k])
+        self._observe_and_sample(self.inputs[self.k], separations=separations)
         self.k += 1
 
-    def _observe_and_sample(self, applied: np.ndarray | None) -> None:
+    def _observe_and_sample(
+        self, applied: np.ndarray | None, *, separations: np.ndarray | None = None
+    ) -> None:
         """The observation the controller gets now (:meth:`PeriodStepper.observation`'s) and
         the sample observers see, from one reading of the world.
         """
@@ -201,7 +207,7 @@ class EpisodeRun:
             velocities=velocities,
             cost_integral=self.stepper.cost_integral,
         )
-        self._sample(self.observation, applied, ground=ground, wind=wind)
+        self._sample(self.observation, applied, ground=ground, wind=wind, separations=separations)
 
     def _after_period(self, times: np.ndarray, positions: np.ndarray, ground: np.ndarray) -> None:
         problem = self.problem
@@ -220,8 +226,11 @@ class EpisodeRun:
         *,
         ground: np.ndarray,
         wind: np.ndarray,
+        separations: np.ndarray | None = None,
     ) -> None:
         stepper = self.stepper
+        if separations is None:
+            separations = stepper.separations(observation.positions)
         self.samples.append(
             PeriodSample(
                 index=len(self.samples),
@@ -231,7 +240,7 @@ class EpisodeRun:
                 ground_velocities=ground,
                 wind=wind,
                 inputs=applied,
-                separations=stepper.separations(observation.positions),
+                separations=separations,
                 cost_terms=stepper.paper_terms.copy(),
             )
         )

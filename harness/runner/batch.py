@@ -336,6 +336,8 @@ def _checked_together(pending: Sequence[tuple[EpisodeRun, object]]) -> list[np.n
     ``None`` where they do not (the run's own check then raises its message).
     """
     out: list[np.ndarray | None] = [None] * len(pending)
+    if not pending:
+        return out
     bound = pending[0][0].problem.input_bound
     arrays = []
     for run, inputs in pending:

@@ -93,6 +93,7 @@ Applications to Tracking and Navigation", Wiley, 2001 (two-point initialisation)
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -422,6 +423,8 @@ class KalmanWindBank:
         """Step the states and covariances of ``runs`` to ``t`` (inputs held); returns the
         input held over the step ``(rows, 2)`` and whether it was one input, ``(m,)``.
         """
+        if len(runs) == 1:
+            return self._predict_one(int(runs[0]), rows, float(t[0]))
         n, period = self.team_size, self.control_period
         eps = 1e-9 * period
         origin = self._origin[sel]
@@ -465,6 +468,51 @@ class KalmanWindBank:
         if first is None:
             return np.zeros((len(runs) * n, 2)), np.zeros(len(runs), dtype=bool)
         return first, used == 1
+
+    def _predict_one(
+        self, run: int, rows: slice | np.ndarray, t: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_predict` of one run, its clock in Python floats (the same IEEE operations,
+        so the same steps and inputs; the states and covariances stepped by :meth:`_step`
+        as for many runs).
+        """
+        n, period = self.team_size, self.control_period
+        eps = 1e-9 * period
+        origin, now = float(self._origin[run]), float(self._time[run])
+        start, count, first = (
+            int(v[run]) for v in (self._ring_start, self._ring_count, self._first)
+        )
+        depth = self._ring.shape[1]
+        x, P = self._state[rows], self._cov[:, rows]
+        gain = self.input_gain[rows]
+        held = None
+        steps = 0
+        while now < t - eps:
+            index = math.floor((now - origin) / period + 1e-6)
+            if count:
+                k = min(max(index - first, 0), count - 1)
+                u = self._ring[run, (start + k) % depth]
+            else:
+                u = np.zeros((n, 2))
+            end = min(t, origin + (index + 1) * period)
+            if end <= now + eps:  # rounding at a period's boundary
+                end = min(t, now + period)
+            self._step(x, P, np.full(n, end - now), gain * u)
+            held = u if held is None else held
+            steps += 1
+            now = end
+        if not isinstance(rows, slice):
+            self._state[rows], self._cov[:, rows] = x, P
+        self._time[run] = t
+        index = math.floor((t - origin) / period + 1e-6)
+        drop = min(max(index - first, 0), max(count - 1, 0))
+        if drop:  # the inputs of periods before the filter's time are not needed again
+            self._ring_start[run] = (start + drop) % depth
+            self._ring_count[run] = count - drop
+            self._first[run] = first + drop
+        if held is None:
+            return np.zeros((n, 2)), np.zeros(1, dtype=bool)
+        return held.copy(), np.array([steps == 1])
 
     def _step(self, x: np.ndarray, P: np.ndarray, h: np.ndarray, acc: np.ndarray) -> None:
         """One step ``h`` ``(rows,)`` of eq. 1 with the accelerations ``acc`` ``(rows, 2)``

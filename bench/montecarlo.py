@@ -196,6 +196,7 @@ def main() -> None:
             f"~{1000 * best_cpu / workers:.0f} s (an idle machine)"
         )
         if args.no_suite:
+            print(f"load average {os.getloadavg()[0]:.1f} at the end")
             return
         size = min(max(args.batches), args.runs)
         started = time.perf_counter()
@@ -217,7 +218,10 @@ def main() -> None:
         f"  ({wall:.1f} s wall, learning {learning:.1f} s; errors {summary['errors']}, "
         f"collisions {summary['collisions']})",
     )
-    print(f"projected 1000 runs at this load: {learning + 1000 * per_run:.0f} s")
+    print(
+        f"projected 1000 runs at this load: {learning + 1000 * per_run:.0f} s "
+        f"(load average {os.getloadavg()[0]:.1f} at the end)"
+    )
 
 
 if __name__ == "__main__":

@@ -323,7 +323,7 @@ def test_the_batch_watch_hands_over_only_periods_that_change_the_report() -> Non
     measured over the runs at once are each run's own to the bit, and a watch called only
     for the periods that can change it (SeparationWatch.changes) gives each run's monitor the
     report of every sample."""
-    from harness.runner.batch import _nearest_together
+    from harness.runner.batch import _changes_together, _nearest_together
     from harness.runner.stepping import SeparationWatch
     from harness.world.safety import SafetyMonitor
 
@@ -341,7 +341,9 @@ def test_the_batch_watch_hands_over_only_periods_that_change_the_report() -> Non
     skipped = 0
     for k in range(periods):
         nearest = _nearest_together(watches[0], path[:, k])
+        changes = _changes_together(watches, nearest)
         for b in range(runs):
+            assert changes[b] == watches[b].changes(nearest[b])
             for t, p in zip(times[k], path[b, k]):
                 every[b].update(float(t), p)
             alone = watches[b].nearest(path[b, k], np.inf)

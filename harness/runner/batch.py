@@ -291,12 +291,16 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
     # EpisodeRun._after_period, for every run at once (the safety watch run by run, called
     # only where the period's separations can change it)
     after = positions[:, 1:]
-    nearest = _nearest_together(first.watch, after) if first.watch.measured else None
+    watch = first.watch
+    if watch.measured:
+        nearest = _nearest_together(watch, after)
+        finite = np.isfinite(nearest).all(axis=1)
+        changes = _changes_together([d[1].watch for d in delivered], nearest)
     for row, (index, run, _) in enumerate(delivered):
         try:
-            if nearest is None or not np.isfinite(nearest[row]).all():
+            if not watch.measured or not finite[row]:
                 run.watch(times[row], after[row])
-            elif run.watch.changes(nearest[row]):
+            elif changes[row]:
                 run.watch(times[row], after[row], nearest[row])
         except Exception as exc:
             failed[index] = exc
@@ -363,6 +367,17 @@ def _nearest_together(watch: SeparationWatch, positions: np.ndarray) -> np.ndarr
     i, j = watch._pairs
     offsets = positions[:, :, i] - positions[:, :, j]
     return (np.sqrt((offsets * offsets).sum(axis=3)) - watch._pair_radii).min(axis=2)
+
+
+def _changes_together(watches: Sequence[SeparationWatch], nearest: np.ndarray) -> list[bool]:
+    """:meth:`SeparationWatch.changes` of every run's watch (one problem: the same ``r_s`` and
+    slack) for its period's ``nearest`` ``(runs, n_samples)``, as arrays over the runs.
+    """
+    first = watches[0]
+    inside = np.array([w.inside for w in watches])
+    lowest = np.array([w.lowest for w in watches], dtype=float)
+    level = np.maximum(first.safety_distance, lowest) + first.slack
+    return (inside | ~(nearest >= level[:, None]).all(axis=1)).tolist()
 
 
 def _arrivals_together(held: np.ndarray, times: np.ndarray, arrived: np.ndarray) -> np.ndarray:

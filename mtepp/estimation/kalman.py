@@ -360,6 +360,16 @@ class KalmanWindBank:
             self._advance(part, part, times[go], measured[np.repeat(go, n)])
         return self._estimate.copy() if every else self._estimate[_rows(runs, n)]
 
+    def filtered(self, runs: Sequence[int] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The filtered positions ``L`` and velocities ``V`` of the runs ``runs`` (each started),
+        ``(m n_robots, 2)`` each, new arrays (:attr:`KalmanWindEstimator.positions` and
+        ``.velocities`` of each run, side by side).
+        """
+        n = self.team_size
+        every = len(runs) == self.runs and list(runs) == self._order
+        state = self._state if every else self._state[_rows(np.asarray(runs, dtype=np.intp), n)]
+        return state[..., 0].copy(), state[..., 1].copy()
+
     # -- internals ------------------------------------------------------------------------
     def _start(self, runs: np.ndarray, times: np.ndarray, measured: np.ndarray) -> None:
         rows = _rows(runs, self.team_size)

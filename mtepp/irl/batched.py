@@ -355,8 +355,14 @@ class BatchedIRL:
         if observed:
             applied = [c._applied for c in controllers]
             observed = DisturbanceObserver.update_together(observers, times, velocities, applied)
+        filtered = bank.filtered([c.estimator._run for c in controllers])  # (L, V) of the rows
         return [
-            c._sense_wind(o, winds[b * n : (b + 1) * n], observed=observed)
+            c._sense_wind(
+                o,
+                winds[b * n : (b + 1) * n],
+                observed=observed,
+                filtered=(filtered[0][b * n : (b + 1) * n], filtered[1][b * n : (b + 1) * n]),
+            )
             for b, (c, o) in enumerate(zip(controllers, observations))
         ]
 

@@ -374,10 +374,16 @@ class IRLController:
             self._pending_shares = False
 
     def _sense_wind(
-        self, observation: Observation, wind: np.ndarray, *, observed: bool = False
+        self,
+        observation: Observation,
+        wind: np.ndarray,
+        *,
+        observed: bool = False,
+        filtered: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """The rest of :meth:`_sense`, with ``wind`` the estimator's update for
-        ``observation``; ``observed``: the disturbance observer has folded it in already
+        ``observation``; ``observed``: the disturbance observer has folded it in already;
+        ``filtered``: the filter's positions and velocities, if already read
         (:mod:`mtepp.irl.batched` updates the runs' filters and observers in one call each).
         """
         cfg = self.config
@@ -400,7 +406,10 @@ class IRLController:
                 (wind - self._prev_wind) / (problem.input_gain * cfg.control_period)
             )
         self._prev_wind = wind.copy()
-        positions, velocities = self._state_estimate(observation)
+        if filtered is not None and self._filtered_state():
+            positions, velocities = filtered
+        else:
+            positions, velocities = self._state_estimate(observation)
         z = _ground_frame(positions, velocities, wind, problem.goals)
         self._z_now = z
         self._park(t, z)

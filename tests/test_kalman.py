@@ -430,6 +430,10 @@ def test_a_bank_of_runs_gives_each_run_its_estimates_alone_to_the_bit():
     assert alone[2].jumps.sum() > 0 and members[1].noise[0, 0] > 0.05  # the cases happened
     other = KalmanWindEstimator(np.ones((n + 1, 2)), control_period=H)
     assert KalmanWindBank.join([alone[0], other]) is None  # another team size: not joined
+    with pytest.raises(KalmanWindError, match=r"must have shape \(6, 2\) and times 2 entries"):
+        bank.update([0, 1], [1.0, 1.0], np.zeros((3, 2)), np.zeros((3, 2)))
+    with pytest.raises(KalmanWindError, match=r"inputs must have shape \(3, 2\); got \(2, 2\)"):
+        bank.hold(0, np.zeros((2, 2)))
 
 
 def _joseph_update(P, x, y, variance):

@@ -312,6 +312,11 @@ class KalmanWindBank:
 
     def hold(self, run: int, inputs: np.ndarray) -> None:
         """Record run ``run``'s input ``(n_robots, 2)`` from now until its next call."""
+        if np.shape(inputs) != (self.team_size, 2):
+            raise KalmanWindError(
+                f"KalmanWindBank.hold: inputs must have shape ({self.team_size}, 2); got "
+                f"{np.shape(inputs)}"
+            )
         count = int(self._ring_count[run])
         if count == self._ring.shape[1]:
             self._grow(count + 1)
@@ -343,6 +348,13 @@ class KalmanWindBank:
             ``W_hat`` of those rows (a new array).
         """
         n = self.team_size
+        shape = (len(runs) * n, 2)
+        if np.shape(positions) != shape or np.shape(velocities) != shape or len(times) != len(runs):
+            raise KalmanWindError(
+                f"KalmanWindBank.update: positions and velocities must have shape {shape} and "
+                f"times {len(runs)} entries for {len(runs)} runs of {n} robots; got "
+                f"{np.shape(positions)}, {np.shape(velocities)} and {len(times)}"
+            )
         every = len(runs) == self.runs and list(runs) == self._order
         runs = self._every if every else np.asarray(runs, dtype=np.intp)
         sel = slice(None) if every else runs

@@ -240,9 +240,10 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
     """
     failed: dict[int, Exception] = {}
     delivered: list[tuple[int, EpisodeRun, np.ndarray]] = []
+    checked = _checked_together(pending)
     for index, (run, inputs) in enumerate(pending):
         try:
-            delivered.append((index, run, run.deliver(inputs)))
+            delivered.append((index, run, run.deliver(inputs, checked=checked[index])))
         except Exception as exc:
             failed[index] = exc
     if not delivered:
@@ -287,11 +288,20 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
         own.cost_integral += (
             float(weights @ (declared_time[row] + declared_collision[row])) + energy
         )
-    # EpisodeRun._after_period, for every run at once (the safety watch run by run)
+    # EpisodeRun._after_period, for every run at once (the safety watch run by run, called
+    # only where the period's separations can change it)
     after = positions[:, 1:]
+    watch = first.watch
+    if watch.measured:
+        nearest = _nearest_together(watch, after)
+        finite = np.isfinite(nearest).all(axis=1)
+        changes = _changes_together([d[1].watch for d in delivered], nearest)
     for row, (index, run, _) in enumerate(delivered):
         try:
-            run.watch(times[row], after[row])
+            if not watch.measured or not finite[row]:
+                run.watch(times[row], after[row])
+            elif changes[row]:
+                run.watch(times[row], after[row], nearest[row])
         except Exception as exc:
             failed[index] = exc
     offsets = after - first.problem.goals
@@ -303,6 +313,14 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
     drift = np.array([d[1].goal_drift for d in delivered])
     held = _arrivals_together(held, times, at_goal)
     reached, drift = _reached_together(reached, drift, times, distance, at_goal)
+    # the samples' separations (PeriodStepper.separations of each run's last positions, which
+    # its world reads again: the same numbers)
+    i, j = stepper._pair_i, stepper._pair_j
+    last = after[:, -1]
+    offsets = last[:, i] - last[:, j]
+    separations = (
+        np.sqrt(np.add.reduce(offsets * offsets, axis=2)) - stepper.radius[i] - stepper.radius[j]
+    )
     for row, (index, run, _) in enumerate(delivered):
         if index in failed:
             continue
@@ -310,10 +328,56 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
         run.reached_at[:] = reached[row]
         run.goal_drift[:] = drift[row]
         try:
-            run.close_period()
+            run.close_period(separations=separations[row])
         except Exception as exc:
             failed[index] = exc
     return failed
+
+
+def _checked_together(pending: Sequence[tuple[EpisodeRun, object]]) -> list[np.ndarray | None]:
+    """Each run's inputs as :func:`~harness.runner.stepping.checked_inputs` returns them where
+    they pass its checks (shape, finite, ``|u| <= U_M``), tested for all the runs at once;
+    ``None`` where they do not (the run's own check then raises its message).
+    """
+    out: list[np.ndarray | None] = [None] * len(pending)
+    if not pending:
+        return out
+    bound = pending[0][0].problem.input_bound
+    arrays = []
+    for run, inputs in pending:
+        try:
+            array = np.asarray(inputs, dtype=float)
+        except Exception:
+            return out
+        if array.shape != bound.shape or run.problem.input_bound is not bound:
+            return out
+        arrays.append(array)
+    stacked = np.stack(arrays)
+    passed = np.isfinite(stacked).all(axis=(1, 2)) & ~(
+        (np.abs(stacked) - bound) > 1e-9 * bound
+    ).any(axis=(1, 2))
+    return [a if ok else None for a, ok in zip(arrays, passed.tolist())]
+
+
+def _nearest_together(watch: SeparationWatch, positions: np.ndarray) -> np.ndarray:
+    """:meth:`SeparationWatch.nearest` of every run (every pair measured, the same operations
+    element by element): ``positions`` ``(runs, n_samples, n_robots, 2)``, the smallest
+    separation at each sample ``(runs, n_samples)`` (NaN where a position is not finite).
+    """
+    i, j = watch._pairs
+    offsets = positions[:, :, i] - positions[:, :, j]
+    return (np.sqrt((offsets * offsets).sum(axis=3)) - watch._pair_radii).min(axis=2)
+
+
+def _changes_together(watches: Sequence[SeparationWatch], nearest: np.ndarray) -> list[bool]:
+    """:meth:`SeparationWatch.changes` of every run's watch (one problem: the same ``r_s`` and
+    slack) for its period's ``nearest`` ``(runs, n_samples)``, as arrays over the runs.
+    """
+    first = watches[0]
+    inside = np.array([w.inside for w in watches])
+    lowest = np.array([w.lowest for w in watches], dtype=float)
+    level = np.maximum(first.safety_distance, lowest) + first.slack
+    return (inside | ~(nearest >= level[:, None]).all(axis=1)).tolist()
 
 
 def _arrivals_together(held: np.ndarray, times: np.ndarray, arrived: np.ndarray) -> np.ndarray:

@@ -8,6 +8,10 @@ alone (:meth:`~mtepp.irl.controller.IRLController.act`'s phases ``_sense``, ``_l
 ``_applying``). What is done once for the batch is the per-period array work over its ``B N``
 robots, robot ``i`` of run ``b`` at row ``b N + i``:
 
+* the Kalman wind estimates of the runs (:class:`mtepp.estimation.kalman.KalmanWindBank`, the
+  runs' filters as one array filter, each run's clock, inputs and noise estimate its own; a
+  row's arithmetic is the same as alone, to the bit), and their disturbance observers
+  (:meth:`mtepp.estimation.observer.DisturbanceObserver.update_together`);
 * the shared basis at every robot's state (one :meth:`~mtepp.irl.basis.TimeToGoBasis.
   evaluate_with_time`; a row depends on its state alone, to the bit);
 * the input law (:class:`mtepp.irl.input_law.InputLaw` over the batch's robots): the own
@@ -15,7 +19,10 @@ robots, robot ``i`` of run ``b`` at row ``b N + i``:
   (:class:`mtepp.irl.neighbours.Neighbours` with ``runs = B``), the detour rule for the runs
   whose pair term acts, the parked robots' hold, each run's probing signal (zero, as ``-0.0``,
   for the runs that no longer probe), the saturation; the plan around parked robots and walls
-  (``PairTerm.plan_around``) is each run's own, with its own planning state, spliced in.
+  (``PairTerm.plan_around``) is each run's own, with its own planning state, spliced in, and
+  called only for the runs whose robots it may plan for (``_BatchLaw._may_plan``, for the
+  batch at once: on a map without walls, a run with a parked robot and a moving one that is
+  stuck or already planning).
 
 Every step of the law is row by row or pair by pair, so each run's inputs are the ones it gets
 alone, to the bit (``tests/test_batch.py`` checks the records). The settings it cannot batch
@@ -31,6 +38,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mtepp.estimation.kalman import KalmanWindBank, KalmanWindEstimator
+from mtepp.estimation.observer import DisturbanceObserver
 from mtepp.interface import Observation
 from mtepp.irl.input_law import InputLaw
 from mtepp.irl.neighbours import Neighbours
@@ -110,10 +119,16 @@ class _BatchLaw(InputLaw):
         self.active_runs[pairs[acting, 0] // self.team_size] = True
 
     def plan_around(self, z: np.ndarray) -> np.ndarray | None:
-        # each run's own plan (its parked robots, its planning state and count), spliced
+        # each run's own plan (its parked robots, its planning state and count), spliced; the
+        # runs that cannot be given a plan are found for the whole batch first (_may_plan)
         n = self.team_size
         read = None
+        may = self._may_plan(z)
         for b, law in enumerate(self.run_laws):
+            if not may[b]:  # what law.plan_around does for such a run, without its geometry
+                law.planning = np.zeros(n, dtype=bool)
+                law.planner.by_map = np.zeros(n, dtype=bool)
+                continue
             rows = slice(b * n, (b + 1) * n)
             virtual = law.plan_around(z[rows])
             if virtual is not None:
@@ -121,6 +136,35 @@ class _BatchLaw(InputLaw):
                     read = z.copy()
                 read[rows] = virtual
         return read
+
+    def _may_plan(self, z: np.ndarray) -> np.ndarray:
+        """Per run, ``(runs,)``: whether its :meth:`InputLaw.plan_around` may give a robot a
+        plan (then it is called); ``False`` only where it certainly gives none and has only
+        to clear the run's planning state.
+
+        :meth:`InputLaw.plan_around` returns at once for a run without a planner or with
+        every robot parked (``True`` here: it changes nothing). Otherwise
+        :meth:`mtepp.irl.plan_around.PlanAround.headings` plans only for an unparked robot
+        that is allowed (already planning, or stuck: its progress below ``plan_progress``) or
+        whose straight path a wall of the map blocks; without walls, a run with no parked
+        robot or no allowed unparked one gets no plan (its ``planning`` and ``by_map`` are
+        all false). The progress is computed here as there, row by row, and compared with a
+        margin, so a doubtful run is left to its own call.
+        """
+        n, runs = self.team_size, self.runs
+        may = np.ones(runs, dtype=bool)
+        first = self.run_laws[0]
+        if first.planner is None or first.planner.obstacles:
+            return may
+        parked = self.parked.reshape(runs, n)
+        planning = np.concatenate([law.planning for law in self.run_laws]).reshape(runs, n)
+        dist = np.linalg.norm(z[:, :2], axis=1)
+        progress = -np.sum(z[:, :2] * z[:, 2:], axis=1) / np.maximum(dist, 1e-9)
+        level = first.pair.plan_progress
+        stuck = ~(progress >= level + 1e-9 * (1.0 + abs(level)))  # NaN counts as stuck
+        allowed = (planning | stuck.reshape(runs, n)) & ~parked
+        every = parked.all(axis=1)
+        return every | (parked.any(axis=1) & allowed.any(axis=1))
 
     def detour_speed(
         self,
@@ -162,6 +206,7 @@ class BatchedIRL:
         self.n_robots = first.problem.n_robots
         self._laws: dict[tuple[int, ...], _BatchLaw] = {}
         self._first = first
+        self._bank: KalmanWindBank | None = None
 
     @classmethod
     def make(cls, controllers: Sequence[IRLController]) -> BatchedIRL | None:
@@ -235,7 +280,7 @@ class BatchedIRL:
         :meth:`~mtepp.irl.controller.IRLController.act`.
         """
         controllers = [self.controllers[m] for m in members]
-        zs = [c._sense(o) for c, o in zip(controllers, observations)]
+        zs = self._sense(controllers, observations)
         if not all(c.law.shared for c in controllers):  # a basis changed: each alone
             return [c._after_sense(o, z) for c, o, z in zip(controllers, observations, zs)]
         n = self.n_robots
@@ -270,6 +315,57 @@ class BatchedIRL:
                 c.law.pair_active_periods += 1
             out.append(c._applying(u_all[b * n : (b + 1) * n].copy(), o))
         return out
+
+    def _filters(self, controllers: Sequence[IRLController]) -> KalmanWindBank | None:
+        """The bank that holds every controller's Kalman filter (joined once), or ``None``
+        when they do not use that filter.
+        """
+        bank = self._bank
+        if bank is not None and all(c.estimator._bank is bank for c in controllers):
+            return bank
+        if not all(type(c.estimator) is KalmanWindEstimator for c in self.controllers):
+            return None
+        self._bank = KalmanWindBank.join([c.estimator for c in self.controllers])
+        return self._bank
+
+    def _sense(
+        self, controllers: Sequence[IRLController], observations: Sequence[Observation]
+    ) -> list[np.ndarray]:
+        """Each run's :meth:`~mtepp.irl.controller.IRLController._sense`, the wind estimates
+        of all the runs in one update of their bank.
+        """
+        bank = self._filters(controllers)
+        n = self.n_robots
+        shape = (n, 2)
+        if bank is None or not all(
+            np.shape(o.positions) == shape and np.shape(o.velocities) == shape for o in observations
+        ):  # each alone (a bad observation raises there)
+            return [c._sense(o) for c, o in zip(controllers, observations)]
+        for c, o in zip(controllers, observations):
+            c._sense_shares(o)
+        times = [float(o.time) for o in observations]
+        velocities = np.concatenate([o.velocities for o in observations]).astype(float, copy=False)
+        winds = bank.update(
+            [c.estimator._run for c in controllers],
+            times,
+            np.concatenate([o.positions for o in observations]).astype(float, copy=False),
+            velocities,
+        )
+        observers = [c.observer for c in controllers]
+        observed = all(type(o) is DisturbanceObserver for o in observers)
+        if observed:
+            applied = [c._applied for c in controllers]
+            observed = DisturbanceObserver.update_together(observers, times, velocities, applied)
+        filtered = bank.filtered([c.estimator._run for c in controllers])  # (L, V) of the rows
+        return [
+            c._sense_wind(
+                o,
+                winds[b * n : (b + 1) * n],
+                observed=observed,
+                filtered=(filtered[0][b * n : (b + 1) * n], filtered[1][b * n : (b + 1) * n]),
+            )
+            for b, (c, o) in enumerate(zip(controllers, observations))
+        ]
 
 
 def _pending_features(controllers: Sequence[IRLController], basis: object) -> None:

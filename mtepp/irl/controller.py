@@ -358,24 +358,42 @@ class IRLController:
         """Fold ``observation`` into the estimates, the recorder's last input and the arrival
         rules; return the ground-frame state ``z`` ``(n_robots, 4)``.
         """
+        self._sense_shares(observation)
+        return self._sense_wind(observation, self.estimator.update(observation))
+
+    def _sense_shares(self, observation: Observation) -> None:
+        """The first part of :meth:`_sense`, before the wind estimate's update: team time
+        shares once the first wind estimate is there.
+        """
+        if not self._pending_shares or self._prev_obs is None:
+            return
+        estimate = self.estimator.estimate
+        if estimate is not None and np.any(estimate):
+            self._set_shares(
+                observation.positions - self.problem.goals, observation.velocities + estimate
+            )
+            self._pending_shares = False
+
+    def _sense_wind(
+        self,
+        observation: Observation,
+        wind: np.ndarray,
+        *,
+        observed: bool = False,
+        filtered: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> np.ndarray:
+        """The rest of :meth:`_sense`, with ``wind`` the estimator's update for
+        ``observation``; ``observed``: the disturbance observer has folded it in already;
+        ``filtered``: the filter's positions and velocities, if already read
+        (:mod:`mtepp.irl.batched` updates the runs' filters and observers in one call each).
+        """
         cfg = self.config
         problem = self.problem
         t = observation.time
-        estimate = self.estimator.estimate
-        if (
-            self._pending_shares
-            and self._prev_obs is not None
-            and estimate is not None
-            and np.any(estimate)
-        ):
-            self._set_shares(
-                observation.positions - problem.goals, observation.velocities + estimate
-            )
-            self._pending_shares = False
-        wind = self.estimator.update(observation)
         recorder = self.recorder
         if self.observer is not None:
-            self.observer.update(t, observation.velocities, self._applied)
+            if not observed:
+                self.observer.update(t, observation.velocities, self._applied)
             if self._applied is not None and recorder.has_input:
                 # the period that just ended: record the input the double integrator saw
                 recorder.set_last_model_input(self.observer.model_inputs(self._applied))
@@ -389,7 +407,10 @@ class IRLController:
                 (wind - self._prev_wind) / (problem.input_gain * cfg.control_period)
             )
         self._prev_wind = wind.copy()
-        positions, velocities = self._state_estimate(observation)
+        if filtered is not None and self._filtered_state():
+            positions, velocities = filtered
+        else:
+            positions, velocities = self._state_estimate(observation)
         z = _ground_frame(positions, velocities, wind, problem.goals)
         self._z_now = z
         self._park(t, z)

@@ -329,21 +329,21 @@ def test_a_robot_stopped_dead_is_a_velocity_jump_not_wind():
 # The learner's paper run (`mtepp run models/paper_three_robots.xml --seed 0`) with the paper's
 # differencing wind estimate (`wind_estimate="difference"`): pinned, so a change to the Kalman
 # default cannot move the differencing setting. A deliberate change of the learner elsewhere
-# (e.g. the plan round parked robots' static margin) re-pins it.
+# (e.g. the plan round parked robots' static margin, the pair term's horizon) re-pins it.
 DIFFERENCE_RECORD = {
-    "J_per_robot": 159.1371559082788,
-    "J_team": 84.97685454597341,
-    "V": 79.06364521820053,
-    "arrival_times": [42.700000000000074, 44.099999999999795, 31.54000000000213],
-    "min_separation": 42.67520998102632,
+    "J_per_robot": 156.15211791081373,
+    "J_team": 82.19207821268913,
+    "V": 76.44063456381727,
+    "arrival_times": [42.35000000000014, 43.50999999999991, 31.690000000002154],
+    "min_separation": 34.49065877906021,
     "learner": {
-        "iterations": 249,
-        "fits": 118,
-        "accepted": 23,
+        "iterations": 273,
+        "fits": 117,
+        "accepted": 20,
         "weights": [
-            [1.0097735788896631, 10.234406977933212, 10.29516410890702, 3.259742525714013],
-            [1.012627210104646, 10.294441934570303, 10.327466121717725, 3.2220533383932906],
-            [1.0256289944167063, 9.98768853453961, 10.28924851907586, 3.28280851547593],
+            [1.020975615374893, 10.004250984216073, 10.200103666325429, 3.270041561364516],
+            [1.022075010939694, 10.048599334328449, 10.203107537438969, 3.2386505793227767],
+            [0.9996266667065415, 10.420462499866014, 10.48033514304432, 3.2793453529048353],
         ],
     },
 }

@@ -218,7 +218,9 @@ def test_the_barrier_of_a_pair_with_a_parked_robot_uses_the_static_margin() -> N
         goals=np.array([[300.0, 0.0], [60.0, 45.0]]),
         safety_distance=R_S,
     )
-    controller = TeamIRLController(team=TeamConfig(pair=PairTerm(plan_around=False)))
+    # a movers' margin wider than the static one (the default margin equals it since the horizon)
+    term = PairTerm(plan_around=False, margin=24.0)
+    controller = TeamIRLController(team=TeamConfig(pair=term))
     controller.reset(problem, rng=0)
     z = np.array([[-300.0, 0.0, 5.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
     law = controller.law
@@ -228,8 +230,10 @@ def test_the_barrier_of_a_pair_with_a_parked_robot_uses_the_static_margin() -> N
 
 
 def test_the_robot_behind_a_parked_neighbour_gets_home(tmp_path) -> None:
-    # generated_n5_s110 (bench/random_scenarios.py): robot 5's goal lies behind the parked
-    # robots 1 and 4; without the plan it crawls in front of them and is not home at 150 s
+    # generated_n5_s110 (bench/random_scenarios.py) with the movers' barrier of before the
+    # horizon (24 m, every conflict priced): robot 5 waits for robot 4, whose goal then lies
+    # between it and its own behind the parked robots 1 and 4; without the plan it crawls in
+    # front of them and is not home at 150 s (with the default horizon it passes first)
     from harness.runner import RunSettings, run_episode
     from harness.scenario import load_scenario
     from harness.scenario.generate import generate_scenario
@@ -237,7 +241,9 @@ def test_the_robot_behind_a_parked_neighbour_gets_home(tmp_path) -> None:
     path = tmp_path / "generated_n5_s110.xml"
     path.write_text(generate_scenario(n_robots=5, seed=110))
     scenario = load_scenario(path)
-    result = run_episode(scenario, TeamIRLController(), settings=RunSettings(duration=150.0), rng=0)
+    before = PairTerm(margin=24.0, horizon=float("inf"))
+    controller = TeamIRLController(team=TeamConfig(pair=before))
+    result = run_episode(scenario, controller, settings=RunSettings(duration=150.0), rng=0)
     assert all(result.arrived), result.arrival_times
     assert not result.safety.violations
     assert result.learner["pair_term"]["plan_periods"] > 0

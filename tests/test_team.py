@@ -64,8 +64,13 @@ def _values(positions, velocities, goals, pairs, outer, term):
 @pytest.mark.parametrize(("near_price", "urgency_price"), [(0.0, 0.0), (5.0, 0.0), (0.0, 150.0)])
 def test_pair_gradient_matches_finite_differences(seed, near_price, urgency_price):
     positions, velocities, goals, pairs = _random_pairs(seed)
-    term = PairTerm(
-        range=120.0, range_fade=40.0, near_price=near_price, urgency_price=urgency_price
+    term = PairTerm(  # no horizon: its weight is held fixed in the gradient (test_pair_horizon)
+        range=120.0,
+        range_fade=40.0,
+        near_price=near_price,
+        urgency_price=urgency_price,
+        horizon=float("inf"),
+        margin=24.0,  # the outer edge the test's R = 48 m was drawn for
     )
     outer = np.full(len(pairs), 48.0)
     values, dv = _values(positions, velocities, goals, pairs, outer, term)
@@ -111,7 +116,7 @@ def test_pair_term_vanishes_at_goals_and_out_of_range():
     assert values[0] == 0
 
 
-URGENT = PairTerm(price=0.0, urgency_price=1.0)  # the urgency term alone
+URGENT = PairTerm(price=0.0, urgency_price=1.0, margin=24.0)  # the urgency term alone
 # r_s 30 m + radii 4 m + urgency margin 4 m: the urgency disc has radius 38 m; soft barrier 58 m
 OUTER = np.array([58.0])
 
@@ -191,12 +196,13 @@ def test_the_pair_term_lengths_are_unchanged_at_the_reference_safety_distance():
 def test_the_pair_term_lengths_scale_with_the_safety_distance():
     term = PairTerm()
     at5 = term.at_safety_distance(5.0)
-    assert at5.margin == pytest.approx(4.0) and at5.urgency_margin == pytest.approx(4.0 / 6)
+    assert at5.margin == pytest.approx(2.0) and at5.urgency_margin == pytest.approx(4.0 / 6)
     assert at5.goal_gate == pytest.approx(5.0 / 6) and at5.yield_gate == pytest.approx(20.0 / 6)
     assert at5.near_margin == pytest.approx(1.0)
     assert (at5.range, at5.range_fade) == (250.0, 50.0)  # look-ahead distances, not scaled
+    assert (at5.horizon, at5.horizon_fade) == (20.0, 10.0)  # times, not scaled
     at60 = term.at_safety_distance(60.0)
-    assert at60.margin == 48.0 and at60.price == 36.0 and at60.range == 250.0
+    assert at60.margin == 24.0 and at60.price == 36.0 and at60.range == 250.0
     assert at5.price == pytest.approx(3.0) and at5.near_price == 0.0  # weights scale too
     assert (at5.urgency_price, at5.reaction_time, at5.side_speed) == (150.0, 0.5, 1.5)
     with pytest.raises(PairTermError, match="safety_distance"):
@@ -208,9 +214,9 @@ def test_the_team_law_uses_the_lengths_for_the_problems_safety_distance():
     controller = TeamIRLController()
     controller.reset(problem, rng=0)
     assert controller.law.pair == PairTerm().at_safety_distance(5.0)
-    assert controller.law.neighbours._margin == pytest.approx(4.0)
+    assert controller.law.neighbours._margin == pytest.approx(2.0)
     pair_term = controller.summary().details["pair_term"]
-    assert pair_term["margin"] == pytest.approx(4.0) and pair_term["price"] == pytest.approx(3.0)
+    assert pair_term["margin"] == pytest.approx(2.0) and pair_term["price"] == pytest.approx(3.0)
     assert "reference_safety_distance" not in pair_term  # the report gives metres as used
 
 

@@ -63,7 +63,7 @@ def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) ->
             margin = term.static_margin if law.parked[i] or law.parked[j] else term.margin
             outer = problem.safety_distance + margin + problem.robot_radius[[i]]
             outer = outer + problem.robot_radius[[j]]
-            _, dv = pair_values(
+            _, dv_i, dv_j = pair_values(
                 positions,
                 z[:, 2:],
                 goals,
@@ -72,10 +72,11 @@ def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) ->
                 term,
                 acceleration=reach[[i]] + reach[[j]],
                 margins=np.array([margin]),
+                split=True,
             )
             si, sj = responsibility(z[:, :2], ij, term.yield_gate)
-            pair[i] += si[0] * dv[0]
-            pair[j] -= sj[0] * dv[0]
+            pair[i] += si[0] * dv_i[0]
+            pair[j] += sj[0] * dv_j[0]
     pair = 0.5 * pair * problem.input_gain / problem.input_weight
     out = np.zeros((n, 2))
     noise = law.probe(t)

@@ -210,7 +210,7 @@ class InputLaw:
             with_parked = self.parked[pairs[:, 0]] | self.parked[pairs[:, 1]]
             margins = np.where(with_parked, self.pair.static_margin, self.pair.margin)
             outer = outer - self.pair.margin + margins
-        _, dv = pair_values(
+        _, dv_i, dv_j = pair_values(
             positions,
             z[:, 2:],
             goals,
@@ -219,11 +219,12 @@ class InputLaw:
             self.pair,
             acceleration=acceleration,
             margins=margins,
+            split=True,
         )
         share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
-        np.add.at(out, pairs[:, 0], share_i[:, None] * dv)
-        np.add.at(out, pairs[:, 1], -share_j[:, None] * dv)
-        self._count_activity(pairs, dv)
+        np.add.at(out, pairs[:, 0], share_i[:, None] * dv_i)
+        np.add.at(out, pairs[:, 1], share_j[:, None] * dv_j)
+        self._count_activity(pairs, dv_i)
         return 0.5 * out * self._gain / self._weight
 
     def _count_activity(self, pairs: np.ndarray, dv: np.ndarray) -> None:

@@ -31,11 +31,18 @@ odd in ``q_perp`` (positive when both robots keep right), so a head-on pair (``q
 push to the right and the symmetry of identical policies is broken, and it returns to 1 for pairs
 crossing fast, which keep the full barrier. ``G_ij`` is 1 while the pair closes, fades over
 ``fade`` seconds after the closest approach, and fades out with *distance* (``range``; a gate in
-``t*`` would reward delaying the conflict). ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)``
-switches the term off when both robots are home (eq. 11's weights, with a width). ``K`` is the
-price of a conflict (a setting, like the paper's ``beta``; ``docs/learner.md`` says why it
-is not learned). The gradient ``dV_ij/dg_i = -dV_ij/dg_j`` (analytic) enters eq. 15
-next to the robot's own value gradient, shared by :func:`responsibility` (a robot at its goal
+``t*`` would reward delaying the conflict). It also holds the *horizon*: only conflicts whose
+closest approach is less than ``horizon`` seconds ahead are priced, through the weight
+``S((horizon - t*) / horizon_fade)`` held fixed in the gradient (as a value it would reward
+delaying the conflict too). A constant-velocity prediction half a minute ahead is mostly wrong
+(robots turn, brake for their goals, swerve for others), and pricing it sent robots on wide
+early detours and waits for conflicts that never came. With ``stop_at_goals`` the miss distance
+is that of robots that stop at their goals (:func:`stopping_approach`).
+``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)`` switches the term off when both robots are
+home (eq. 11's weights, with a width). ``K`` is the price of a conflict (a setting, like the
+paper's ``beta``; ``docs/learner.md`` says why it is not learned). The gradient
+``dV_ij/dg_i = -dV_ij/dg_j`` (analytic, the horizon's weight held fixed) enters eq. 15 next to
+the robot's own value gradient, shared by :func:`responsibility` (a robot at its goal
 keeps still), so each robot of a conflicting pair swerves by an input that grows with the time
 left to the conflict (cheap early corrections).
 
@@ -75,6 +82,8 @@ __all__ = [
     "conflict_geometry",
     "pair_values",
     "responsibility",
+    "stop_times",
+    "stopping_approach",
 ]
 
 
@@ -200,10 +209,24 @@ class PairTerm:
         of a Bug planner). A robot that gets round by the barrier alone keeps its own way.
         ``inf``: every blocked robot takes the plan at once; ``0``: only a robot that stops or
         backs away.
+    stop_at_goals : bool
+        The barrier's miss distance predicts each robot moving at its ground velocity only
+        until it would be at its goal at its present progress towards it (:func:`stop_times`),
+        and standing there after (:func:`stopping_approach`), instead of moving on for ever: a
+        robot that will stop short of a neighbour's path no longer looks like a crossing
+        conflict, and one that will stop *on* it does. The urgency term keeps the
+        constant-velocity prediction. False: constant velocity for both.
+    horizon : float
+        Seconds: the barrier prices a conflict only if its closest approach is at most this
+        far ahead (``t*``, or the time of the stopping approach with ``stop_at_goals``), faded
+        in over ``horizon_fade`` seconds below it; a weight, held fixed in the gradient (as a
+        value it would reward delaying the conflict beyond the horizon). ``inf``: no horizon.
+    horizon_fade : float
+        Seconds over which the horizon fades the barrier in.
     """
 
     price: float = 18.0
-    margin: float = 24.0
+    margin: float = 12.0
     bias: float = 0.5
     side_speed: float = 1.5
     range: float = 250.0
@@ -224,6 +247,9 @@ class PairTerm:
     plan_around: bool = True
     static_margin: float = 12.0
     plan_progress: float = 0.5
+    stop_at_goals: bool = False
+    horizon: float = 20.0
+    horizon_fade: float = 10.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -251,11 +277,16 @@ class PairTerm:
             "goal_gate",
             "speed_floor",
             "side_speed",
+            "horizon_fade",
             "reaction_time",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
+        if not (self.horizon > 0):  # inf allowed: no horizon
+            raise PairTermError(
+                f"PairTerm.horizon must be a positive number of seconds or inf; got {self.horizon}"
+            )
         ref = self.reference_safety_distance
         if ref is not None and not (np.isfinite(ref) and ref > 0):
             raise PairTermError(
@@ -337,6 +368,104 @@ def conflict_geometry(
     return t_star, np.maximum(d2, 0.0), q_perp, dt_dq, dd2_dq, dqp_dq
 
 
+def stop_times(errors: np.ndarray, ground_velocities: np.ndarray, speed_floor: float) -> np.ndarray:
+    """When each robot will be at its goal at its present progress towards it,
+    ``tau_i = |e_i|^2 / max(-e_i . g_i, eps |e_i|)``: ``|e_i| / |g_i|`` for a robot heading
+    straight at its goal, ``|e_i| / eps`` (in effect never) for one drifting across or away
+    from it, 0 at its goal.
+
+    Parameters
+    ----------
+    errors, ground_velocities : (n, 2) arrays
+        ``e_i = L_i - L_if`` and ``g_i``.
+    speed_floor : float
+        ``epsilon``, m/s.
+
+    Returns
+    -------
+    (n,) array
+        Seconds.
+    """
+    dist = np.linalg.norm(errors, axis=1)
+    toward = -np.sum(errors * ground_velocities, axis=1)
+    return dist**2 / np.maximum(np.maximum(toward, speed_floor * dist), 1e-12)
+
+
+def stopping_approach(
+    offsets: np.ndarray,
+    velocities_i: np.ndarray,
+    velocities_j: np.ndarray,
+    tau_i: np.ndarray,
+    tau_j: np.ndarray,
+    speed_floor: float,
+    fade: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Closest approach of two robots that each move at their ground velocity until their stop
+    time and stand still after (``PairTerm.stop_at_goals``), with its gradients.
+
+    The offset ``r(t) = p + g_i min(t, tau_i) - g_j min(t, tau_j)`` is piecewise linear: with
+    relative velocity ``q = g_i - g_j`` until the first stop ``tau_a``, the velocity of the one
+    still moving until the second ``tau_b``, constant after. ``d^2 = min_t |r(t)|^2`` over
+    ``t >= 0`` (the minimum of each piece in closed form), and, the stop times held fixed, by the
+    envelope theorem
+
+    .. math::
+
+        \\frac{\\partial d^2}{\\partial g_i} = 2 \\min(t_m, \\tau_i)\\, r(t_m), \\qquad
+        \\frac{\\partial d^2}{\\partial g_j} = -2 \\min(t_m, \\tau_j)\\, r(t_m),
+
+    ``t_m`` the time of the closest approach. A robot that will stand at its goal by then
+    cannot change the approach (it stops at its goal whatever its velocity; the stopping point
+    ``L_i + g_i tau_i`` moves with ``g_i`` only in the model): its gradient is faded out,
+    times ``S(1 - (t_m - tau_i)_+ / fade)``, and the robot still moving at the closest
+    approach swerves for both (the exact gradient where ``t_m <= tau_i``).
+
+    Parameters
+    ----------
+    offsets : (n, 2) array
+        ``p = L_i - L_j``.
+    velocities_i, velocities_j : (n, 2) arrays
+        ``g_i`` and ``g_j``.
+    tau_i, tau_j : (n,) arrays
+        Stop times (:func:`stop_times`), s.
+    speed_floor : float
+        ``epsilon`` (m/s) regularising the closest-approach times.
+    fade : float
+        Seconds after its stop over which a robot's gradient fades out.
+
+    Returns
+    -------
+    d2 : (n,) array
+    dd2_dgi, dd2_dgj : (n, 2) arrays
+    t_m : (n,) array
+    moving_i, moving_j : (n,) arrays
+        The fade of each robot's gradient, 1 while it still moves at ``t_m``.
+    """
+    p, gi, gj = offsets, velocities_i, velocities_j
+    eps2 = speed_floor**2
+    tau_a = np.minimum(tau_i, tau_j)
+    tau_b = np.maximum(tau_i, tau_j)
+    q = gi - gj
+    t_a = np.clip(-np.sum(p * q, axis=1) / (np.sum(q * q, axis=1) + eps2), 0.0, tau_a)
+    r_a = p + q * t_a[:, None]
+    # after the first stop only the other moves: g_i if j stopped first, else -g_j
+    v_b = np.where((tau_i > tau_j)[:, None], gi, -gj)
+    start = p + q * tau_a[:, None]
+    s = np.clip(
+        -np.sum(start * v_b, axis=1) / (np.sum(v_b * v_b, axis=1) + eps2), 0.0, tau_b - tau_a
+    )
+    r_b = start + v_b * s[:, None]
+    d2_a, d2_b = np.sum(r_a * r_a, axis=1), np.sum(r_b * r_b, axis=1)
+    later = d2_b < d2_a
+    t_m = np.where(later, tau_a + s, t_a)
+    r_m = np.where(later[:, None], r_b, r_a)
+    moving_i, _ = _smoothstep(1 - np.maximum(t_m - tau_i, 0.0) / fade)
+    moving_j, _ = _smoothstep(1 - np.maximum(t_m - tau_j, 0.0) / fade)
+    dd2_dgi = (2 * np.minimum(t_m, tau_i) * moving_i)[:, None] * r_m
+    dd2_dgj = (-2 * np.minimum(t_m, tau_j) * moving_j)[:, None] * r_m
+    return np.where(later, d2_b, d2_a), dd2_dgi, dd2_dgj, t_m, moving_i, moving_j
+
+
 def pair_values(
     positions: np.ndarray,
     ground_velocities: np.ndarray,
@@ -347,7 +476,8 @@ def pair_values(
     *,
     acceleration: np.ndarray,
     margins: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
+    split: bool = False,
+) -> tuple[np.ndarray, ...]:
     """``V_ij`` and ``dV_ij/dq`` for every pair (module docstring).
 
     Parameters
@@ -366,22 +496,45 @@ def pair_values(
         every pair; the input law uses ``term.static_margin`` for pairs with a parked robot),
         so that the near and urgency discs stay ``r_s`` plus their own margins.
 
+    split : bool
+        Return ``dV_ij/dg_i`` and ``dV_ij/dg_j`` separately (required with
+        ``term.stop_at_goals``, whose barrier is not a function of ``q`` alone).
+
     Returns
     -------
     values : (n_pairs,) array
     dv_dq : (n_pairs, 2) array
-        ``dV_ij/dq``: ``dV_ij/dg_i = dv_dq`` and ``dV_ij/dg_j = -dv_dq``.
+        ``dV_ij/dq``: ``dV_ij/dg_i = dv_dq`` and ``dV_ij/dg_j = -dv_dq``. With ``split``, two
+        arrays ``dV_ij/dg_i`` and ``dV_ij/dg_j`` instead.
     """
+    if term.stop_at_goals and not split:
+        raise PairTermError(
+            "pair_values: PairTerm.stop_at_goals gives each robot of a pair its own gradient; "
+            "call it with split=True"
+        )
     i, j = pairs[:, 0], pairs[:, 1]
     margin = term.margin if margins is None else margins
     p = positions[i] - positions[j]
-    q = ground_velocities[i] - ground_velocities[j]
+    g = ground_velocities
+    q = g[i] - g[j]
     t_star, d2, q_perp, dt_dq, dd2_dq, dqp_dq = conflict_geometry(p, q, term.speed_floor)
-    x = d2 / outer_distance**2
+    d2_urgency = d2  # the urgency term keeps the constant-velocity prediction
+    if term.stop_at_goals:
+        tau = stop_times(positions - goals, g, term.speed_floor)
+        d2, dd2_dgi, dd2_dgj, t_meet, moving_i, moving_j = stopping_approach(
+            p, g[i], g[j], tau[i], tau[j], term.speed_floor, term.fade
+        )
+    barrier_edge = outer_distance
+    if term.stop_at_goals:
+        # an approach after one of the two has stopped is with a robot standing at its goal:
+        # the static margin's disc (PairTerm.static_margin), as for a parked robot
+        stopped = 1 - np.minimum(moving_i, moving_j)
+        barrier_edge = outer_distance - stopped * (margin - term.static_margin)
+    x = d2 / barrier_edge**2
     inside = x < 1
     base = np.where(inside, 1 - x, 0.0)
     b = base**3
-    db_dd2 = np.where(inside, -3 * base**2 / outer_distance**2, 0.0)
+    db_dd2 = np.where(inside, -3 * base**2 / barrier_edge**2, 0.0)
     sv = q_perp / term.side_speed
     bump = np.exp(0.5 * (1 - sv * sv))
     tilt = 1 - term.bias * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond
@@ -391,15 +544,31 @@ def pair_values(
     far, _ = _smoothstep((term.range - np.linalg.norm(p, axis=1)) / term.range_fade)
     gate = on * far
     d_gate = d_on * far / term.fade
+    if np.isfinite(term.horizon):
+        # the horizon: a weight on conflicts further ahead, not a value (held fixed in the
+        # gradient: as a value it would reward delaying the conflict beyond it)
+        ahead = t_meet if term.stop_at_goals else np.maximum(t_star, 0.0)
+        soon, _ = _smoothstep((term.horizon - ahead) / term.horizon_fade)
+        gate, d_gate = gate * soon, d_gate * soon
     err = np.sum((positions - goals) ** 2, axis=1)
     gamma = np.tanh((err[i] + err[j]) / term.goal_gate**2)
     scale = term.price * gamma
     values = scale * gate * b * tilt
-    dv_dq = scale[:, None] * (
-        (d_gate * b * tilt)[:, None] * dt_dq
-        + (gate * db_dd2 * tilt)[:, None] * dd2_dq
-        + (gate * b * dtilt)[:, None] * dqp_dq
+    common = scale[:, None] * (
+        (d_gate * b * tilt)[:, None] * dt_dq + (gate * b * dtilt)[:, None] * dqp_dq
     )
+    if term.stop_at_goals:
+        barrier = (scale * gate * db_dd2 * tilt)[:, None]
+        # the tilt and the gate, functions of q, fade out too for a robot standing by then
+        dv_i = moving_i[:, None] * common + barrier * dd2_dgi
+        dv_j = -moving_j[:, None] * common + barrier * dd2_dgj
+    else:
+        dv_dq = scale[:, None] * (
+            (d_gate * b * tilt)[:, None] * dt_dq
+            + (gate * db_dd2 * tilt)[:, None] * dd2_dq
+            + (gate * b * dtilt)[:, None] * dqp_dq
+        )
+    extra = np.zeros_like(p)  # the near and urgency terms, functions of q alone
     if term.near_price > 0:
         # short-lookahead barrier: the distance predicted near_lookahead seconds ahead
         tau = term.near_lookahead
@@ -409,7 +578,7 @@ def pair_values(
         inside_n = y < 1
         base_n = np.where(inside_n, 1 - y, 0.0)
         values = values + term.near_price * gamma * base_n**3
-        dv_dq = dv_dq + (term.near_price * gamma * np.where(inside_n, -3 * base_n**2 / near, 0.0))[
+        extra = extra + (term.near_price * gamma * np.where(inside_n, -3 * base_n**2 / near, 0.0))[
             :, None
         ] * (2 * tau * ahead)
     if term.urgency_price > 0:
@@ -418,6 +587,7 @@ def pair_values(
         # pair would enter that disc (t_in; 0 once inside). Timing by the entry, not by t*: t*
         # grows with the closing speed at a fixed sideways speed, so 1/t*^2 would reward closing
         inner = outer_distance - margin + term.urgency_margin
+        d2 = d2_urgency
         d = np.sqrt(d2)
         deficit = np.maximum(inner - d, 0.0)
         closing = t_star > 0
@@ -446,8 +616,11 @@ def pair_values(
         weight = term.urgency_price * gamma * far
         # r^2 up to r = 1 (infeasible), then its tangent 2r - 1: C1 and bounded in slope
         values = values + weight * np.where(r < 1, r**2, 2 * r - 1)
-        dv_dq = dv_dq + (weight * 2 * np.minimum(r, 1.0))[:, None] * dr_dq
-    return values, dv_dq
+        extra = extra + (weight * 2 * np.minimum(r, 1.0))[:, None] * dr_dq
+    if term.stop_at_goals:
+        return values, dv_i + extra, dv_j - extra
+    dv_dq = dv_dq + extra
+    return (values, dv_dq, -dv_dq) if split else (values, dv_dq)
 
 
 def responsibility(

@@ -1,0 +1,147 @@
+"""The pair term's closest approach for robots that stop at their goals
+(``PairTerm.stop_at_goals``): against brute force, its gradients against finite differences,
+and what it changes for a robot that stops short of, or on, a neighbour's path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mtepp.irl.pair_term import (
+    PairTerm,
+    PairTermError,
+    pair_values,
+    stop_times,
+    stopping_approach,
+)
+
+
+def _brute(p, gi, gj, ti, tj, horizon=120.0):
+    t = np.linspace(0, horizon, 120001)
+    r = (
+        p[:, None, :]
+        + gi[:, None, :] * np.minimum(t, ti[:, None])[..., None]
+        - gj[:, None, :] * np.minimum(t, tj[:, None])[..., None]
+    )
+    return np.min(np.sum(r * r, axis=2), axis=1)
+
+
+def _draw(seed, n=60):
+    rng = np.random.default_rng(seed)
+    return (
+        rng.normal(0, 50, (n, 2)),
+        rng.normal(0, 4, (n, 2)),
+        rng.normal(0, 4, (n, 2)),
+        rng.uniform(0, 30, n),
+        rng.uniform(0, 30, n),
+    )
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_stopping_approach_is_the_minimum_over_the_piecewise_path(seed):
+    p, gi, gj, ti, tj = _draw(seed)
+    d2, _, _, t_m, *_ = stopping_approach(p, gi, gj, ti, tj, 1e-9, 2.0)
+    np.testing.assert_allclose(d2, _brute(p, gi, gj, ti, tj), rtol=1e-4, atol=1e-3)
+    assert np.all(t_m >= 0) and np.all(t_m <= np.maximum(ti, tj) + 1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_stopping_gradients_match_finite_differences_while_both_move(seed):
+    p, gi, gj, ti, tj = _draw(seed)
+    _, dgi, dgj, t_m, *_ = stopping_approach(p, gi, gj, ti, tj, 1e-9, 2.0)
+    h = 1e-6
+    for axis in range(2):
+        step = np.zeros(2)
+        step[axis] = h
+        for which, analytic, tau in ((0, dgi, ti), (1, dgj, tj)):
+            up = stopping_approach(
+                p, gi + step * (which == 0), gj + step * (which == 1), ti, tj, 1e-9, 2.0
+            )
+            down = stopping_approach(
+                p, gi - step * (which == 0), gj - step * (which == 1), ti, tj, 1e-9, 2.0
+            )
+            numeric = (up[0] - down[0]) / (2 * h)
+            moving = t_m <= tau  # the exact gradient while the robot still moves
+            assert np.any(moving) and np.any(~moving)
+            np.testing.assert_allclose(
+                analytic[moving, axis], numeric[moving], rtol=1e-5, atol=1e-5
+            )
+            gone = t_m >= tau + 2.0  # stopped before the approach for longer than the fade
+            assert np.all(analytic[gone, axis] == 0)
+
+
+def test_stop_times_are_the_distance_to_go_over_the_progress():
+    errors = np.array([[-100.0, 0.0], [0.0, -100.0], [-100.0, 0.0], [0.0, 0.0]])
+    velocities = np.array([[5.0, 0.0], [-5.0, 0.0], [-5.0, 0.0], [3.0, 0.0]])
+    tau = stop_times(errors, velocities, 0.2)
+    assert tau[0] == pytest.approx(20.0)  # 100 m at 5 m/s straight at the goal
+    # drifting across or away from its goal: it is not about to stop (100 m at the 0.2 m/s floor)
+    assert tau[1] == pytest.approx(500.0) and tau[2] == pytest.approx(500.0)
+    assert tau[3] == 0  # at its goal: standing
+
+
+def _crossing(goal_x):
+    """Robot 0 going +x along y = 0 to its goal at ``goal_x``; robot 1 going -y along x = 100,
+    both at (100, 0) after 20 s at constant velocity."""
+    positions = np.array([[0.0, 0.0], [100.0, 160.0]])
+    velocities = np.array([[5.0, 0.0], [0.0, -8.0]])
+    goals = np.array([[goal_x, 0.0], [100.0, -200.0]])
+    return positions, velocities, goals, np.array([[0, 1]])
+
+
+def _pair(term, positions, velocities, goals, pairs):
+    return pair_values(
+        positions,
+        velocities,
+        goals,
+        pairs,
+        np.array([30.0 + term.margin]),
+        term,
+        acceleration=np.array([2.0]),
+        split=True,
+    )
+
+
+def test_a_robot_stopping_short_of_the_path_is_no_conflict_and_one_stopping_on_it_is():
+    plain, stopping = PairTerm(urgency_price=0.0), PairTerm(urgency_price=0.0, stop_at_goals=True)
+    # constant velocity: a crossing at zero miss distance for the plain barrier (R = 54 m)
+    short = _crossing(goal_x=30.0)  # robot 0 stops at x = 30, 70 m short of x = 100
+    assert _pair(plain, *short)[0][0] > 0
+    assert _pair(stopping, *short)[0][0] == 0
+    # robot 0 stops at x = 80, 20 m from robot 1's path: a conflict either way
+    on = _crossing(goal_x=80.0)
+    value, dv_i, dv_j = _pair(stopping, *on)
+    assert value[0] > 0
+    # robot 0 stands at its goal (16 s) before robot 1 passes (20 s): robot 1 swerves for both
+    assert np.linalg.norm(dv_j[0]) > 0 and np.all(dv_i[0] == 0)
+
+
+def test_the_split_gradients_are_opposite_without_stopping():
+    positions, velocities, goals, pairs = _crossing(goal_x=300.0)
+    term = PairTerm()
+    values, dv = pair_values(
+        positions,
+        velocities,
+        goals,
+        pairs,
+        np.array([30.0 + term.margin]),
+        term,
+        acceleration=np.array([2.0]),
+    )
+    split = _pair(term, positions, velocities, goals, pairs)
+    assert np.array_equal(split[0], values)
+    assert np.array_equal(split[1], dv) and np.array_equal(split[2], -dv)
+
+
+def test_stopping_needs_the_split_gradients():
+    positions, velocities, goals, pairs = _crossing(goal_x=40.0)
+    with pytest.raises(PairTermError, match="split=True"):
+        pair_values(
+            positions,
+            velocities,
+            goals,
+            pairs,
+            np.array([54.0]),
+            PairTerm(stop_at_goals=True),
+            acceleration=np.array([2.0]),
+        )

@@ -223,7 +223,9 @@ def main(argv: list[str] | None = None) -> int:
         "--config",
         default=None,
         help="JSON of IRLConfig fields (and 'pair': PairTerm fields): adds a "
-        "controller 'irl+CONFIG'",
+        "controller 'irl+CONFIG' (Infinity for an unbounded number, e.g. "
+        '\'{"pair": {"margin": 24, "horizon": Infinity}}\', the movers\' barrier of before '
+        "the horizon)",
     )
     parser.add_argument(
         "--optima",

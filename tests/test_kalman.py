@@ -333,8 +333,8 @@ def test_a_robot_stopped_dead_is_a_velocity_jump_not_wind():
 # (e.g. the plan round parked robots' static margin, the pair term's horizon) re-pins it.
 DIFFERENCE_RECORD = {
     "J_per_robot": 156.15211791081373,
-    "J_team": 82.19207821268913,
-    "V": 76.44063456381727,
+    "J_team": 82.19296976642178,
+    "V": 76.44280003509883,
     "arrival_times": [42.35000000000014, 43.50999999999991, 31.690000000002154],
     "min_separation": 34.49065877906021,
     "learner": {

@@ -118,10 +118,11 @@ class IRLConfig:
         ``B_s U = -(park_gain^2 e + 2 park_gain g)`` on the ground frame (saturated, from
         ``B_s`` only), stiffer than the learned law near the goal. ``0`` keeps the learned law.
     park_damping : float
-        The damping ratio ``zeta`` of that PD, ``B_s U = -(park_gain^2 e + 2 zeta park_gain g)``;
-        ``1`` (default) is critically damped. Gusts push a held robot through its velocity, so
-        more damping holds it closer (``bench/gust_hold.py``), at the price of more input while
-        parked and a larger response to velocity noise.
+        The damping ratio ``zeta`` of that PD, ``B_s U = -(park_gain^2 e + 2 zeta park_gain g)``
+        (``1``: critically damped). Gusts push a held robot through its velocity, so more
+        damping holds it closer: with the wind known, 2.5-3 is where the share of gusts that
+        carry it beyond 2 m stops falling (``bench/gust_hold.py --park-damping 1 1.5 2 2.5 3
+        4``); the price is more input while parked and a larger response to velocity noise.
     ridge, tolerance, max_iterations
         Policy iteration (:class:`mtepp.irl.policy_iteration.PolicyIterationConfig`); the paper's
         1e-3.
@@ -221,7 +222,7 @@ class IRLConfig:
     park_radius: float = 1.0
     park_hold: float = 2.0
     park_gain: float = 1.0
-    park_damping: float = 1.0
+    park_damping: float = 2.5
     ridge: float = 1e-6
     tolerance: float = 1e-3
     max_iterations: int = 30

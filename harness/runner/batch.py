@@ -34,6 +34,7 @@ from harness.runner.records import ARRIVAL_RADIUS, ARRIVAL_SPEED, EpisodeResult,
 from harness.runner.stepping import SeparationWatch
 from harness.scenario import Scenario
 from harness.wind import DisturbanceSpec
+from harness.world.physics import check_worlds
 from mtepp.interface import Controller, Observation
 
 __all__ = ["BatchError", "BatchGroup", "batch_group", "run_batch"]
@@ -255,11 +256,30 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
     ground = np.empty((count, substeps, n, 2))
     times = np.empty((count, substeps))
     stepped = np.ones(count, dtype=bool)
+    starts = np.empty(count)
     for row, (index, run, inputs) in enumerate(delivered):
         world = run.world
         try:
+            starts[row] = world.data.time
             positions[row, 0] = world.positions
-            world.advance(inputs, positions[row, 1:], ground[row], times[row])
+            world.advance(inputs, positions[row, 1:], ground[row], times[row], check=False)
+        except Exception as exc:
+            failed[index] = exc
+            stepped[row] = False
+    # World.check of every stepped world at once; a world that may fail is checked alone
+    rows = np.flatnonzero(stepped)
+    for k in check_worlds(
+        [delivered[row][1].world for row in rows],
+        starts[rows],
+        substeps,
+        positions[rows, 1:],
+        ground[rows],
+        times[rows],
+    ):
+        row = int(rows[k])
+        index, run, _ = delivered[row]
+        try:
+            run.world.check(float(starts[row]), substeps)
         except Exception as exc:
             failed[index] = exc
             stepped[row] = False

@@ -21,6 +21,7 @@ never reported as if it had finished.
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -29,7 +30,7 @@ from harness.scenario import Scenario
 from harness.scenario.findings import Finding, ScenarioError
 from harness.wind import ConstantWind, DisturbanceError, GustWind, Wind
 
-__all__ = ["COUPLINGS", "CouplingError", "SimulationError", "World"]
+__all__ = ["COUPLINGS", "CouplingError", "SimulationError", "World", "check_worlds"]
 
 COUPLINGS = ("current", "force")
 
@@ -61,6 +62,7 @@ _BAD_NUMBER_WARNINGS = (
     ("qvel", mujoco.mjtWarning.mjWARN_BADQVEL),
     ("qacc", mujoco.mjtWarning.mjWARN_BADQACC),
 )
+_BAD_NUMBER_INDICES = np.array([int(index) for _, index in _BAD_NUMBER_WARNINGS])
 _FIX = (
     "check the bodies' masses and the springs and forces on them (a stiff joint on a tiny mass "
     "diverges), the timestep and the wind"
@@ -90,6 +92,7 @@ class World:
         self.scenario = scenario
         self.model = scenario.model
         self.data = mujoco.MjData(self.model)
+        self._warning_numbers = self.data.warning.number  # a view: MuJoCo's counts, live
         self.coupling = coupling
         self.drag_rate = float(drag_rate)
         self._initial_wind = copy.deepcopy(wind)
@@ -266,18 +269,67 @@ class World:
         positions: np.ndarray,
         ground_velocities: np.ndarray,
         times: np.ndarray,
+        *,
+        check: bool = True,
     ) -> None:
         """``len(times)`` physics steps with ``inputs`` held, writing in place the state after
         each: ``positions`` and ``ground_velocities`` ``(len(times), n_robots, 2)``, ``times``
         ``(len(times),)``; the same numbers as :meth:`step` and the properties, faster.
-        Then :meth:`check` the physics over those steps (raises :class:`SimulationError`).
+        Then :meth:`check` the physics over those steps (raises :class:`SimulationError`);
+        ``check=False`` leaves that to the caller (:func:`check_worlds` checks a batch's
+        worlds at once).
         """
         data, qpos, qvel, origins = self.data, self.data.qpos, self.data.qvel, self._origins
-        qpos_index, dof_index, step = self._qpos, self._dof, self.step
+        qpos_index, dof_index = self._qpos, self._dof
         start = data.time
-        for k in range(len(times)):
-            step(inputs)
-            np.add(origins, qpos[qpos_index], out=positions[k])
-            ground_velocities[k] = qvel[dof_index]
-            times[k] = data.time
-        self.check(start, len(times))
+        if self._steady:
+            # step() without the wind: MuJoCo reads ctrl and never writes it, so writing the
+            # held inputs once is writing them before every step
+            model, mj_step = self.model, mujoco.mj_step
+            data.ctrl[self._actuators] = inputs
+            for k in range(len(times)):
+                t = data.time
+                mj_step(model, data)
+                if not data.time > t:
+                    self.check(t)
+                np.add(origins, qpos[qpos_index], out=positions[k])
+                ground_velocities[k] = qvel[dof_index]
+                times[k] = data.time
+        else:
+            step = self.step
+            for k in range(len(times)):
+                step(inputs)
+                np.add(origins, qpos[qpos_index], out=positions[k])
+                ground_velocities[k] = qvel[dof_index]
+                times[k] = data.time
+        if check:
+            self.check(start, len(times))
+
+
+def check_worlds(
+    worlds: Sequence[World],
+    starts: np.ndarray,
+    steps: int,
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    times: np.ndarray,
+) -> list[int]:
+    """:meth:`World.check` of several worlds, each advanced ``steps`` steps from
+    ``starts[r]`` by :meth:`World.advance` (``check=False``) into ``positions[r]``,
+    ``ground_velocities[r]`` ``(steps, n_robots, 2)`` and ``times[r]`` ``(steps,)``: the
+    worlds whose check may fail (their warnings grew, their time is off, or a last position
+    or velocity is not finite), tested for all at once; each of those is then to be checked
+    on its own (:meth:`World.check` raises its message), the others passed it.
+    """
+    if not worlds:
+        return []
+    counts = np.array([w._warning_numbers for w in worlds])[:, _BAD_NUMBER_INDICES]
+    before = np.array([w._warnings for w in worlds])
+    expected = starts + steps * np.array([w.timestep for w in worlds])
+    # World.check's own tests, element by element (origins + qpos is finite iff qpos is)
+    on_time = np.abs(times[:, -1] - expected) <= 1e-6 * np.maximum(1.0, np.abs(expected))
+    finite = np.isfinite(positions[:, -1]).all(axis=(1, 2)) & np.isfinite(
+        ground_velocities[:, -1]
+    ).all(axis=(1, 2))
+    ok = ~(counts > before).any(axis=1) & on_time & finite
+    return np.flatnonzero(~ok).tolist()

@@ -247,3 +247,49 @@ def test_the_controller_contract_is_enforced_by_the_runner(paper):
     inputs[1, 0] = 1.5  # the bound is 1
     with pytest.raises(ControllerError, match=re.escape("returned |u| = 1.5 for robot 2 (x)")):
         run_episode(paper, _TooStrong(inputs), settings=RunSettings(duration=1.0))
+
+
+def test_a_batch_of_diverging_runs_ends_each_with_its_own_simulation_error(diverging_scenario):
+    # the batch checks its worlds at once (check_worlds) and each world that may fail alone:
+    # every run ends with the message it gets alone
+    from harness.runner import run_batch
+    from harness.world import SimulationError
+
+    scenario = load_scenario(diverging_scenario)
+    settings = RunSettings(duration=1.0)
+    with pytest.raises(SimulationError) as alone:
+        run_episode(scenario, PDController(), disturbance="constant:2,2", rng=0, settings=settings)
+    outcomes = run_batch(
+        scenario,
+        [PDController(), PDController()],
+        disturbances=["constant:2,2", "constant:1,0"],
+        settings=settings,
+        rngs=[0, 1],
+    )
+    assert all(isinstance(o, SimulationError) for o in outcomes)
+    assert str(outcomes[0]) == str(alone.value)
+    assert "diverged after t = 0.01 s" in str(outcomes[1]) and "mjWARN_BADQ" in str(outcomes[1])
+
+
+def test_check_worlds_flags_exactly_the_worlds_whose_check_fails(single):
+    import mujoco
+
+    from harness.wind import ConstantWind
+    from harness.world import SimulationError, World
+    from harness.world.physics import check_worlds
+
+    worlds = [World(single, ConstantWind(1.0, 0.0)) for _ in range(3)]
+    n = single.problem.n_robots
+    positions, ground, times = np.zeros((3, 4, n, 2)), np.zeros((3, 4, n, 2)), np.zeros((3, 4))
+    starts = np.array([w.data.time for w in worlds])
+    for r, world in enumerate(worlds):
+        world.advance(np.zeros((n, 2)), positions[r], ground[r], times[r], check=False)
+    assert check_worlds(worlds, starts, 4, positions, ground, times) == []
+    ground[1, -1, 0, 0] = np.nan  # what a non-finite final velocity reads
+    worlds[1].data.qvel[0] = np.nan
+    worlds[2]._warning_numbers[int(mujoco.mjtWarning.mjWARN_BADQACC)] += 1
+    assert check_worlds(worlds, starts, 4, positions, ground, times) == [1, 2]
+    for world in worlds[1:]:
+        with pytest.raises(SimulationError):
+            world.check(float(starts[0]), 4)
+    assert check_worlds(worlds, starts, 3, positions, ground, times) == [0, 1, 2]  # clocks off

@@ -7,9 +7,15 @@
   learning stops (:class:`Arrival.home`).
 
 Both read only the learner's ground-frame state ``z = (L - L_f, V + w_hat)``.
+:meth:`Arrival.park_together` and :meth:`Arrival.home_together` apply the rules of several
+runs' teams (a lockstep batch, :mod:`mtepp.irl.batched`) as arrays over all their robots, each
+run's state and answer the same, to the bit, as its own :meth:`Arrival.park` and
+:meth:`Arrival.home` give.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -64,3 +70,62 @@ class Arrival:
         else:
             self.home_since = None
         return self.home_since is not None and t - self.home_since >= cfg.home_hold
+
+    @staticmethod
+    def park_together(arrivals: Sequence[Arrival], times: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """:meth:`park` of several teams of one size and config at once.
+
+        Parameters
+        ----------
+        arrivals : sequence of Arrival
+            ``B`` teams of ``n`` robots, each updated in place as by its own :meth:`park`.
+        times : (B,) array
+            Each team's time.
+        z : (B n, 4) array
+            The teams' states side by side (team ``b``'s robot ``i`` at row ``b n + i``).
+
+        Returns
+        -------
+        (B,) bool array
+            Whether each team has every robot parked.
+        """
+        cfg = arrivals[0].config
+        runs, n = len(arrivals), len(arrivals[0].parked)
+        t = np.repeat(np.asarray(times, dtype=float), n)
+        inside = np.linalg.norm(z[:, :2], axis=1) < cfg.park_radius  # row by row, as in park
+        since = np.concatenate([a._near_since for a in arrivals])
+        parked = np.concatenate([a.parked for a in arrivals])
+        since[~inside] = np.nan
+        fresh = inside & np.isnan(since)
+        since[fresh] = t[fresh]
+        new = ~parked & inside & (t - since >= cfg.park_hold - 1e-9)
+        since = since.reshape(runs, n)
+        for b, a in enumerate(arrivals):
+            a._near_since[:] = since[b]
+        if np.any(new):
+            for row in np.flatnonzero(new):
+                b, i = divmod(int(row), n)
+                arrivals[b].parked[i] = True
+                arrivals[b].parked_at[i] = float(t[row])
+            parked |= new
+        return parked.reshape(runs, n).all(axis=1)
+
+    @staticmethod
+    def home_together(arrivals: Sequence[Arrival], times: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """:meth:`home` of several teams at once (arguments as :meth:`park_together`); whether
+        each team has been home for ``home_hold`` seconds, ``(B,)``.
+        """
+        cfg = arrivals[0].config
+        runs = len(arrivals)
+        home = (np.linalg.norm(z[:, :2], axis=1) < cfg.home_radius) & (
+            np.linalg.norm(z[:, 2:], axis=1) < cfg.home_speed
+        )
+        every = home.reshape(runs, -1).all(axis=1).tolist()
+        out = np.zeros(runs, dtype=bool)
+        for b, (a, t) in enumerate(zip(arrivals, np.asarray(times, dtype=float).tolist())):
+            if every[b]:
+                a.home_since = a.home_since if a.home_since is not None else t
+            else:
+                a.home_since = None
+            out[b] = a.home_since is not None and t - a.home_since >= cfg.home_hold
+        return out

@@ -41,6 +41,7 @@ import numpy as np
 from mtepp.estimation.kalman import KalmanWindBank, KalmanWindEstimator
 from mtepp.estimation.observer import DisturbanceObserver
 from mtepp.interface import Observation
+from mtepp.irl.arrival import Arrival
 from mtepp.irl.input_law import InputLaw
 from mtepp.irl.neighbours import Neighbours
 from mtepp.irl.robot import _WeightTable
@@ -357,15 +358,41 @@ class BatchedIRL:
             applied = [c._applied for c in controllers]
             observed = DisturbanceObserver.update_together(observers, times, velocities, applied)
         filtered = bank.filtered([c.estimator._run for c in controllers])  # (L, V) of the rows
-        return [
+        zs = [
             c._sense_wind(
                 o,
                 winds[b * n : (b + 1) * n],
                 observed=observed,
                 filtered=(filtered[0][b * n : (b + 1) * n], filtered[1][b * n : (b + 1) * n]),
+                arrive=False,
             )
             for b, (c, o) in enumerate(zip(controllers, observations))
         ]
+        self._arrive(controllers, times, zs)
+        return zs
+
+    @staticmethod
+    def _arrive(
+        controllers: Sequence[IRLController], times: Sequence[float], zs: Sequence[np.ndarray]
+    ) -> None:
+        """The arrival rules of every run (its ``_park``, then its ``_home`` where it still
+        learns online), each rule applied to all the runs at once
+        (:meth:`~mtepp.irl.arrival.Arrival.park_together`, ``home_together``).
+        """
+        arrivals = [c.arrival for c in controllers]
+        every = Arrival.park_together(arrivals, np.array(times), np.concatenate(zs)).tolist()
+        for b, c in enumerate(controllers):
+            c._park(times[b], zs[b], every=every[b])
+        homing = [b for b, c in enumerate(controllers) if c._homing()]
+        if not homing:
+            return
+        home = Arrival.home_together(
+            [arrivals[b] for b in homing],
+            np.array([times[b] for b in homing]),
+            np.concatenate([zs[b] for b in homing]),
+        ).tolist()
+        for b, at_home in zip(homing, home):
+            controllers[b]._home(times[b], at_home)
 
 
 def _pending_features(controllers: Sequence[IRLController], basis: object) -> None:

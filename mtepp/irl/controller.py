@@ -381,11 +381,13 @@ class IRLController:
         *,
         observed: bool = False,
         filtered: tuple[np.ndarray, np.ndarray] | None = None,
+        arrive: bool = True,
     ) -> np.ndarray:
         """The rest of :meth:`_sense`, with ``wind`` the estimator's update for
         ``observation``; ``observed``: the disturbance observer has folded it in already;
         ``filtered``: the filter's positions and velocities, if already read
-        (:mod:`mtepp.irl.batched` updates the runs' filters and observers in one call each).
+        (:mod:`mtepp.irl.batched` updates the runs' filters and observers in one call each);
+        ``arrive=False`` leaves the arrival rules (:meth:`_park`, :meth:`_home`) to the caller.
         """
         cfg = self.config
         problem = self.problem
@@ -413,15 +415,25 @@ class IRLController:
             positions, velocities = self._state_estimate(observation)
         z = _ground_frame(positions, velocities, wind, problem.goals)
         self._z_now = z
-        self._park(t, z)
-        if self.learning and cfg.mode == "online" and self.arrival.home(t, z):
+        if arrive:
+            self._park(t, z)
+            if self._homing():
+                self._home(t, self.arrival.home(t, z))
+        return z
+
+    def _homing(self) -> bool:
+        """Whether the team's home test runs now (online, still learning)."""
+        return self.learning and self.config.mode == "online"
+
+    def _home(self, t: float, home: bool) -> None:
+        """After the home test (:meth:`mtepp.irl.arrival.Arrival.home`) gave ``home``."""
+        if home:
             # at rest at the goal the data carry no information: stop learning and probing
             self.learning = self._probing = False
             self.reason = (
                 f"home (sensed) since t={self.arrival.home_since:.2f} s, learning "
                 f"stopped; last fit: {self.reason}"
             )
-        return z
 
     def _learn(
         self,
@@ -481,13 +493,16 @@ class IRLController:
         return learner_report(self)
 
     # -- internals ------------------------------------------------------------------------
-    def _park(self, t: float, z: np.ndarray) -> None:
+    def _park(self, t: float, z: np.ndarray, *, every: bool | None = None) -> None:
         """The sensed arrival rule (:meth:`mtepp.irl.arrival.Arrival.park`): a parked robot's
         learning and probing stop for the rest of the run (its policy is frozen, whatever the
-        wind does); when every robot is parked, learning stops.
+        wind does); when every robot is parked, learning stops. ``every``: the rule's answer
+        (every robot parked), if a batch applied it already (:meth:`Arrival.park_together`).
         """
         cfg = self.config
-        if self.arrival.park(t, z) and self.learning:
+        if every is None:
+            every = self.arrival.park(t, z)
+        if every and self.learning:
             self.learning = self._probing = False
             self.reason = (
                 f"every robot parked (within {cfg.park_radius:g} m for "

@@ -122,6 +122,17 @@ class ReplayBuffer:
         costs : (n_intervals, n_robots) array
             ``int q dt`` of each interval and robot.
         """
+        if len(states) == 1 and np.isfinite(costs).all():  # one interval (every period's case)
+            if np.isfinite(states).all() and np.isfinite(inputs).all():
+                # every robot keeps it: the general path's copies, without its bookkeeping
+                count = self.count
+                self._grow(int(count.max()) + 1)
+                robots = np.arange(len(count))
+                self._states[robots, count] = states[0].transpose(1, 0, 2)
+                self._inputs[robots, count] = inputs[0].transpose(1, 0, 2)
+                self._costs[robots, count] = costs[0]
+                count += 1
+                return
         ok = (
             np.all(np.isfinite(states), axis=(1, 3))
             & np.all(np.isfinite(inputs), axis=(1, 3))

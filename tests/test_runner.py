@@ -293,3 +293,26 @@ def test_check_worlds_flags_exactly_the_worlds_whose_check_fails(single):
         with pytest.raises(SimulationError):
             world.check(float(starts[0]), 4)
     assert check_worlds(worlds, starts, 3, positions, ground, times) == [0, 1, 2]  # clocks off
+
+
+@pytest.mark.parametrize("coupling", ["current", "force"])
+def test_sense_worlds_reads_what_each_worlds_sense_reads(single, coupling):
+    from harness.wind import ConstantWind, ShearWind
+    from harness.world import World
+    from harness.world.physics import sense_worlds
+
+    n = single.problem.n_robots
+    for winds in (
+        [ConstantWind(1.0, -0.5), ConstantWind(0.25, 2.0)],  # as one array
+        [ConstantWind(1.0, -0.5), ShearWind(rate=0.01, wx=0.3)],  # each its own
+    ):
+        worlds = [World(single, wind, coupling=coupling) for wind in winds]
+        positions, ground, times = np.zeros((2, 3, n, 2)), np.zeros((2, 3, n, 2)), np.zeros((2, 3))
+        for r, world in enumerate(worlds):
+            world.advance(np.full((n, 2), 0.3 * r), positions[r], ground[r], times[r])
+        got = sense_worlds(worlds, positions[:, -1], ground[:, -1])
+        for world, reading in zip(worlds, got):
+            alone = world.sense()
+            assert reading[0] == alone[0]
+            for a, b in zip(reading[1:], alone[1:]):
+                assert a.shape == b.shape and a.tobytes() == b.tobytes()

@@ -34,7 +34,7 @@ from harness.runner.records import ARRIVAL_RADIUS, ARRIVAL_SPEED, EpisodeResult,
 from harness.runner.stepping import SeparationWatch
 from harness.scenario import Scenario
 from harness.wind import DisturbanceSpec
-from harness.world.physics import check_worlds
+from harness.world.physics import check_worlds, sense_worlds
 from mtepp.interface import Controller, Observation
 
 __all__ = ["BatchError", "BatchGroup", "batch_group", "run_batch"]
@@ -341,6 +341,7 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
     separations = (
         np.sqrt(np.add.reduce(offsets * offsets, axis=2)) - stepper.radius[i] - stepper.radius[j]
     )
+    sensed = sense_worlds([d[1].world for d in delivered], last, ground[:, -1])
     for row, (index, run, _) in enumerate(delivered):
         if index in failed:
             continue
@@ -348,7 +349,7 @@ def _advance_together(pending: Sequence[tuple[EpisodeRun, object]]) -> dict[int,
         run.reached_at[:] = reached[row]
         run.goal_drift[:] = drift[row]
         try:
-            run.close_period(separations=separations[row])
+            run.close_period(separations=separations[row], sensed=sensed[row])
         except Exception as exc:
             failed[index] = exc
     return failed

@@ -187,20 +187,27 @@ class EpisodeRun:
         self.inputs[k] = self.faults.actuate(checked)  # the motors deliver this (harness.faults)
         return self.inputs[k]
 
-    def close_period(self, *, separations: np.ndarray | None = None) -> None:
+    def close_period(
+        self, *, separations: np.ndarray | None = None, sensed: tuple | None = None
+    ) -> None:
         """The last part of :meth:`advance`, after the period was stepped and measured: the
-        new observation and sample (``separations``: the sample's, if already measured).
+        new observation and sample (``separations``: the sample's, if already measured;
+        ``sensed``: the world's :meth:`~harness.world.World.sense` now, if already read).
         """
-        self._observe_and_sample(self.inputs[self.k], separations=separations)
+        self._observe_and_sample(self.inputs[self.k], separations=separations, sensed=sensed)
         self.k += 1
 
     def _observe_and_sample(
-        self, applied: np.ndarray | None, *, separations: np.ndarray | None = None
+        self,
+        applied: np.ndarray | None,
+        *,
+        separations: np.ndarray | None = None,
+        sensed: tuple | None = None,
     ) -> None:
         """The observation the controller gets now (:meth:`PeriodStepper.observation`'s) and
         the sample observers see, from one reading of the world.
         """
-        time, positions, ground, wind, velocities = self.world.sense()
+        time, positions, ground, wind, velocities = self.world.sense() if sensed is None else sensed
         self.observation = Observation(
             time=time,
             positions=positions,

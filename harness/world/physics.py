@@ -30,7 +30,7 @@ from harness.scenario import Scenario
 from harness.scenario.findings import Finding, ScenarioError
 from harness.wind import ConstantWind, DisturbanceError, GustWind, Wind
 
-__all__ = ["COUPLINGS", "CouplingError", "SimulationError", "World", "check_worlds"]
+__all__ = ["COUPLINGS", "CouplingError", "SimulationError", "World", "check_worlds", "sense_worlds"]
 
 COUPLINGS = ("current", "force")
 
@@ -333,3 +333,31 @@ def check_worlds(
     ).all(axis=(1, 2))
     ok = ~(counts > before).any(axis=1) & on_time & finite
     return np.flatnonzero(~ok).tolist()
+
+
+def sense_worlds(
+    worlds: Sequence[World], positions: np.ndarray, ground_velocities: np.ndarray
+) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None]:
+    """:meth:`World.sense` of several worlds from the state :meth:`World.advance` wrote last
+    (``positions``, ``ground_velocities`` ``(len(worlds), n_robots, 2)``: each world's now):
+    the same numbers; the winds of constant currents as one array. ``None`` for a world
+    whose wind raised (its own :meth:`World.sense` raises the same).
+    """
+    times = [w.time for w in worlds]
+    positions = positions.copy()
+    ground = ground_velocities.copy()
+    if all(type(w.wind) is ConstantWind and w.coupling == "current" for w in worlds):
+        wind = np.empty_like(ground)
+        wind[:, :, 0] = np.array([w.wind.wx for w in worlds], dtype=float)[:, None]
+        wind[:, :, 1] = np.array([w.wind.wy for w in worlds], dtype=float)[:, None]
+        velocities = ground - wind
+        return list(zip(times, positions, ground, wind, velocities))
+    out: list = []
+    for w, t, p, g in zip(worlds, times, positions, ground):
+        try:
+            wind = w.wind.velocity(t, p)
+        except Exception:  # that world's own sense() raises it where its run ends
+            out.append(None)
+            continue
+        out.append((t, p, g, wind, g - wind if w.coupling == "current" else g.copy()))
+    return out

@@ -285,16 +285,21 @@ class World:
         if self._steady:
             # step() without the wind: MuJoCo reads ctrl and never writes it, so writing the
             # held inputs once is writing them before every step
+            # the whole qpos and qvel after each step, the robots' entries picked afterwards
             model, mj_step = self.model, mujoco.mj_step
             data.ctrl[self._actuators] = inputs
+            qs = np.empty((len(times), len(qpos)))
+            vs = np.empty((len(times), len(qvel)))
             for k in range(len(times)):
                 t = data.time
                 mj_step(model, data)
                 if not data.time > t:
                     self.check(t)
-                np.add(origins, qpos[qpos_index], out=positions[k])
-                ground_velocities[k] = qvel[dof_index]
+                qs[k] = qpos
+                vs[k] = qvel
                 times[k] = data.time
+            np.add(origins, qs[:, qpos_index], out=positions)
+            ground_velocities[:] = vs[:, dof_index]
         else:
             step = self.step
             for k in range(len(times)):

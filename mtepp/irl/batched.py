@@ -12,6 +12,8 @@ robots, robot ``i`` of run ``b`` at row ``b N + i``:
   runs' filters as one array filter, each run's clock, inputs and noise estimate its own; a
   row's arithmetic is the same as alone, to the bit), and their disturbance observers
   (:meth:`mtepp.estimation.observer.DisturbanceObserver.update_together`);
+* the runs' parking and home rules (:meth:`mtepp.irl.arrival.Arrival.park_together`,
+  ``home_together``: each run's clocks, parked robots and answers as its own rules give them);
 * the shared basis at every robot's state (one :meth:`~mtepp.irl.basis.TimeToGoBasis.
   evaluate_with_time`; a row depends on its state alone, to the bit);
 * the input law (:class:`mtepp.irl.input_law.InputLaw` over the batch's robots): the own

@@ -287,7 +287,7 @@ def test_check_worlds_flags_exactly_the_worlds_whose_check_fails(single):
     assert check_worlds(worlds, starts, 4, positions, ground, times) == []
     ground[1, -1, 0, 0] = np.nan  # what a non-finite final velocity reads
     worlds[1].data.qvel[0] = np.nan
-    worlds[2]._warning_numbers[int(mujoco.mjtWarning.mjWARN_BADQACC)] += 1
+    worlds[2].data.warning.number[int(mujoco.mjtWarning.mjWARN_BADQACC)] += 1  # MuJoCo's own
     assert check_worlds(worlds, starts, 4, positions, ground, times) == [1, 2]
     for world in worlds[1:]:
         with pytest.raises(SimulationError):

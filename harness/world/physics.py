@@ -92,7 +92,6 @@ class World:
         self.scenario = scenario
         self.model = scenario.model
         self.data = mujoco.MjData(self.model)
-        self._warning_numbers = self.data.warning.number  # a view: MuJoCo's counts, live
         self.coupling = coupling
         self.drag_rate = float(drag_rate)
         self._initial_wind = copy.deepcopy(wind)
@@ -328,7 +327,7 @@ def check_worlds(
     """
     if not worlds:
         return []
-    counts = np.array([w._warning_numbers for w in worlds])[:, _BAD_NUMBER_INDICES]
+    counts = np.array([w.data.warning.number for w in worlds])[:, _BAD_NUMBER_INDICES]
     before = np.array([w._warnings for w in worlds])
     expected = starts + steps * np.array([w.timestep for w in worlds])
     # World.check's own tests, element by element (origins + qpos is finite iff qpos is)

@@ -247,3 +247,72 @@ def test_the_controller_contract_is_enforced_by_the_runner(paper):
     inputs[1, 0] = 1.5  # the bound is 1
     with pytest.raises(ControllerError, match=re.escape("returned |u| = 1.5 for robot 2 (x)")):
         run_episode(paper, _TooStrong(inputs), settings=RunSettings(duration=1.0))
+
+
+def test_a_batch_of_diverging_runs_ends_each_with_its_own_simulation_error(diverging_scenario):
+    # the batch checks its worlds at once (check_worlds) and each world that may fail alone:
+    # every run ends with the message it gets alone
+    from harness.runner import run_batch
+    from harness.world import SimulationError
+
+    scenario = load_scenario(diverging_scenario)
+    settings = RunSettings(duration=1.0)
+    with pytest.raises(SimulationError) as alone:
+        run_episode(scenario, PDController(), disturbance="constant:2,2", rng=0, settings=settings)
+    outcomes = run_batch(
+        scenario,
+        [PDController(), PDController()],
+        disturbances=["constant:2,2", "constant:1,0"],
+        settings=settings,
+        rngs=[0, 1],
+    )
+    assert all(isinstance(o, SimulationError) for o in outcomes)
+    assert str(outcomes[0]) == str(alone.value)
+    assert "diverged after t = 0.01 s" in str(outcomes[1]) and "mjWARN_BADQ" in str(outcomes[1])
+
+
+def test_check_worlds_flags_exactly_the_worlds_whose_check_fails(single):
+    import mujoco
+
+    from harness.wind import ConstantWind
+    from harness.world import SimulationError, World
+    from harness.world.physics import check_worlds
+
+    worlds = [World(single, ConstantWind(1.0, 0.0)) for _ in range(3)]
+    n = single.problem.n_robots
+    positions, ground, times = np.zeros((3, 4, n, 2)), np.zeros((3, 4, n, 2)), np.zeros((3, 4))
+    starts = np.array([w.data.time for w in worlds])
+    for r, world in enumerate(worlds):
+        world.advance(np.zeros((n, 2)), positions[r], ground[r], times[r], check=False)
+    assert check_worlds(worlds, starts, 4, positions, ground, times) == []
+    ground[1, -1, 0, 0] = np.nan  # what a non-finite final velocity reads
+    worlds[1].data.qvel[0] = np.nan
+    worlds[2].data.warning.number[int(mujoco.mjtWarning.mjWARN_BADQACC)] += 1  # MuJoCo's own
+    assert check_worlds(worlds, starts, 4, positions, ground, times) == [1, 2]
+    for world in worlds[1:]:
+        with pytest.raises(SimulationError):
+            world.check(float(starts[0]), 4)
+    assert check_worlds(worlds, starts, 3, positions, ground, times) == [0, 1, 2]  # clocks off
+
+
+@pytest.mark.parametrize("coupling", ["current", "force"])
+def test_sense_worlds_reads_what_each_worlds_sense_reads(single, coupling):
+    from harness.wind import ConstantWind, ShearWind
+    from harness.world import World
+    from harness.world.physics import sense_worlds
+
+    n = single.problem.n_robots
+    for winds in (
+        [ConstantWind(1.0, -0.5), ConstantWind(0.25, 2.0)],  # as one array
+        [ConstantWind(1.0, -0.5), ShearWind(rate=0.01, wx=0.3)],  # each its own
+    ):
+        worlds = [World(single, wind, coupling=coupling) for wind in winds]
+        positions, ground, times = np.zeros((2, 3, n, 2)), np.zeros((2, 3, n, 2)), np.zeros((2, 3))
+        for r, world in enumerate(worlds):
+            world.advance(np.full((n, 2), 0.3 * r), positions[r], ground[r], times[r])
+        got = sense_worlds(worlds, positions[:, -1], ground[:, -1])
+        for world, reading in zip(worlds, got):
+            alone = world.sense()
+            assert reading[0] == alone[0]
+            for a, b in zip(reading[1:], alone[1:]):
+                assert a.shape == b.shape and a.tobytes() == b.tobytes()

@@ -317,21 +317,28 @@ def test_the_rl_simulation_counts_obstacle_violations(tmp_path):
 
 
 def test_the_learner_with_its_obstacle_term_goes_round_a_wall(tmp_path):
-    # TeamConfig.obstacle_term (off by default): blind and without its plan around the map,
-    # the learner drives through the wall; with the term, it goes round it and still arrives;
-    # the shipped learner (no term, the plan on) goes round it too
+    # TeamConfig.obstacle_term (off by default): blind (no wall barrier) and without its plan
+    # around the map, the learner drives through the wall; with the term, it goes round it and
+    # still arrives; the shipped learner (no term, the plan and the wall barrier on) goes round
+    # it too; the wall barrier alone (no plan) keeps it out of the wall
     from mtepp.irl.team import PairTerm, TeamConfig, TeamIRLController
 
     scenario = load_scenario(wall_scenario(tmp_path / "wall.xml"))
     settings = RunSettings(duration=120)
-    unplanned = TeamIRLController(team=TeamConfig(pair=PairTerm(plan_around=False)))
+    unplanned = TeamIRLController(
+        team=TeamConfig(pair=PairTerm(plan_around=False), wall_barrier=None)
+    )
     blind = run_episode(scenario, unplanned, settings=settings, rng=0).to_dict()
+    braked = TeamIRLController(team=TeamConfig(pair=PairTerm(plan_around=False)))
+    held = run_episode(scenario, braked, settings=settings, rng=0).to_dict()
+    assert held["obstacle_violations"] == 0 and held["min_obstacle_clearance"] > 10.0
+    assert held["learner"]["wall_barrier"]["margin"] == pytest.approx(1.0)  # 3 m at r_s 30
     planned = run_episode(scenario, TeamIRLController(), settings=settings, rng=0).to_dict()
     assert planned["all_arrived"] and planned["obstacle_violations"] == 0
     mapped = TeamIRLController(team=TeamConfig(obstacle_term=ObstacleTerm()))
     seeing = run_episode(scenario, mapped, settings=settings, rng=0).to_dict()
     assert blind["obstacle_violations"] == 1 and blind["min_obstacle_clearance"] < 0
-    assert "obstacle_term" not in blind["learner"]
+    assert "obstacle_term" not in blind["learner"] and "wall_barrier" not in blind["learner"]
     assert seeing["all_arrived"] and seeing["obstacle_violations"] == 0
     assert seeing["min_obstacle_clearance"] > 10.0  # r_s
     assert seeing["learner"]["obstacle_term"] == vars(ObstacleTerm())

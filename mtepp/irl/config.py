@@ -14,7 +14,7 @@ import numpy as np
 
 from mtepp.cost import TimeCost
 from mtepp.irl.basis import Family
-from mtepp.irl.obstacle_term import ObstacleTerm
+from mtepp.irl.obstacle_term import ObstacleTerm, WallBarrier
 from mtepp.irl.pair_term import PairTerm, PairTermError
 from mtepp.irl.safety_filter import SafetyFilter
 
@@ -383,6 +383,10 @@ class TeamConfig:
         (:attr:`mtepp.irl.pair_term.PairTerm.plan_around`). Off by measurement: with it fewer
         robots get through the shipped obstacle scenarios than without it
         (``docs/obstacles.md``).
+    wall_barrier : WallBarrier or None
+        The wall barrier of the known map (:func:`mtepp.irl.obstacle_term.wall_values`): it
+        brakes a robot's speed towards the nearest point of an obstacle to one it can stop
+        from before ``r_s + margin``; on by default, inert without obstacles. ``None``: off.
     """
 
     pair: PairTerm = field(default_factory=PairTerm)
@@ -394,6 +398,7 @@ class TeamConfig:
     share_floor: float = 1e-3
     tree_above: int = 32
     obstacle_term: ObstacleTerm | None = None
+    wall_barrier: WallBarrier | None = field(default_factory=WallBarrier)
 
     def __post_init__(self) -> None:
         if self.time_accounting not in ("per-robot", "team"):

@@ -220,6 +220,7 @@ class IRLController:
             team_product=team is not None,
             tree_above=32 if team is None else team.tree_above,
             obstacle=None if team is None else team.obstacle_term,
+            wall=None if team is None else team.wall_barrier,
         )
         self.learning = cfg.learn
         self.check_costs: list[float] = []

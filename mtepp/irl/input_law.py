@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from mtepp.irl.neighbours import Neighbours
-from mtepp.irl.obstacle_term import ObstacleTerm, obstacle_argument
+from mtepp.irl.obstacle_term import ObstacleTerm, WallBarrier, obstacle_argument, wall_argument
 from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
 from mtepp.irl.plan_around import PlanAround
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
@@ -66,6 +66,9 @@ class InputLaw:
     obstacle : ObstacleTerm or None
         The obstacle value (:mod:`mtepp.irl.obstacle_term`); its argument is subtracted with
         the pair argument. ``None``, or a problem without obstacles: no obstacle term.
+    wall : WallBarrier or None
+        The wall barrier (:func:`mtepp.irl.obstacle_term.wall_values`), its argument subtracted
+        with the obstacle argument. ``None``, or a problem without obstacles: none.
     """
 
     def __init__(
@@ -83,6 +86,7 @@ class InputLaw:
         team_product: bool,
         tree_above: int = 32,
         obstacle: ObstacleTerm | None = None,
+        wall: WallBarrier | None = None,
     ) -> None:
         self.problem = problem
         self.robots = robots
@@ -94,6 +98,12 @@ class InputLaw:
         self.pair = None if pair is None else pair.at_safety_distance(problem.safety_distance)
         self.safety_filter = safety_filter
         self.obstacle = obstacle if problem.obstacles else None
+        self.wall = (
+            wall.at_safety_distance(problem.safety_distance)
+            if wall is not None and problem.obstacles
+            else None
+        )
+        self.has_map_terms = self.obstacle is not None or self.wall is not None
         self.control_period = control_period
         self.team_product = team_product
         self._gain = problem.input_gain
@@ -232,11 +242,17 @@ class InputLaw:
             self.pair_active_periods += 1
 
     def obstacle_argument(self, z: np.ndarray) -> np.ndarray:
-        """``1/2 R^-1 B^T dV_obstacle/dg`` per robot, ``(n_robots, 2)``
-        (:func:`mtepp.irl.obstacle_term.obstacle_argument`).
+        """``1/2 R^-1 B^T dV_obstacle/dg`` per robot, ``(n_robots, 2)``: the obstacle term's
+        (:func:`mtepp.irl.obstacle_term.obstacle_argument`) plus the wall barrier's
+        (:func:`mtepp.irl.obstacle_term.wall_argument`), each where it is on.
         """
-        goals = self.problem.goals
-        return obstacle_argument(z[:, :2] + goals, z[:, 2:], self.problem, self.obstacle)
+        positions = z[:, :2] + self.problem.goals
+        out = np.zeros((len(z), 2))
+        if self.obstacle is not None:
+            out = out + obstacle_argument(positions, z[:, 2:], self.problem, self.obstacle)
+        if self.wall is not None:
+            out = out + wall_argument(positions, z[:, 2:], self.problem, self.wall)
+        return out
 
     def plan_around(self, z: np.ndarray) -> np.ndarray | None:
         """The states to read the own values at: ``z`` with the error of every moving robot whose
@@ -363,13 +379,13 @@ class InputLaw:
         own = self.own_arguments(read, values, has, shared=shared, grad=grad)
         if self.pair is None:
             arg = self.hold(z, own) if deployed else own
-            if self.obstacle is not None:
+            if self.has_map_terms:
                 arg = arg - self.obstacle_argument(z)
             if probing:
                 arg = arg + self.noise(t)
             return saturation(arg, self._bound)
         pair = self.pair_argument(z)
-        if self.obstacle is not None:
+        if self.has_map_terms:
             pair = pair + self.obstacle_argument(z)
         if self.pair.detour_speed and np.any(pair):
             own = self.detour_speed(read, values, has, own, -pair, shared=shared)

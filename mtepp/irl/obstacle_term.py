@@ -68,7 +68,7 @@ without obstacles are unchanged.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -78,10 +78,13 @@ from mtepp.problem import TeamProblem
 __all__ = [
     "ObstacleTerm",
     "ObstacleTermError",
+    "WallBarrier",
     "obstacle_argument",
     "obstacle_values",
     "predicted_clearance",
     "support",
+    "wall_argument",
+    "wall_values",
 ]
 
 _DIRECTIONS = 19  # the grid on the half circle over which theta* is first sought
@@ -455,6 +458,205 @@ def obstacle_argument(
         problem.goals,
         problem.obstacles,
         term,
+        safety_distance=problem.safety_distance,
+        robot_radius=problem.robot_radius,
+        acceleration=acceleration,
+    )
+    return 0.5 * dv * problem.input_gain / problem.input_weight
+
+
+# ----------------------------------------------------------------------------- the wall barrier
+@dataclass(frozen=True)
+class WallBarrier:
+    """Settings of the wall barrier ``V^w_i`` (:func:`wall_values`): the learner's own distance
+    from the walls of the known map, a velocity-space barrier on the closing speed.
+
+    Parameters
+    ----------
+    price : float
+        ``K_w``: the barrier's argument is ``K_w b / (2 R)`` times the excess closing speed
+        (m/s^2 per m/s; with ``b = 1``, ``R = 0.83``: 3.0 per second at the default 5).
+        0 disables it.
+    margin : float
+        Metres added to ``r_s`` (and the robot's radius) for the distance ``D`` the barrier
+        keeps the robot's centre from an obstacle's surface. Scaled with ``r_s``.
+    braking : float
+        ``a_b / a_max`` in ``(0, 1]``: the deceleration the stopping profile ``c_max(h)``
+        assumes, a fraction of the robot's ``a_max = min(U_M b)`` (the rest is left to the own
+        value and the pair term).
+    reaction_time : float
+        ``t_b``, seconds: the profile's slope at the barrier's edge is ``1 / t_b`` (inside
+        the edge it asks for an outward speed ``|h| / t_b``).
+    reference_safety_distance : float or None
+        The ``r_s`` (metres) at which ``margin`` is given; a scenario with safety distance
+        ``r_s`` uses ``margin r_s / reference_safety_distance``
+        (:meth:`at_safety_distance`). ``None``: as written at every ``r_s``.
+    """
+
+    price: float = 5.0
+    margin: float = 3.0
+    braking: float = 0.5
+    reaction_time: float = 1.0
+    reference_safety_distance: float | None = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("price", "margin"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ObstacleTermError(f"WallBarrier.{name} must be a number >= 0; got {value}")
+        if not (np.isfinite(self.braking) and 0 < self.braking <= 1):
+            raise ObstacleTermError(f"WallBarrier.braking must be in (0, 1]; got {self.braking}")
+        if not (np.isfinite(self.reaction_time) and self.reaction_time > 0):
+            raise ObstacleTermError(
+                f"WallBarrier.reaction_time must be a positive number; got {self.reaction_time}"
+            )
+        ref = self.reference_safety_distance
+        if ref is not None and not (np.isfinite(ref) and ref > 0):
+            raise ObstacleTermError(
+                f"WallBarrier.reference_safety_distance must be a positive number or None; "
+                f"got {ref}"
+            )
+
+    def at_safety_distance(self, safety_distance: float) -> WallBarrier:
+        """The barrier with ``margin`` in metres for safety distance ``r_s`` (module docstring
+        of :func:`wall_values`); ``reference_safety_distance=None`` in the result.
+        """
+        ref = self.reference_safety_distance
+        if ref is None:
+            return self
+        if not (np.isfinite(safety_distance) and safety_distance > 0):
+            raise ObstacleTermError(
+                f"safety_distance must be a positive number of metres; got {safety_distance}"
+            )
+        return replace(
+            self,
+            margin=self.margin * float(safety_distance) / float(ref),
+            reference_safety_distance=None,
+        )
+
+
+def stopping_speed(
+    room: np.ndarray, braking: float | np.ndarray, reaction_time: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``c_max(h)``, the closing speed from which a robot stops within ``h`` metres, and its
+    slope ``dc_max/dh``.
+
+    .. math::
+
+        c_{max}(h) = a_b \\left(\\sqrt{t_b^2 + 2 h / a_b} - t_b\\right) \\ (h \\ge 0), \\qquad
+        c_{max}(h) = h / t_b \\ (h < 0),
+
+    the speed ``c`` with ``c t_b + c^2 / (2 a_b) = h`` (react for ``t_b``, then brake at
+    ``a_b``), continued by its tangent inside (C1).
+    """
+    h = np.asarray(room, dtype=float)
+    a = np.asarray(braking, dtype=float)
+    t = float(reaction_time)
+    root = np.sqrt(t * t + 2 * np.maximum(h, 0.0) / a)
+    speed = np.where(h >= 0, a * (root - t), h / t)
+    slope = np.where(h >= 0, 1.0 / root, 1.0 / t)
+    return speed, slope
+
+
+def wall_values(
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    obstacles: Sequence[Obstacle],
+    barrier: WallBarrier,
+    *,
+    safety_distance: float,
+    robot_radius: np.ndarray,
+    acceleration: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The wall barrier ``V^w_i`` and ``dV^w_i/dg_i`` for every robot.
+
+    With ``d_k(L_i)`` the distance from the robot to obstacle ``k``, ``n_ik`` the outward normal
+    at the nearest point, ``h_ik = d_k(L_i) - D`` (``D = r_s + margin + radius_i``, the
+    barrier's edge) and ``c_ik = -n_ik . g_i`` the speed towards that point,
+
+    .. math::
+
+        V^w_i = \\frac{K_w}{2} \\sum_k \\big(c_{ik} - c_{max}(h_{ik})\\big)_+^2, \\qquad
+        \\frac{\\partial V^w_i}{\\partial g_i}
+        = -K_w \\sum_k \\big(c_{ik} - c_{max}(h_{ik})\\big)_+ n_{ik},
+
+    ``c_max`` the stopping profile (:func:`stopping_speed`, deceleration ``a_b = braking
+    a_max``). It is zero while every closing speed is one the robot can still stop from
+    before the edge: it never acts on a robot that moves along a wall or away from it, or
+    that is farther than its stopping distance, so it does not close a corridor that the
+    robot fits in. Its gradient points along the normal only: it brakes (and, inside the
+    edge, reverses) the component of the velocity towards the nearest wall point and leaves
+    the rest, the discrete control barrier condition ``dh/dt >= -c_max(h)`` of a velocity
+    barrier (Ames et al., "Control barrier functions: theory and applications", ECC 2019)
+    made a price.
+
+    Parameters
+    ----------
+    positions, ground_velocities : (n_robots, 2) arrays
+        ``L_i``, ``g_i``.
+    obstacles : sequence of Obstacle
+    barrier : WallBarrier
+        With its lengths in metres (:meth:`WallBarrier.at_safety_distance`).
+    safety_distance : float
+        ``r_s``, m.
+    robot_radius : (n_robots,) array
+    acceleration : (n_robots,) array
+        ``a_max``, m/s^2.
+
+    Returns
+    -------
+    values : (n_robots,) array
+    dv_dg : (n_robots, 2) array
+    """
+    positions = np.asarray(positions, dtype=float)
+    ground = np.asarray(ground_velocities, dtype=float)
+    n_robots = len(positions)
+    for name, array in (("positions", positions), ("ground_velocities", ground)):
+        if np.shape(array) != (n_robots, 2):
+            raise ObstacleTermError(
+                f"{name} must have shape ({n_robots}, 2); got {np.shape(array)}"
+            )
+    values, dv_dg = np.zeros(n_robots), np.zeros((n_robots, 2))
+    if not obstacles or barrier.price == 0 or n_robots == 0:
+        return values, dv_dg
+    pairs = [o.distance_and_gradient(positions) for o in obstacles]
+    distance = np.stack([d for d, _ in pairs], axis=1)  # (n, K)
+    normal = np.stack([g for _, g in pairs], axis=1)  # (n, K, 2)
+    edge = safety_distance + barrier.margin + np.asarray(robot_radius, dtype=float)[:, None]
+    a_b = barrier.braking * np.asarray(acceleration, dtype=float)[:, None]
+    limit, _ = stopping_speed(distance - edge, a_b, barrier.reaction_time)
+    closing = -np.sum(normal * ground[:, None], axis=2)
+    excess = np.maximum(closing - limit, 0.0)  # (n, K)
+    values = 0.5 * barrier.price * np.sum(excess * excess, axis=1)
+    dv_dg = -barrier.price * np.sum(excess[..., None] * normal, axis=1)
+    return values, dv_dg
+
+
+def wall_argument(
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    problem: TeamProblem,
+    barrier: WallBarrier,
+) -> np.ndarray:
+    """``1/2 R^-1 B^T dV^w/dg_i`` per robot, ``(n_robots, 2)``: subtract it inside phi next to
+    the pair argument (:func:`wall_values`); zeros without obstacles.
+
+    Parameters
+    ----------
+    positions, ground_velocities : (n_robots, 2) arrays
+    problem : TeamProblem
+    barrier : WallBarrier
+        Its lengths are resolved for ``problem.safety_distance`` here if they are not yet.
+    """
+    if not problem.obstacles:
+        return np.zeros((problem.n_robots, 2))
+    barrier = barrier.at_safety_distance(problem.safety_distance)
+    acceleration = np.min(problem.input_bound * problem.input_gain, axis=1)
+    _, dv = wall_values(
+        positions,
+        ground_velocities,
+        problem.obstacles,
+        barrier,
         safety_distance=problem.safety_distance,
         robot_radius=problem.robot_radius,
         acceleration=acceleration,

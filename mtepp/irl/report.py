@@ -77,6 +77,8 @@ def _team_summary(controller: IRLController, details: dict[str, object]) -> dict
         out["team_time_s"] = controller.team_time
     if team.obstacle_term is not None:
         out["obstacle_term"] = vars(team.obstacle_term)
+    if team.wall_barrier is not None and problem is not None and problem.obstacles:
+        out["wall_barrier"] = vars(team.wall_barrier.at_safety_distance(problem.safety_distance))
     out["safety_filter"] = (
         None
         if team.safety_filter is None

@@ -186,7 +186,7 @@ class BatchedIRL:
         for c in controllers:
             if c.config != first.config or c.team != team or not c.law.shared:
                 return None
-            if c.law.obstacle is not None or c.law.safety_filter is not None:
+            if c.law.has_map_terms or c.law.safety_filter is not None:  # the map's terms
                 return None
             if not _same_problem(c.problem, problem):
                 return None

@@ -16,6 +16,7 @@ from mtepp.cost import TimeCost
 from mtepp.irl.basis import Family
 from mtepp.irl.obstacle_term import ObstacleTerm, WallBarrier
 from mtepp.irl.pair_term import PairTerm, PairTermError
+from mtepp.irl.plan_around import Bottleneck
 from mtepp.irl.safety_filter import SafetyFilter
 
 __all__ = ["IRLConfig", "IRLConfigError", "TeamConfig"]
@@ -387,6 +388,11 @@ class TeamConfig:
         The wall barrier of the known map (:func:`mtepp.irl.obstacle_term.wall_values`): it
         brakes a robot's speed towards the nearest point of an obstacle to one it can stop
         from before ``r_s + margin``; on by default, inert without obstacles. ``None``: off.
+    bottleneck : Bottleneck or None
+        The bottleneck rule of the plan around the map (:class:`mtepp.irl.plan_around.
+        Bottlenecks`): of two robots that meet in a passage too narrow to pass in, one goes
+        first and the other plans around it; on by default, inert without obstacles or
+        without ``pair.plan_around``. ``None``: off.
     """
 
     pair: PairTerm = field(default_factory=PairTerm)
@@ -399,6 +405,7 @@ class TeamConfig:
     tree_above: int = 32
     obstacle_term: ObstacleTerm | None = None
     wall_barrier: WallBarrier | None = field(default_factory=WallBarrier)
+    bottleneck: Bottleneck | None = field(default_factory=Bottleneck)
 
     def __post_init__(self) -> None:
         if self.time_accounting not in ("per-robot", "team"):

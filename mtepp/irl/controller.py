@@ -221,6 +221,7 @@ class IRLController:
             tree_above=32 if team is None else team.tree_above,
             obstacle=None if team is None else team.obstacle_term,
             wall=None if team is None else team.wall_barrier,
+            bottleneck=None if team is None else team.bottleneck,
         )
         self.learning = cfg.learn
         self.check_costs: list[float] = []

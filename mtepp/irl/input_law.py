@@ -25,7 +25,7 @@ import numpy as np
 from mtepp.irl.neighbours import Neighbours
 from mtepp.irl.obstacle_term import ObstacleTerm, WallBarrier, obstacle_argument, wall_argument
 from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
-from mtepp.irl.plan_around import PlanAround
+from mtepp.irl.plan_around import Bottleneck, Bottlenecks, PlanAround
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
 from mtepp.irl.safety_filter import SafetyFilter
 from mtepp.problem import TeamProblem
@@ -69,6 +69,9 @@ class InputLaw:
     wall : WallBarrier or None
         The wall barrier (:func:`mtepp.irl.obstacle_term.wall_values`), its argument subtracted
         with the obstacle argument. ``None``, or a problem without obstacles: none.
+    bottleneck : Bottleneck or None
+        The bottleneck rule of the plan around the map (:class:`mtepp.irl.plan_around.
+        Bottlenecks`); ``None``, no plan, or a problem without obstacles: none.
     """
 
     def __init__(
@@ -87,6 +90,7 @@ class InputLaw:
         tree_above: int = 32,
         obstacle: ObstacleTerm | None = None,
         wall: WallBarrier | None = None,
+        bottleneck: Bottleneck | None = None,
     ) -> None:
         self.problem = problem
         self.robots = robots
@@ -138,6 +142,17 @@ class InputLaw:
             if self.pair is not None and self.pair.plan_around
             else None
         )
+        self.bottlenecks = (
+            Bottlenecks(
+                problem.obstacles,
+                problem.goals,
+                problem.robot_radius,
+                problem.safety_distance,
+                bottleneck,
+            )
+            if self.planner is not None and bottleneck is not None and problem.obstacles
+            else None
+        )
 
     def reset_counts(self) -> None:
         """Zero the reported counters (periods the pair term, the filter and the plan around
@@ -147,6 +162,8 @@ class InputLaw:
         self.pair_active_periods = 0
         self.plan_periods = 0
         self.planning = np.zeros(self.problem.n_robots, dtype=bool)
+        if self.bottlenecks is not None:
+            self.bottlenecks.reset()
 
     def _shared_basis(self) -> bool:
         """Whether every robot has the same basis (then one evaluation serves the team)."""
@@ -268,8 +285,12 @@ class InputLaw:
         # engaged at once by a wall of the map, by parked robots when stuck (progress below
         # plan_progress); kept while blocked
         stuck = progress < self.pair.plan_progress
+        positions = z[:, :2] + self.problem.goals
+        plugs = None
+        if self.bottlenecks is not None:
+            plugs = self.bottlenecks.update(positions, self.parked)
         directions, blocked = self.planner.headings(
-            z[:, :2] + self.problem.goals, self.parked, allowed=self.planning | stuck
+            positions, self.parked, allowed=self.planning | stuck, plugs=plugs
         )
         self.planning = blocked & (self.planning | stuck | self.planner.by_map)
         blocked = self.planning

@@ -63,6 +63,11 @@ a wall. ``V_i = sum_k (V^b_ik + V^u_ik)``.
 obstacle``; the robot's own value gradient is unchanged), and the run's ``learner`` block
 reports the settings. :func:`obstacle_argument` returns zeros without obstacles, so scenarios
 without obstacles are unchanged.
+
+**Wall barrier** (:class:`WallBarrier`, :func:`wall_values`, on in the shipped learner as
+``TeamConfig.wall_barrier``): a velocity-space barrier on the speed towards each obstacle's
+nearest point, zero while the robot can still stop before ``r_s + margin``; it brakes only
+that component, so it neither turns a robot nor closes a corridor it fits in.
 """
 
 from __future__ import annotations

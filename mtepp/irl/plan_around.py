@@ -37,6 +37,21 @@ profile and only its direction changes. The heading jumps where the best vertex 
 most the polygon's exterior angle, ``2 pi / sides``, when the robot rounds a shape) and where the
 straight path becomes free.
 
+**Bottlenecks** (:class:`Bottlenecks`, settings :class:`Bottleneck`). The plan knows static
+shapes only: two robots that meet head-on in a corridor too narrow for them to pass in are each
+on a clear straight path, and the pair term then pushes them sideways into the walls (or, with
+the wall barrier, too close to each other). Along the segment between two robots heading for
+each other, a point where no two positions ``r_s + radius_i + radius_j + margin`` apart across
+the segment both keep ``r_s + radius + margin`` from the walls is *narrow*
+(:func:`narrow_stretch`); a narrow stretch at least ``length`` long is a bottleneck (a doorway
+in a thin wall is shorter: robots pass either side of it). The robot already in it goes first
+(the lower index when both or neither are); the other gets a *plug*, a thin box across the
+stretch's middle as wide as its free band, as one more shape of its own map: its plan takes it
+round the passage (or keeps it out) until the first robot is parked, whose disc then stands in
+the map instead. Waiting at the entrance is not enough when the first robot's goal lies in
+front of it (``models/corridor_head_on.xml``: a robot parked 30 m outside the corridor leaves
+no way in that keeps ``r_s`` from it).
+
 The distances between a segment and a shape are the exact point-segment distance for discs and,
 for the other kinds, the support-function bound
 ``max_u (min(u . a, u . b) - h_k(u))`` over ``directions`` unit vectors (exact as their number
@@ -49,15 +64,29 @@ of the learned value: the weights are the same functions of ``(e, g)`` with it a
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
 from mtepp.geometry import Obstacle
 from mtepp.irl.obstacle_term import _KIND_CODE, _support
 
-__all__ = ["PlanAround", "segment_clearance"]
+__all__ = [
+    "Bottleneck",
+    "Bottlenecks",
+    "PlanAround",
+    "PlanAroundError",
+    "Stretch",
+    "narrow_stretch",
+    "segment_clearance",
+]
 
 _CHUNK = 4096  # segments per block of the distance computation (bounds the memory)
+
+
+class PlanAroundError(ValueError):
+    """A setting of the plan around the map is out of range."""
 
 
 def _shape_table(shapes: Sequence[Obstacle]) -> tuple[np.ndarray, ...]:
@@ -229,11 +258,17 @@ class PlanAround:
         ]
         return list(self.obstacles) + discs
 
-    def _map(self, i: int, parked: tuple[int, ...], here: np.ndarray | None = None) -> tuple:
+    def _map(
+        self,
+        i: int,
+        parked: tuple[int, ...],
+        here: np.ndarray | None = None,
+        plug: Obstacle | None = None,
+    ) -> tuple:
         """``(table, vertices (V, 2), distance to goal (V,), which shapes are the map's (K,))``
-        of robot ``i``, cached.
+        of robot ``i`` (with its bottleneck ``plug``, if any), cached.
         """
-        key = (i, parked)
+        key = (i, parked, plug)
         if key in self._maps:
             return self._maps[key]
         if len(self._maps) > 256:
@@ -244,7 +279,8 @@ class PlanAround:
         if len(others) > self.max_parked and here is not None:  # the nearest ones (large teams)
             near = np.argsort(np.linalg.norm(self.goals[others] - here, axis=1), kind="stable")
             others = sorted(others[k] for k in near[: self.max_parked])
-        shapes = [s for s in self._shapes(tuple(others)) if s.signed_distance(goal[None])[0] >= c]
+        shapes = self._shapes(tuple(others)) + ([] if plug is None else [plug])
+        shapes = [s for s in shapes if s.signed_distance(goal[None])[0] >= c]
         table = _shape_table(shapes)
         if not shapes:
             self._maps[key] = (table, np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool))
@@ -283,7 +319,11 @@ class PlanAround:
 
     # -- the headings ------------------------------------------------------------------
     def headings(
-        self, positions: np.ndarray, parked: np.ndarray, allowed: np.ndarray | None = None
+        self,
+        positions: np.ndarray,
+        parked: np.ndarray,
+        allowed: np.ndarray | None = None,
+        plugs: Sequence[Obstacle | None] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """The heading of every robot (module docstring).
 
@@ -296,6 +336,9 @@ class PlanAround:
             The robots that may be given a plan round parked robots (``None``: all); a robot
             whose straight path an obstacle of the map blocks is planned for either way. The
             others are only tested (their maps, the costly part, are not built).
+        plugs : sequence of (Obstacle or None) or None
+            Each robot's bottleneck plug (:class:`Bottlenecks`), one more shape of its map
+            only, counted as the map's (the robot is planned for at once).
 
         Returns
         -------
@@ -337,10 +380,22 @@ class PlanAround:
         keep = np.minimum(c_rows[:, None], now) * (1 - 1e-6)
         hit = straight < keep
         by_map = np.any(hit[:, : len(self.obstacles)], axis=1)
+        plugs = [None] * len(positions) if plugs is None else list(plugs)
+        for k, i in enumerate(rows):
+            plug = plugs[i]
+            if plug is None or plug.signed_distance(self.goals[i][None])[0] < c_rows[k]:
+                continue
+            plug_table = _shape_table([plug])
+            ends = (positions[i][None], self.goals[i][None])
+            plug_now = segment_clearance(plug_table, ends[0], ends[0], enough=c_rows[k])[0, 0]
+            plug_straight = segment_clearance(plug_table, *ends, enough=c_rows[k])[0, 0]
+            if plug_straight < min(c_rows[k], plug_now) * (1 - 1e-6):
+                by_map[k] = True
+                hit[k, 0] = True
         may = np.ones(len(rows), dtype=bool) if allowed is None else np.asarray(allowed)[rows]
         rows = rows[np.any(hit, axis=1) & (may | by_map)]
         for i in rows:
-            table, vertices, dist, of_map = self._map(int(i), key, positions[i])
+            table, vertices, dist, of_map = self._map(int(i), key, positions[i], plugs[i])
             if len(table[0]) == 0:
                 continue
             c = self.clearance[i]
@@ -375,3 +430,256 @@ class PlanAround:
             blocked[i] = True
             self.by_map[i] = bool(np.any((straight < keep) & of_map))
         return directions, blocked
+
+
+# ------------------------------------------------------------------------------ bottlenecks
+@dataclass(frozen=True)
+class Bottleneck:
+    """Settings of the bottleneck rule (:class:`Bottlenecks`): who goes first through a passage
+    too narrow for two robots to pass in, and how the other keeps out of it.
+
+    Parameters
+    ----------
+    length : float
+        Metres: a stretch of the line between two oncoming robots along which they cannot pass
+        side by side (:func:`narrow_stretch`) is a bottleneck when it is at least this long. A
+        doorway in a thin wall is shorter (the robots pass either side of it), a corridor
+        longer. Scaled with ``r_s``.
+    margin : float
+        Metres added to the clearances of the passing test: each robot ``r_s + radius +
+        margin`` from the walls, the two ``r_s + radius_i + radius_j + margin`` apart. Scaled.
+    step : float
+        Metres between the points of the passing test along the line and across it. Scaled.
+    check_every : int
+        Control periods between two searches for new bottlenecks (a rule in force is checked
+        every period).
+    reference_safety_distance : float or None
+        The ``r_s`` at which the lengths are given (each is used times ``r_s /
+        reference_safety_distance``); ``None``: as written.
+    """
+
+    length: float = 120.0
+    margin: float = 3.0
+    step: float = 5.0
+    check_every: int = 10
+    reference_safety_distance: float | None = 30.0
+
+    def __post_init__(self) -> None:
+        for name in ("length", "step"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise PlanAroundError(f"Bottleneck.{name} must be a positive number; got {value}")
+        if not (np.isfinite(self.margin) and self.margin >= 0):
+            raise PlanAroundError(f"Bottleneck.margin must be a number >= 0; got {self.margin}")
+        if int(self.check_every) != self.check_every or self.check_every < 1:
+            raise PlanAroundError(
+                f"Bottleneck.check_every must be a positive integer; got {self.check_every}"
+            )
+        ref = self.reference_safety_distance
+        if ref is not None and not (np.isfinite(ref) and ref > 0):
+            raise PlanAroundError(
+                f"Bottleneck.reference_safety_distance must be a positive number or None; got {ref}"
+            )
+
+    def at_safety_distance(self, safety_distance: float) -> Bottleneck:
+        """The settings with their lengths in metres for safety distance ``r_s``."""
+        ref = self.reference_safety_distance
+        if ref is None:
+            return self
+        factor = float(safety_distance) / float(ref)
+        return replace(
+            self,
+            length=self.length * factor,
+            margin=self.margin * factor,
+            step=self.step * factor,
+            reference_safety_distance=None,
+        )
+
+
+class Stretch(NamedTuple):
+    """A narrow stretch of a segment (:func:`narrow_stretch`)."""
+
+    length: float
+    """Metres along the segment (0: none)."""
+    start: np.ndarray | None
+    """(2,) array: its first point from the segment's start (``None``: none)."""
+    end: np.ndarray | None
+    """(2,) array: its last point."""
+    middle: np.ndarray | None
+    """(2,) array: its middle point."""
+    half_width: float
+    """The largest ``|o|`` free at the middle point, m."""
+
+
+def narrow_stretch(
+    obstacles: Sequence[Obstacle],
+    start: np.ndarray,
+    end: np.ndarray,
+    *,
+    wall_clearance: float,
+    passing: float,
+    step: float,
+) -> Stretch:
+    """The longest stretch of the segment ``start end`` along which two robots cannot pass.
+
+    At points ``p`` of the segment, ``step`` apart, the offsets ``o`` across it (``|o| <=
+    passing``, ``step`` apart) at which a robot keeps ``wall_clearance`` from every obstacle are
+    the free ones; two robots can pass at ``p`` when two free offsets lie at least ``passing``
+    apart. A point with some free offset but no such pair is *narrow*; a point without any
+    (the segment crosses a wall) ends a stretch, since nobody passes there.
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+    start, end : (2,) arrays
+    wall_clearance : float
+        Metres, centre to surface.
+    passing : float
+        Metres, centre to centre.
+    step : float
+        Metres.
+
+    Returns
+    -------
+    Stretch
+        Its length, first, last and middle points and half width.
+    """
+    start = np.asarray(start, dtype=float)
+    end = np.asarray(end, dtype=float)
+    span = end - start
+    total = float(np.linalg.norm(span))
+    if total < step or not obstacles:
+        return Stretch(0.0, None, None, None, 0.0)
+    along = span / total
+    across = np.array([-along[1], along[0]])
+    t = np.linspace(0.0, total, int(np.ceil(total / step)) + 1)
+    o = np.linspace(-passing, passing, 2 * int(np.ceil(passing / step)) + 1)
+    points = start + t[:, None, None] * along + o[None, :, None] * across  # (m, l, 2)
+    flat = points.reshape(-1, 2)
+    clear = np.min(np.stack([ob.signed_distance(flat) for ob in obstacles]), axis=0)
+    free = (clear >= wall_clearance).reshape(len(t), len(o))
+    high = np.where(free, o[None, :], -np.inf).max(axis=1)
+    low = np.where(free, o[None, :], np.inf).min(axis=1)
+    narrow = np.any(free, axis=1) & (high - low < passing)
+    best, best_at, run = 0, -1, 0
+    for m, flag in enumerate(narrow):
+        run = run + 1 if flag else 0
+        if run > best:
+            best, best_at = run, m
+    if best == 0:
+        return Stretch(0.0, None, None, None, 0.0)
+    first = best_at - best + 1
+    length = float(t[best_at] - t[first]) + (t[1] - t[0])
+    mid = (first + best_at) // 2
+    middle = start + 0.5 * (t[first] + t[best_at]) * along
+    half = float(max(abs(high[mid]), abs(low[mid])))
+    return Stretch(length, start + t[first] * along, start + t[best_at] * along, middle, half)
+
+
+class Bottlenecks:
+    """The bottleneck rule: one robot goes first, the other plans around a plug (module
+    docstring, "Bottlenecks").
+
+    Every ``check_every`` periods each pair of moving robots ``i, j`` that head for each other
+    (each one's goal direction has a positive component towards the other) is tested: when
+    the line between them runs through a stretch of at least ``length`` where they cannot pass
+    side by side (:func:`narrow_stretch`), the robot already in the passage goes first (the
+    lower index when both or neither are) and the other is given a *plug*, a thin
+    box across the stretch's middle as wide as its free band, as one more shape of its map
+    (:meth:`PlanAround.headings`): its plan then takes it round the passage, or holds it out
+    of it. The plug stays until the robot that goes first is parked (its disc then takes the
+    plug's place in the map) or the yielding robot is.
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+    goals : (n_robots, 2) array
+    robot_radius : (n_robots,) array
+    safety_distance : float
+        ``r_s``, m.
+    settings : Bottleneck
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle],
+        goals: np.ndarray,
+        robot_radius: np.ndarray,
+        safety_distance: float,
+        settings: Bottleneck,
+    ) -> None:
+        self.obstacles = tuple(obstacles)
+        self.goals = np.asarray(goals, dtype=float)
+        self.robot_radius = np.asarray(robot_radius, dtype=float)
+        self.safety_distance = float(safety_distance)
+        self.settings = settings.at_safety_distance(safety_distance)
+        n = len(self.goals)
+        self.plugs: list[Obstacle | None] = [None] * n
+        self.first: list[int | None] = [None] * n  # the robot each yielding robot waits for
+        self.events = 0  # how many times a robot was given a plug
+        self._periods = 0
+
+    def reset(self) -> None:
+        """Forget every rule in force (a new run)."""
+        n = len(self.goals)
+        self.plugs = [None] * n
+        self.first = [None] * n
+        self.events = 0
+        self._periods = 0
+
+    def update(self, positions: np.ndarray, parked: np.ndarray) -> list[Obstacle | None]:
+        """The plug of each robot (``None``: none) after this period's checks.
+
+        Parameters
+        ----------
+        positions : (n_robots, 2) array
+        parked : (n_robots,) bool array
+        """
+        positions = np.asarray(positions, dtype=float)
+        parked = np.asarray(parked, dtype=bool)
+        for i, j in enumerate(self.first):
+            if j is not None and (parked[j] or parked[i]):
+                self.plugs[i], self.first[i] = None, None
+        self._periods += 1
+        if self.obstacles and (self._periods - 1) % self.settings.check_every == 0:
+            self._search(positions, parked)
+        return self.plugs
+
+    def _search(self, positions: np.ndarray, parked: np.ndarray) -> None:
+        s = self.settings
+        to_goal = self.goals - positions
+        n = len(positions)
+        for i in range(n):
+            for j in range(i + 1, n):
+                if parked[i] or parked[j] or self.first[i] is not None:
+                    continue
+                if self.first[j] is not None:
+                    continue
+                between = positions[j] - positions[i]
+                if not (to_goal[i] @ between > 0 and to_goal[j] @ between < 0):
+                    continue
+                wide = max(self.robot_radius[i], self.robot_radius[j])
+                stretch = narrow_stretch(
+                    self.obstacles,
+                    positions[i],
+                    positions[j],
+                    wall_clearance=self.safety_distance + wide + s.margin,
+                    passing=self.safety_distance
+                    + self.robot_radius[i]
+                    + self.robot_radius[j]
+                    + s.margin,
+                    step=s.step,
+                )
+                if stretch.length < s.length or stretch.middle is None:
+                    continue
+                # a robot already in the passage (the stretch reaches it) goes first
+                in_i = np.linalg.norm(positions[i] - stretch.start) < 0.5 * s.step
+                in_j = np.linalg.norm(positions[j] - stretch.end) < 0.5 * s.step
+                first, waits = (j, i) if in_j and not in_i else (i, j)
+                angle = float(np.arctan2(between[1], between[0]))
+                sizes = (s.step, stretch.half_width + s.step)
+                self.plugs[waits] = Obstacle(
+                    f"bottleneck_{first}", "box", tuple(stretch.middle), angle, sizes
+                )
+                self.first[waits] = first
+                self.events += 1

@@ -3,10 +3,13 @@
 Run ``python bench/obstacles.py`` (one run of each controller on each scenario, its own wind,
 seed 0, 200 s) or ``python bench/obstacles.py --suite RUNS`` (RUNS seeds each under a random
 constant wind, ``--wind``, default ``random-constant:max_speed=1``). ``--controllers`` picks
-from ``orca``, ``cbf``, ``irl`` (the learner as shipped, blind to the map) and ``irl-map``
-(the learner with the obstacle argument of :mod:`mtepp.irl.obstacle_term` subtracted inside phi
-next to the pair argument: the setting ``TeamConfig.obstacle_term``, off in the shipped irl).
-Prints a Markdown table (docs/obstacles.md).
+from ``orca``, ``cbf``, ``irl`` (the learner as shipped: its plan around the map, the wall
+barrier and the bottleneck rule, no obstacle value), ``irl-plan`` (the learner with the plan
+only: ``TeamConfig(wall_barrier=None, bottleneck=None)``, as shipped before the other two) and
+``irl-map`` (the shipped learner plus the obstacle argument of :mod:`mtepp.irl.obstacle_term`
+subtracted inside phi next to the pair argument: the setting ``TeamConfig.obstacle_term``, off
+in the shipped irl). Prints a Markdown table (docs/obstacles.md); a suite also names the seeds
+that were not a success on stderr, after a line per run.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 
 SCENARIOS = ("doorway_swap", "corridor_head_on", "cluttered_field")
-CONTROLLERS = ("orca", "cbf", "irl", "irl-map")
+CONTROLLERS = ("orca", "cbf", "irl", "irl-plan", "irl-map")
 
 
 def make(name: str):
@@ -43,6 +46,12 @@ def make(name: str):
 
     if name == "irl":
         return TeamIRLController(team=TeamConfig(time_accounting="per-robot"))
+    if name == "irl-plan":
+        controller = TeamIRLController(
+            team=TeamConfig(time_accounting="per-robot", wall_barrier=None, bottleneck=None)
+        )
+        controller.name = "irl-plan"
+        return controller
     if name != "irl-map":
         raise SystemExit(f"bench/obstacles.py: unknown controller {name!r} (one of {CONTROLLERS})")
     from mtepp.irl.obstacle_term import ObstacleTerm
@@ -117,10 +126,18 @@ def main(argv: list[str] | None = None) -> int:
                     flush=True,
                 )
                 continue
-            rows = [
-                measure(scenario, name, wind=args.wind, seed=seed, duration=args.duration)
-                for seed in range(args.suite)
-            ]
+            rows = []
+            for seed in range(args.suite):
+                row = measure(scenario, name, wind=args.wind, seed=seed, duration=args.duration)
+                rows.append(row)
+                print(  # progress, one line per run
+                    f"  {scenario_name} {name} seed {seed}: home {row['home']}/{row['robots']}, "
+                    f"pair {row['pair']}, obstacle {row['obstacle']}, "
+                    f"clearance {_number(row['clearance'])} m, J {_number(row['j'])}, "
+                    f"{row['wall']:.0f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
             costs = [r["j"] for r in rows if r["j"] is not None]
             failed = [
                 seed

@@ -142,7 +142,7 @@ def test_bad_bottleneck_settings_say_which(field: str, value: float, message: st
 
 def test_the_bottleneck_lengths_scale_with_the_safety_distance() -> None:
     scaled = Bottleneck().at_safety_distance(10.0)
-    assert (scaled.length, scaled.margin, scaled.step) == pytest.approx((40.0, 1.0, 5.0 / 3))
+    assert (scaled.length, scaled.margin, scaled.step) == pytest.approx((60.0, 1.0, 5.0 / 3))
     assert scaled.reference_safety_distance is None
     assert Bottleneck().at_safety_distance(30.0) == Bottleneck(reference_safety_distance=None)
 
@@ -158,3 +158,17 @@ def test_in_the_corridor_one_robot_goes_round_and_nothing_is_violated() -> None:
     ).to_dict()
     assert out["all_arrived"] and out["violations"] == 0 and out["obstacle_violations"] == 0
     assert out["learner"]["bottleneck"]["events"] == 1
+
+
+def test_the_bench_has_the_learner_with_and_without_its_wall_rules() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_obstacles", ROOT / "bench/obstacles.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    shipped, plan_only = bench.make("irl"), bench.make("irl-plan")
+    assert shipped.team.wall_barrier is not None and shipped.team.bottleneck is not None
+    assert plan_only.team.wall_barrier is None and plan_only.team.bottleneck is None
+    assert plan_only.name == "irl-plan"
+    with pytest.raises(SystemExit, match="unknown controller 'irl-blind'"):
+        bench.make("irl-blind")

@@ -442,9 +442,11 @@ class Bottleneck:
     ----------
     length : float
         Metres: a stretch of the line between two oncoming robots along which they cannot pass
-        side by side (:func:`narrow_stretch`) is a bottleneck when it is at least this long. A
-        doorway in a thin wall is shorter (the robots pass either side of it), a corridor
-        longer. Scaled with ``r_s``.
+        side by side (:func:`narrow_stretch`) is a bottleneck when it is at least this long
+        (6 ``r_s``). A doorway in a thin wall is shorter (``models/doorway_swap.xml``: at most
+        75 m; the robots pass either side of it), and so are the gaps between scattered
+        obstacles (``models/cluttered_field.xml``: at most 42 m, 4.2 ``r_s``); the corridor of
+        ``models/corridor_head_on.xml`` is 355 m. Scaled with ``r_s``.
     margin : float
         Metres added to the clearances of the passing test: each robot ``r_s + radius +
         margin`` from the walls, the two ``r_s + radius_i + radius_j + margin`` apart. Scaled.
@@ -458,7 +460,7 @@ class Bottleneck:
         reference_safety_distance``); ``None``: as written.
     """
 
-    length: float = 120.0
+    length: float = 180.0
     margin: float = 3.0
     step: float = 5.0
     check_every: int = 10

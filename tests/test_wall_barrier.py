@@ -110,3 +110,26 @@ def test_without_obstacles_the_wall_argument_is_zero():
     problem = TeamProblem(starts=np.array([[0.0, 0.0]]), goals=np.array([[10.0, 0.0]]))
     out = wall_argument(np.zeros((1, 2)), np.array([[-50.0, 3.0]]), problem, WallBarrier())
     assert np.array_equal(out, np.zeros((1, 2)))
+
+
+def test_the_learner_has_the_wall_rules_only_with_obstacles() -> None:
+    from mtepp.irl.team import TeamConfig, TeamIRLController
+
+    wall = Obstacle("wall", "box", (0.0, 60.0), 0.0, (150.0, 5.0))
+    starts, goals = np.array([[-100.0, 0.0], [100.0, 0.0]]), np.array([[100.0, 0.0], [-100.0, 0.0]])
+    open_field = TeamProblem(starts=starts, goals=goals)
+    walled = TeamProblem(starts=starts, goals=goals, obstacles=(wall,))
+    blind = TeamIRLController(team=TeamConfig())
+    blind.reset(open_field, rng=0)
+    assert blind.law.wall is None and blind.law.bottlenecks is None
+    assert not blind.law.has_map_terms
+    seeing = TeamIRLController(team=TeamConfig())
+    seeing.reset(walled, rng=0)
+    assert seeing.law.wall == WallBarrier().at_safety_distance(walled.safety_distance)
+    assert seeing.law.bottlenecks is not None and seeing.law.has_map_terms
+    # a robot driving at the wall at 8 m/s, 45 m from it (12 m beyond the edge), is braked
+    # along the wall's normal (-y) only
+    z = np.array([[-100.0, 10.0, 0.0, 8.0], [-100.0, 0.0, 0.0, 0.0]])  # e = L - goal, g
+    pushed = seeing.law.obstacle_argument(z)
+    assert pushed[0, 1] > 0 and pushed[0, 0] == 0  # subtracted: an input towards -y
+    assert np.array_equal(pushed[1], [0.0, 0.0])

@@ -11,6 +11,7 @@ from mtepp.geometry import Obstacle
 from mtepp.irl.obstacle_term import (
     ObstacleTermError,
     WallBarrier,
+    apply_wall_barrier,
     stopping_speed,
     wall_argument,
     wall_values,
@@ -93,6 +94,7 @@ def test_the_wall_barrier_scales_with_the_safety_distance():
         ({"braking": 0.0}, "WallBarrier.braking must be in (0, 1]; got 0.0"),
         ({"reaction_time": 0.0}, "WallBarrier.reaction_time must be a positive number; got 0.0"),
         ({"reference_safety_distance": -3.0}, "positive number or None; got -3.0"),
+        ({"hold_speed": 0.0}, "WallBarrier.hold_speed must be a positive number (inf: off)"),
     ],
 )
 def test_bad_wall_barrier_settings_say_which(kwargs, message):
@@ -130,6 +132,25 @@ def test_the_learner_has_the_wall_rules_only_with_obstacles() -> None:
     # a robot driving at the wall at 8 m/s, 45 m from it (12 m beyond the edge), is braked
     # along the wall's normal (-y) only
     z = np.array([[-100.0, 10.0, 0.0, 8.0], [-100.0, 0.0, 0.0, 0.0]])  # e = L - goal, g
-    pushed = seeing.law.obstacle_argument(z)
-    assert pushed[0, 1] > 0 and pushed[0, 0] == 0  # subtracted: an input towards -y
+    pushed = seeing.law.wall_barrier(z, np.zeros((2, 2)))
+    assert pushed[0, 1] < 0 and pushed[0, 0] == 0  # an input towards -y
     assert np.array_equal(pushed[1], [0.0, 0.0])
+
+
+def test_the_barrier_takes_the_arguments_push_into_the_wall_and_leaves_the_rest() -> None:
+    wall = Obstacle("wall", "box", (0.0, -60.0), 0.0, (150.0, 10.0))  # top face at y = -50
+    problem = TeamProblem(starts=np.zeros((3, 2)), goals=np.full((3, 2), 100.0), obstacles=(wall,))
+    barrier = WallBarrier()
+    positions = np.zeros((3, 2))  # 50 m from the face, h = 17 m, c_max = 3.65 m/s
+    ground = np.array([[8.0, -6.0], [8.0, -3.8], [8.0, 0.0]])  # excess 2.35, 0.15, 0 m/s
+    arguments = np.array([[4.0, -5.0], [4.0, -5.0], [4.0, -5.0]])
+    out = apply_wall_barrier(arguments, positions, ground, problem, barrier)
+    push = wall_argument(positions, ground, problem, barrier)
+    assert np.array_equal(out[2], arguments[2])  # the barrier does not act: nothing changes
+    np.testing.assert_allclose(out[0], [4.0, 0.0] - push[0])  # the push into it is gone
+    excess = 3.8 - float(stopping_speed(np.array(17.0), 0.5, 1.0)[0])
+    np.testing.assert_allclose(out[1], [4.0, -5.0 * (1 - excess / 0.5)] - push[1])  # in part
+    assert np.all(out[:2, 0] == 4.0) and out[0, 1] > 0  # along the wall as it was; pushed off
+    # an argument away from the wall is kept as it is, plus the push
+    away = apply_wall_barrier(-arguments, positions, ground, problem, barrier)
+    np.testing.assert_allclose(away[0], -arguments[0] - push[0])

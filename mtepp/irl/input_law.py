@@ -23,7 +23,12 @@ from __future__ import annotations
 import numpy as np
 
 from mtepp.irl.neighbours import Neighbours
-from mtepp.irl.obstacle_term import ObstacleTerm, WallBarrier, obstacle_argument, wall_argument
+from mtepp.irl.obstacle_term import (
+    ObstacleTerm,
+    WallBarrier,
+    apply_wall_barrier,
+    obstacle_argument,
+)
 from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
 from mtepp.irl.plan_around import Bottleneck, Bottlenecks, PlanAround
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
@@ -67,8 +72,9 @@ class InputLaw:
         The obstacle value (:mod:`mtepp.irl.obstacle_term`); its argument is subtracted with
         the pair argument. ``None``, or a problem without obstacles: no obstacle term.
     wall : WallBarrier or None
-        The wall barrier (:func:`mtepp.irl.obstacle_term.wall_values`), its argument subtracted
-        with the obstacle argument. ``None``, or a problem without obstacles: none.
+        The wall barrier (:func:`mtepp.irl.obstacle_term.apply_wall_barrier`), applied to the
+        argument of ``phi`` before the probing signal. ``None``, or a problem without
+        obstacles: none.
     bottleneck : Bottleneck or None
         The bottleneck rule of the plan around the map (:class:`mtepp.irl.plan_around.
         Bottlenecks`); ``None``, no plan, or a problem without obstacles: none.
@@ -259,17 +265,20 @@ class InputLaw:
             self.pair_active_periods += 1
 
     def obstacle_argument(self, z: np.ndarray) -> np.ndarray:
-        """``1/2 R^-1 B^T dV_obstacle/dg`` per robot, ``(n_robots, 2)``: the obstacle term's
-        (:func:`mtepp.irl.obstacle_term.obstacle_argument`) plus the wall barrier's
-        (:func:`mtepp.irl.obstacle_term.wall_argument`), each where it is on.
+        """``1/2 R^-1 B^T dV_obstacle/dg`` per robot, ``(n_robots, 2)``
+        (:func:`mtepp.irl.obstacle_term.obstacle_argument`).
         """
+        goals = self.problem.goals
+        return obstacle_argument(z[:, :2] + goals, z[:, 2:], self.problem, self.obstacle)
+
+    def wall_barrier(self, z: np.ndarray, arguments: np.ndarray) -> np.ndarray:
+        """``arguments`` with the wall barrier applied where it is on
+        (:func:`mtepp.irl.obstacle_term.apply_wall_barrier`), ``(n_robots, 2)``.
+        """
+        if self.wall is None:
+            return arguments
         positions = z[:, :2] + self.problem.goals
-        out = np.zeros((len(z), 2))
-        if self.obstacle is not None:
-            out = out + obstacle_argument(positions, z[:, 2:], self.problem, self.obstacle)
-        if self.wall is not None:
-            out = out + wall_argument(positions, z[:, 2:], self.problem, self.wall)
-        return out
+        return apply_wall_barrier(arguments, positions, z[:, 2:], self.problem, self.wall)
 
     def plan_around(self, z: np.ndarray) -> np.ndarray | None:
         """The states to read the own values at: ``z`` with the error of every moving robot whose
@@ -400,19 +409,20 @@ class InputLaw:
         own = self.own_arguments(read, values, has, shared=shared, grad=grad)
         if self.pair is None:
             arg = self.hold(z, own) if deployed else own
-            if self.has_map_terms:
+            if self.obstacle is not None:
                 arg = arg - self.obstacle_argument(z)
+            arg = self.wall_barrier(z, arg)
             if probing:
                 arg = arg + self.noise(t)
             return saturation(arg, self._bound)
         pair = self.pair_argument(z)
-        if self.has_map_terms:
+        if self.obstacle is not None:
             pair = pair + self.obstacle_argument(z)
         if self.pair.detour_speed and np.any(pair):
             own = self.detour_speed(read, values, has, own, -pair, shared=shared)
         if deployed:
             own = self.hold(z, own)
-        arg = own - pair
+        arg = self.wall_barrier(z, own - pair)
         if probing:
             arg = arg + self.noise(t)
         u = saturation(arg, self._bound)

@@ -84,6 +84,7 @@ __all__ = [
     "ObstacleTerm",
     "ObstacleTermError",
     "WallBarrier",
+    "apply_wall_barrier",
     "obstacle_argument",
     "obstacle_values",
     "predicted_clearance",
@@ -492,6 +493,10 @@ class WallBarrier:
     reaction_time : float
         ``t_b``, seconds: the profile's slope at the barrier's edge is ``1 / t_b`` (inside
         the edge it asks for an outward speed ``|h| / t_b``).
+    hold_speed : float
+        m/s of excess closing speed at which the rest of the argument's component towards
+        the wall is removed in full (:func:`apply_wall_barrier`; in proportion below it).
+        ``inf``: never removed (the barrier's argument alone).
     reference_safety_distance : float or None
         The ``r_s`` (metres) at which ``margin`` is given; a scenario with safety distance
         ``r_s`` uses ``margin r_s / reference_safety_distance``
@@ -502,9 +507,15 @@ class WallBarrier:
     margin: float = 3.0
     braking: float = 0.5
     reaction_time: float = 1.0
+    hold_speed: float = 0.5
     reference_safety_distance: float | None = 30.0
 
     def __post_init__(self) -> None:
+        if not (self.hold_speed > 0):
+            raise ObstacleTermError(
+                f"WallBarrier.hold_speed must be a positive number (inf: off); got "
+                f"{self.hold_speed}"
+            )
         for name in ("price", "margin"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -624,17 +635,24 @@ def wall_values(
     values, dv_dg = np.zeros(n_robots), np.zeros((n_robots, 2))
     if not obstacles or barrier.price == 0 or n_robots == 0:
         return values, dv_dg
+    excess, normal = _wall_excess(
+        positions, ground, obstacles, barrier, safety_distance, robot_radius, acceleration
+    )
+    values = 0.5 * barrier.price * np.sum(excess * excess, axis=1)
+    dv_dg = -barrier.price * np.sum(excess[..., None] * normal, axis=1)
+    return values, dv_dg
+
+
+def _wall_excess(positions, ground, obstacles, barrier, safety_distance, robot_radius, accel):
+    """``(c - c_max(h))_+`` ``(n, K)`` and the outward normals ``(n, K, 2)``."""
     pairs = [o.distance_and_gradient(positions) for o in obstacles]
     distance = np.stack([d for d, _ in pairs], axis=1)  # (n, K)
     normal = np.stack([g for _, g in pairs], axis=1)  # (n, K, 2)
     edge = safety_distance + barrier.margin + np.asarray(robot_radius, dtype=float)[:, None]
-    a_b = barrier.braking * np.asarray(acceleration, dtype=float)[:, None]
+    a_b = barrier.braking * np.asarray(accel, dtype=float)[:, None]
     limit, _ = stopping_speed(distance - edge, a_b, barrier.reaction_time)
     closing = -np.sum(normal * ground[:, None], axis=2)
-    excess = np.maximum(closing - limit, 0.0)  # (n, K)
-    values = 0.5 * barrier.price * np.sum(excess * excess, axis=1)
-    dv_dg = -barrier.price * np.sum(excess[..., None] * normal, axis=1)
-    return values, dv_dg
+    return np.maximum(closing - limit, 0.0), normal
 
 
 def wall_argument(
@@ -667,3 +685,60 @@ def wall_argument(
         acceleration=acceleration,
     )
     return 0.5 * dv * problem.input_gain / problem.input_weight
+
+
+def apply_wall_barrier(
+    arguments: np.ndarray,
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    problem: TeamProblem,
+    barrier: WallBarrier,
+) -> np.ndarray:
+    """The argument of ``phi`` with the wall barrier applied, ``(n_robots, 2)``.
+
+    For each obstacle ``k`` where the barrier acts (excess ``s_k = (c_k - c_max(h_k))_+ > 0``,
+    :func:`wall_values`), the part of ``arguments`` that points into the wall is removed in
+    proportion ``w_k = min(1, s_k / hold_speed)``,
+
+    .. math::
+
+        \\xi \\leftarrow \\xi - w_k \\min(\\xi \\cdot n_k, 0)\\, n_k,
+
+    and then the barrier's argument is subtracted (:func:`wall_argument`). The own value and
+    the pair term are barriers of their own, designed for other things: a robot that the own
+    value drives at full input towards its goal has an argument far beyond the saturation
+    ``phi``, which a priced term added to it does not bend; removing its component towards a
+    wall the robot is closing on too fast leaves the barrier's push in charge along the normal
+    and everything along the wall as it was. Nothing changes where the barrier does not act.
+
+    Parameters
+    ----------
+    arguments : (n_robots, 2) array
+        The argument of ``phi`` before the barrier (own value minus pair term).
+    positions, ground_velocities : (n_robots, 2) arrays
+    problem : TeamProblem
+    barrier : WallBarrier
+    """
+    arguments = np.asarray(arguments, dtype=float)
+    if not problem.obstacles or barrier.price == 0:
+        return arguments
+    barrier = barrier.at_safety_distance(problem.safety_distance)
+    acceleration = np.min(problem.input_bound * problem.input_gain, axis=1)
+    excess, normal = _wall_excess(
+        np.asarray(positions, dtype=float),
+        np.asarray(ground_velocities, dtype=float),
+        problem.obstacles,
+        barrier,
+        problem.safety_distance,
+        problem.robot_radius,
+        acceleration,
+    )
+    if not np.any(excess > 0):
+        return arguments
+    out = arguments.copy()
+    weight = np.minimum(excess / barrier.hold_speed, 1.0)  # (n, K)
+    for k in np.flatnonzero(np.any(excess > 0, axis=0)):
+        into = np.minimum(np.sum(out * normal[:, k], axis=1), 0.0)
+        out = out - (weight[:, k] * into)[:, None] * normal[:, k]
+    dv = -barrier.price * np.sum(excess[..., None] * normal, axis=1)
+    return out - 0.5 * dv * problem.input_gain / problem.input_weight

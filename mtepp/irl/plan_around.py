@@ -47,8 +47,7 @@ the segment both keep ``r_s + radius + margin`` from the walls is *narrow*
 in a thin wall is shorter: robots pass either side of it). The robot already in it goes first
 (the lower index when both or neither are); the other gets a *plug*, a thin box across the
 stretch's middle as wide as its free band, as one more shape of its own map: its plan takes it
-round the passage (or keeps it out) until the first robot is parked, whose disc then stands in
-the map instead. Waiting at the entrance is not enough when the first robot's goal lies in
+round the passage until the first robot is parked, whose disc then stands in the map instead. Waiting at the entrance is not enough when the first robot's goal lies in
 front of it (``models/corridor_head_on.xml``: a robot parked 30 m outside the corridor leaves
 no way in that keeps ``r_s`` from it).
 
@@ -588,9 +587,10 @@ class Bottlenecks:
     side by side (:func:`narrow_stretch`), the robot already in the passage goes first (the
     lower index when both or neither are) and the other is given a *plug*, a thin
     box across the stretch's middle as wide as its free band, as one more shape of its map
-    (:meth:`PlanAround.headings`): its plan then takes it round the passage, or holds it out
-    of it. The plug stays until the robot that goes first is parked (its disc then takes the
-    plug's place in the map) or the yielding robot is.
+    (:meth:`PlanAround.headings`): its plan then takes it round the passage (where there is
+    no way round, the plan finds no path and gives up: the rule then changes nothing). The
+    plug stays until the robot that goes first is parked (its disc then takes the plug's place
+    in the map) or the yielding robot is.
 
     Parameters
     ----------

@@ -47,9 +47,10 @@ the segment both keep ``r_s + radius + margin`` from the walls is *narrow*
 in a thin wall is shorter: robots pass either side of it). The robot already in it goes first
 (the lower index when both or neither are); the other gets a *plug*, a thin box across the
 stretch's middle as wide as its free band, as one more shape of its own map: its plan takes it
-round the passage until the first robot is parked, whose disc then stands in the map instead. Waiting at the entrance is not enough when the first robot's goal lies in
-front of it (``models/corridor_head_on.xml``: a robot parked 30 m outside the corridor leaves
-no way in that keeps ``r_s`` from it).
+round the passage until the first robot is parked, whose disc then stands in the map instead.
+Waiting at the entrance is not enough when the first robot's goal lies in front of it
+(``models/corridor_head_on.xml``: a robot parked 30 m outside the corridor leaves no way in
+that keeps ``r_s`` from it).
 
 The distances between a segment and a shape are the exact point-segment distance for discs and,
 for the other kinds, the support-function bound

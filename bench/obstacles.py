@@ -89,6 +89,9 @@ def _number(value: float | None, digits: int = 1) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", type=int, default=0, metavar="RUNS")
+    parser.add_argument(
+        "--first-seed", type=int, default=0, help="a suite's seeds start here (split a suite)"
+    )
     parser.add_argument("--wind", default="random-constant:max_speed=1")
     parser.add_argument("--duration", type=float, default=200.0)
     parser.add_argument("--controllers", default="orca,cbf,irl,irl-map")
@@ -100,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--controllers: unknown {name!r} (one of {', '.join(CONTROLLERS)})")
     if args.suite < 0:
         parser.error(f"--suite must be >= 0 runs; got {args.suite}")
+    if args.first_seed < 0:
+        parser.error(f"--first-seed must be >= 0; got {args.first_seed}")
     single = args.suite == 0
     if single:
         print(
@@ -108,7 +113,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("|---|---|---|---|---|---|---|---|")
     else:
-        print(f"{args.suite} runs each, wind {args.wind}, {args.duration:g} s")
+        last = args.first_seed + args.suite - 1
+        print(
+            f"{args.suite} runs each (seeds {args.first_seed}-{last}), wind {args.wind}, "
+            f"{args.duration:g} s"
+        )
         print(
             "| scenario | controller | runs all home | runs with pair viol. "
             "| runs with obstacle viol. | worst min clearance (m) | mean J_per_robot |"
@@ -127,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 continue
             rows = []
-            for seed in range(args.suite):
+            for seed in range(args.first_seed, args.first_seed + args.suite):
                 row = measure(scenario, name, wind=args.wind, seed=seed, duration=args.duration)
                 rows.append(row)
                 print(  # progress, one line per run
@@ -141,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
             costs = [r["j"] for r in rows if r["j"] is not None]
             failed = [
                 seed
-                for seed, r in enumerate(rows)
+                for seed, r in enumerate(rows, start=args.first_seed)
                 if r["home"] < r["robots"] or r["pair"] or r["obstacle"]
             ]
             if failed:

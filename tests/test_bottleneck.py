@@ -172,3 +172,18 @@ def test_the_bench_has_the_learner_with_and_without_its_wall_rules() -> None:
     assert plan_only.name == "irl-plan"
     with pytest.raises(SystemExit, match="unknown controller 'irl-blind'"):
         bench.make("irl-blind")
+
+
+def test_the_bench_refuses_a_negative_first_seed_in_one_line() -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench/obstacles.py"), "--suite", "1", "--first-seed", "-2"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2
+    assert "--first-seed must be >= 0; got -2" in done.stderr
+    assert "Traceback" not in done.stdout + done.stderr

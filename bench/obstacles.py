@@ -3,10 +3,13 @@
 Run ``python bench/obstacles.py`` (one run of each controller on each scenario, its own wind,
 seed 0, 200 s) or ``python bench/obstacles.py --suite RUNS`` (RUNS seeds each under a random
 constant wind, ``--wind``, default ``random-constant:max_speed=1``). ``--controllers`` picks
-from ``orca``, ``cbf``, ``irl`` (the learner as shipped, blind to the map) and ``irl-map``
-(the learner with the obstacle argument of :mod:`mtepp.irl.obstacle_term` subtracted inside phi
-next to the pair argument: the setting ``TeamConfig.obstacle_term``, off in the shipped irl).
-Prints a Markdown table (docs/obstacles.md).
+from ``orca``, ``cbf``, ``irl`` (the learner as shipped: its plan around the map, the wall
+barrier and the bottleneck rule, no obstacle value), ``irl-plan`` (the learner with the plan
+only: ``TeamConfig(wall_barrier=None, bottleneck=None)``, as shipped before the other two) and
+``irl-map`` (the shipped learner plus the obstacle argument of :mod:`mtepp.irl.obstacle_term`
+subtracted inside phi next to the pair argument: the setting ``TeamConfig.obstacle_term``, off
+in the shipped irl). Prints a Markdown table (docs/obstacles.md); a suite also names the seeds
+that were not a success on stderr, after a line per run.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 
 SCENARIOS = ("doorway_swap", "corridor_head_on", "cluttered_field")
-CONTROLLERS = ("orca", "cbf", "irl", "irl-map")
+CONTROLLERS = ("orca", "cbf", "irl", "irl-plan", "irl-map")
 
 
 def make(name: str):
@@ -43,6 +46,12 @@ def make(name: str):
 
     if name == "irl":
         return TeamIRLController(team=TeamConfig(time_accounting="per-robot"))
+    if name == "irl-plan":
+        controller = TeamIRLController(
+            team=TeamConfig(time_accounting="per-robot", wall_barrier=None, bottleneck=None)
+        )
+        controller.name = "irl-plan"
+        return controller
     if name != "irl-map":
         raise SystemExit(f"bench/obstacles.py: unknown controller {name!r} (one of {CONTROLLERS})")
     from mtepp.irl.obstacle_term import ObstacleTerm
@@ -80,6 +89,9 @@ def _number(value: float | None, digits: int = 1) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", type=int, default=0, metavar="RUNS")
+    parser.add_argument(
+        "--first-seed", type=int, default=0, help="a suite's seeds start here (split a suite)"
+    )
     parser.add_argument("--wind", default="random-constant:max_speed=1")
     parser.add_argument("--duration", type=float, default=200.0)
     parser.add_argument("--controllers", default="orca,cbf,irl,irl-map")
@@ -91,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--controllers: unknown {name!r} (one of {', '.join(CONTROLLERS)})")
     if args.suite < 0:
         parser.error(f"--suite must be >= 0 runs; got {args.suite}")
+    if args.first_seed < 0:
+        parser.error(f"--first-seed must be >= 0; got {args.first_seed}")
     single = args.suite == 0
     if single:
         print(
@@ -99,7 +113,11 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("|---|---|---|---|---|---|---|---|")
     else:
-        print(f"{args.suite} runs each, wind {args.wind}, {args.duration:g} s")
+        last = args.first_seed + args.suite - 1
+        print(
+            f"{args.suite} runs each (seeds {args.first_seed}-{last}), wind {args.wind}, "
+            f"{args.duration:g} s"
+        )
         print(
             "| scenario | controller | runs all home | runs with pair viol. "
             "| runs with obstacle viol. | worst min clearance (m) | mean J_per_robot |"
@@ -117,14 +135,22 @@ def main(argv: list[str] | None = None) -> int:
                     flush=True,
                 )
                 continue
-            rows = [
-                measure(scenario, name, wind=args.wind, seed=seed, duration=args.duration)
-                for seed in range(args.suite)
-            ]
+            rows = []
+            for seed in range(args.first_seed, args.first_seed + args.suite):
+                row = measure(scenario, name, wind=args.wind, seed=seed, duration=args.duration)
+                rows.append(row)
+                print(  # progress, one line per run
+                    f"  {scenario_name} {name} seed {seed}: home {row['home']}/{row['robots']}, "
+                    f"pair {row['pair']}, obstacle {row['obstacle']}, "
+                    f"clearance {_number(row['clearance'])} m, J {_number(row['j'])}, "
+                    f"{row['wall']:.0f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
             costs = [r["j"] for r in rows if r["j"] is not None]
             failed = [
                 seed
-                for seed, r in enumerate(rows)
+                for seed, r in enumerate(rows, start=args.first_seed)
                 if r["home"] < r["robots"] or r["pair"] or r["obstacle"]
             ]
             if failed:

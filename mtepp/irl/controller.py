@@ -221,6 +221,8 @@ class IRLController:
             team_product=team is not None,
             tree_above=32 if team is None else team.tree_above,
             obstacle=None if team is None else team.obstacle_term,
+            wall=None if team is None else team.wall_barrier,
+            bottleneck=None if team is None else team.bottleneck,
         )
         self.learning = cfg.learn
         self.check_costs: list[float] = []

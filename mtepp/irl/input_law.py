@@ -23,9 +23,14 @@ from __future__ import annotations
 import numpy as np
 
 from mtepp.irl.neighbours import Neighbours
-from mtepp.irl.obstacle_term import ObstacleTerm, obstacle_argument
+from mtepp.irl.obstacle_term import (
+    ObstacleTerm,
+    WallBarrier,
+    apply_wall_barrier,
+    obstacle_argument,
+)
 from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
-from mtepp.irl.plan_around import PlanAround
+from mtepp.irl.plan_around import Bottleneck, Bottlenecks, PlanAround
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
 from mtepp.irl.safety_filter import SafetyFilter
 from mtepp.problem import TeamProblem
@@ -68,6 +73,13 @@ class InputLaw:
     obstacle : ObstacleTerm or None
         The obstacle value (:mod:`mtepp.irl.obstacle_term`); its argument is subtracted with
         the pair argument. ``None``, or a problem without obstacles: no obstacle term.
+    wall : WallBarrier or None
+        The wall barrier (:func:`mtepp.irl.obstacle_term.apply_wall_barrier`), applied to the
+        argument of ``phi`` before the probing signal. ``None``, or a problem without
+        obstacles: none.
+    bottleneck : Bottleneck or None
+        The bottleneck rule of the plan around the map (:class:`mtepp.irl.plan_around.
+        Bottlenecks`); ``None``, no plan, or a problem without obstacles: none.
     """
 
     def __init__(
@@ -86,6 +98,8 @@ class InputLaw:
         team_product: bool,
         tree_above: int = 32,
         obstacle: ObstacleTerm | None = None,
+        wall: WallBarrier | None = None,
+        bottleneck: Bottleneck | None = None,
     ) -> None:
         self.problem = problem
         self.robots = robots
@@ -98,6 +112,12 @@ class InputLaw:
         self.pair = None if pair is None else pair.at_safety_distance(problem.safety_distance)
         self.safety_filter = safety_filter
         self.obstacle = obstacle if problem.obstacles else None
+        self.wall = (
+            wall.at_safety_distance(problem.safety_distance)
+            if wall is not None and problem.obstacles
+            else None
+        )
+        self.has_map_terms = self.obstacle is not None or self.wall is not None
         self.control_period = control_period
         self.team_product = team_product
         self._gain = problem.input_gain
@@ -132,6 +152,17 @@ class InputLaw:
             if self.pair is not None and self.pair.plan_around
             else None
         )
+        self.bottlenecks = (
+            Bottlenecks(
+                problem.obstacles,
+                problem.goals,
+                problem.robot_radius,
+                problem.safety_distance,
+                bottleneck,
+            )
+            if self.planner is not None and bottleneck is not None and problem.obstacles
+            else None
+        )
 
     def reset_counts(self) -> None:
         """Zero the reported counters (periods the pair term, the filter and the plan around
@@ -141,6 +172,8 @@ class InputLaw:
         self.pair_active_periods = 0
         self.plan_periods = 0
         self.planning = np.zeros(self.problem.n_robots, dtype=bool)
+        if self.bottlenecks is not None:
+            self.bottlenecks.reset()
 
     def _shared_basis(self) -> bool:
         """Whether every robot has the same basis (then one evaluation serves the team)."""
@@ -243,6 +276,15 @@ class InputLaw:
         goals = self.problem.goals
         return obstacle_argument(z[:, :2] + goals, z[:, 2:], self.problem, self.obstacle)
 
+    def wall_barrier(self, z: np.ndarray, arguments: np.ndarray) -> np.ndarray:
+        """``arguments`` with the wall barrier applied where it is on
+        (:func:`mtepp.irl.obstacle_term.apply_wall_barrier`), ``(n_robots, 2)``.
+        """
+        if self.wall is None:
+            return arguments
+        positions = z[:, :2] + self.problem.goals
+        return apply_wall_barrier(arguments, positions, z[:, 2:], self.problem, self.wall)
+
     def plan_around(self, z: np.ndarray) -> np.ndarray | None:
         """The states to read the own values at: ``z`` with the error of every moving robot whose
         straight path a parked neighbour or an obstacle blocks replaced by the virtual error
@@ -257,8 +299,12 @@ class InputLaw:
         # engaged at once by a wall of the map, by parked robots when stuck (progress below
         # plan_progress); kept while blocked
         stuck = progress < self.pair.plan_progress
+        positions = z[:, :2] + self.problem.goals
+        plugs = None
+        if self.bottlenecks is not None:
+            plugs = self.bottlenecks.update(positions, self.parked)
         directions, blocked = self.planner.headings(
-            z[:, :2] + self.problem.goals, self.parked, allowed=self.planning | stuck
+            positions, self.parked, allowed=self.planning | stuck, plugs=plugs
         )
         self.planning = blocked & (self.planning | stuck | self.planner.by_map)
         blocked = self.planning
@@ -372,6 +418,7 @@ class InputLaw:
             arg = self.hold(z, own) if deployed else own
             if self.obstacle is not None:
                 arg = arg - self.obstacle_argument(z)
+            arg = self.wall_barrier(z, arg)
             if probing:
                 arg = arg + self.noise(t)
             return saturation(arg, self._bound)
@@ -382,7 +429,7 @@ class InputLaw:
             own = self.detour_speed(read, values, has, own, -pair, shared=shared)
         if deployed:
             own = self.hold(z, own)
-        arg = own - pair
+        arg = self.wall_barrier(z, own - pair)
         if probing:
             arg = arg + self.noise(t)
         u = saturation(arg, self._bound)

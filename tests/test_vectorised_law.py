@@ -96,8 +96,8 @@ def _reference_inputs(controller: TeamIRLController, z: np.ndarray, t: float) ->
                 along = a @ gh
                 a = a + (w * (max(along, a_goal) - along)) * gh
         if law.parked[i]:
-            omega = cfg.park_gain
-            a = -(omega**2 * z[i, :2] + 2 * omega * g) / problem.input_gain[i]
+            omega, zeta = cfg.park_gain, cfg.park_damping
+            a = -(omega**2 * z[i, :2] + 2 * zeta * omega * g) / problem.input_gain[i]
         arg = a - pair[i] + (0.0 if law.parked[i] else noise[i])
         out[i] = saturation(arg, problem.input_bound[i])
     return out

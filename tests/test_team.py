@@ -196,13 +196,13 @@ def test_the_pair_term_lengths_are_unchanged_at_the_reference_safety_distance():
 def test_the_pair_term_lengths_scale_with_the_safety_distance():
     term = PairTerm()
     at5 = term.at_safety_distance(5.0)
-    assert at5.margin == pytest.approx(2.0) and at5.urgency_margin == pytest.approx(4.0 / 6)
+    assert at5.margin == pytest.approx(4.0) and at5.urgency_margin == pytest.approx(4.0 / 6)
     assert at5.goal_gate == pytest.approx(5.0 / 6) and at5.yield_gate == pytest.approx(20.0 / 6)
     assert at5.near_margin == pytest.approx(1.0)
     assert (at5.range, at5.range_fade) == (250.0, 50.0)  # look-ahead distances, not scaled
     assert (at5.horizon, at5.horizon_fade) == (20.0, 10.0)  # times, not scaled
     at60 = term.at_safety_distance(60.0)
-    assert at60.margin == 24.0 and at60.price == 36.0 and at60.range == 250.0
+    assert at60.margin == 48.0 and at60.price == 36.0 and at60.range == 250.0
     assert at5.price == pytest.approx(3.0) and at5.near_price == 0.0  # weights scale too
     assert (at5.urgency_price, at5.reaction_time, at5.side_speed) == (150.0, 0.5, 1.5)
     with pytest.raises(PairTermError, match="safety_distance"):
@@ -214,9 +214,9 @@ def test_the_team_law_uses_the_lengths_for_the_problems_safety_distance():
     controller = TeamIRLController()
     controller.reset(problem, rng=0)
     assert controller.law.pair == PairTerm().at_safety_distance(5.0)
-    assert controller.law.neighbours._margin == pytest.approx(2.0)
+    assert controller.law.neighbours._margin == pytest.approx(4.0)
     pair_term = controller.summary().details["pair_term"]
-    assert pair_term["margin"] == pytest.approx(2.0) and pair_term["price"] == pytest.approx(3.0)
+    assert pair_term["margin"] == pytest.approx(4.0) and pair_term["price"] == pytest.approx(3.0)
     assert "reference_safety_distance" not in pair_term  # the report gives metres as used
 
 

@@ -226,7 +226,7 @@ class PairTerm:
     """
 
     price: float = 18.0
-    margin: float = 12.0
+    margin: float = 24.0
     bias: float = 0.5
     side_speed: float = 1.5
     range: float = 250.0
@@ -369,10 +369,11 @@ def conflict_geometry(
 
 
 def stop_times(errors: np.ndarray, ground_velocities: np.ndarray, speed_floor: float) -> np.ndarray:
-    """When each robot will be at its goal at its present progress towards it,
-    ``tau_i = |e_i|^2 / max(-e_i . g_i, eps |e_i|)``: ``|e_i| / |g_i|`` for a robot heading
-    straight at its goal, ``|e_i| / eps`` (in effect never) for one drifting across or away
-    from it, 0 at its goal.
+    """When each robot will be at its goal at its present progress towards it.
+
+    ``tau_i = |e_i|^2 / max(-e_i * g_i, eps |e_i|)`` (``*`` the dot product): ``|e_i| / |g_i|``
+    for a robot heading straight at its goal, ``|e_i| / eps`` (in effect never) for one drifting
+    across or away from it, 0 at its goal.
 
     Parameters
     ----------

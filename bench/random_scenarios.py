@@ -15,6 +15,11 @@ The table: per controller, how many layouts had every robot home with 0 violatio
 on how many layouts it was at or below ``orca``, and the worst layout with the command that
 reproduces it. ``--per-layout`` adds one line per layout.
 
+``--first-seed S --layouts K`` runs ``K`` other layouts from seed ``S`` (the same cycle of N);
+``--first-seed 200`` is the *held-out* set: every setting of the learner was chosen on the
+fixed set, so a change is judged on both (its optima are solved once and cached next to the
+fixed set's).
+
 Controllers (:data:`VARIANTS`): ``irl`` (the shipped learner), ``irl-nominal-frozen`` (the
 nominal-weights prior, no learning), ``irl-nominal`` (learning from the nominal prior),
 ``irl-pd-frozen`` (the PD prior with the pair term, no learning), ``orca``, ``pd``, ``cbf``.
@@ -41,8 +46,21 @@ from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 from harness.scenario.generate import generate_scenario  # noqa: E402
 
-LAYOUTS: tuple[tuple[int, int], ...] = tuple((2 + i % 7, 100 + i) for i in range(24))
+FIRST_SEED = 100
+"""The seed of the first layout of the fixed set."""
+LAYOUTS: tuple[tuple[int, int], ...] = tuple((2 + i % 7, FIRST_SEED + i) for i in range(24))
 """``(n_robots, seed)`` of each generated layout: N cycles 2..8."""
+HELD_OUT_SEED = 200
+"""The first seed of the held-out set (``--first-seed 200``): layouts no setting of the
+learner was chosen on, to check that a change measured on :data:`LAYOUTS` carries over."""
+
+
+def layouts(first_seed: int = FIRST_SEED, count: int = 24) -> tuple[tuple[int, int], ...]:
+    """``(n_robots, seed)`` of ``count`` layouts from ``first_seed``: N cycles 2..8 as in
+    :data:`LAYOUTS` (which is ``layouts()``)."""
+    return tuple((2 + i % 7, first_seed + i) for i in range(count))
+
+
 DURATION = 150.0
 SEED = 0
 REFERENCE_STARTS = 8
@@ -236,7 +254,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--only", default=None, help="comma-separated layout stems")
     parser.add_argument("--per-layout", action="store_true")
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=FIRST_SEED,
+        help=f"seed of the first layout ({FIRST_SEED}: the fixed set; {HELD_OUT_SEED}: the "
+        "held-out set)",
+    )
+    parser.add_argument("--layouts", type=int, default=24, help="how many layouts")
     args = parser.parse_args(argv)
+    if args.first_seed < 0 or args.layouts < 1:
+        parser.error(
+            f"--first-seed must be >= 0 and --layouts >= 1; got {args.first_seed} and "
+            f"{args.layouts}"
+        )
     extra = {}
     if args.config:
         try:
@@ -261,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    paths = [str(layout_path(out, n, s)) for n, s in LAYOUTS]
+    paths = [str(layout_path(out, n, s)) for n, s in layouts(args.first_seed, args.layouts)]
     if args.only:
         keep = set(args.only.split(","))
         paths = [p for p in paths if Path(p).stem in keep]

@@ -236,6 +236,28 @@ def test_orca_goes_round_a_wall_through_the_cli(tmp_path):
 
 
 @needs_pyrvo
+def test_orca_caps_its_speed_towards_a_wall_at_what_it_can_stop_from(tmp_path):
+    from harness.controllers.orca import ORCAController
+
+    problem = load_scenario(wall_scenario(tmp_path / "wall.xml")).problem
+    orca = ORCAController()
+    orca.reset(problem, rng=np.random.default_rng(0))
+    par = orca.parameters
+    edge = problem.safety_distance + par.obstacle_margin + float(problem.robot_radius[0])
+    # the wall's face is x = -5 in front of the robot (y = 10 is within its length)
+    positions = np.array([[-60.0, 10.0], [-60.0, 10.0], [-60.0, 10.0], [-5.0 - edge - 1, 10.0]])
+    positions = np.vstack([positions, [[-5.0 - edge + 0.5, 10.0]]])
+    velocities = np.array([[8.0, 0.0], [0.0, 8.0], [-3.0, 1.0], [8.0, 0.0], [8.0, 3.0]])
+    capped = orca._brake_for_obstacles(positions, velocities)
+    stop = np.sqrt(2 * par.obstacle_braking * (55.0 - edge))
+    np.testing.assert_allclose(capped[0], [stop, 0.0])  # heading at it: the braking speed
+    np.testing.assert_array_equal(capped[1:3], velocities[1:3])  # along it, away from it
+    np.testing.assert_allclose(capped[3], [np.sqrt(2 * par.obstacle_braking * 1.0), 0.0])
+    # inside the edge: no speed towards the wall at all, the rest kept
+    np.testing.assert_allclose(capped[4], [0.0, 3.0], atol=1e-12)
+
+
+@needs_pyrvo
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["doorway_swap", "corridor_head_on", "cluttered_field"])
 def test_orca_brings_every_robot_home_on_the_obstacle_scenarios(name):

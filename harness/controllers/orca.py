@@ -33,7 +33,11 @@ wall and stops. With obstacles the preferred velocity therefore points at the ne
 shortest path over a *roadmap* (a visibility graph on points just outside each inflated
 obstacle, distances to each goal by Dijkstra, visibility by RVO2's ``queryVisibility`` with the
 agent's radius), as in RVO2's own roadmap example; once the goal is in sight it is the braking
-law above (:class:`harness.controllers.orca_map.Roadmap`). Without obstacles nothing changes.
+law above (:class:`harness.controllers.orca_map.Roadmap`). ORCA's velocities are clear of the
+obstacles only if they change at once; a robot reaching that boundary at cruise speed would
+need more braking than ``|u| <= U_M`` gives, so ORCA's velocity towards each obstacle is capped
+at the speed the robot can stop from before ``r_s + obstacle_margin``
+(``obstacle_braking``). Without obstacles nothing changes.
 
 References
 ----------
@@ -105,6 +109,15 @@ class ORCAParameters:
     roadmap_clearance : float
         Metres beyond an agent's radius at which roadmap points sit outside each inflated
         obstacle.
+    obstacle_braking : float
+        m/s^2 (0 disables): ORCA's velocity towards each obstacle is capped at
+        ``sqrt(2 a (c - r_s - obstacle_margin - radius))``, ``c`` the clearance of the robot's
+        centre (:meth:`ORCAController._brake_for_obstacles`): ORCA keeps its velocities clear of
+        obstacles for ``obstacle_time_horizon`` seconds *if they change at once*, so a robot
+        that meets that boundary at ``v`` must brake at ``v / horizon`` or more, beyond its
+        input bound at cruise speed (past a wall's end, where the nearest point turns, the
+        doorway's robots dipped below ``r_s``). With the cap it can always stop in time at
+        ``a``, below ``B U_M``.
     yield_wait, yield_distance, yield_speed : float
         The give-way rule with obstacles (:meth:`ORCAController._give_way`): seconds of
         crawling before a robot gives way, the centre distance (m) within which it gives way
@@ -122,6 +135,7 @@ class ORCAParameters:
     perturbation: float = 0.0
     obstacle_margin: float = 4.0
     obstacle_time_horizon: float = 5.0
+    obstacle_braking: float = 0.5
     obstacle_sides: int = 32
     roadmap_clearance: float = 2.0
     yield_wait: float = 3.0
@@ -157,7 +171,7 @@ class ORCAParameters:
             )
         if not self.perturbation >= 0:
             raise ProblemError(f"ORCAParameters.perturbation must be >= 0; got {self.perturbation}")
-        for name in ("obstacle_margin", "roadmap_clearance"):
+        for name in ("obstacle_margin", "roadmap_clearance", "obstacle_braking"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ProblemError(f"ORCAParameters.{name} must be >= 0; got {value}")
@@ -335,6 +349,26 @@ class ORCAController:
                 out[i] = p.yield_speed * offsets[i, j] / max(apart[i, j], 1e-9)
         return out
 
+    def _brake_for_obstacles(self, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """Cap each velocity's component towards every obstacle at what the robot can stop
+        from at ``obstacle_braking`` before ``r_s + obstacle_margin`` (plus its radius) from
+        the obstacle's surface: ``v . n >= -sqrt(2 a (c - edge))``, ``n`` the outward normal at
+        the nearest point, ``c`` the centre's clearance; obstacles taken in turn, nearest last.
+        """
+        p, problem = self.parameters, self.problem
+        edge = problem.safety_distance + p.obstacle_margin + problem.robot_radius
+        out = velocities.copy()
+        rows = []
+        for obstacle in problem.obstacles:
+            distance, normal = obstacle.distance_and_gradient(positions)
+            rows.append((distance, normal))
+        for distance, normal in sorted(rows, key=lambda row: -float(np.min(row[0]))):
+            allowed = np.sqrt(2 * p.obstacle_braking * np.maximum(distance - edge, 0.0))
+            approach = -np.sum(out * normal, axis=1)
+            excess = np.maximum(approach - allowed, 0.0)
+            out += excess[:, None] * normal
+        return out
+
     def act(self, observation: Observation) -> np.ndarray:
         """Bounded inputs ``(n_robots, 2)`` for one control period."""
         if self.problem is None:
@@ -353,6 +387,8 @@ class ORCAController:
         orca.do_step()
         get = orca.get_agent_velocity
         target = np.array([get(i).to_tuple() for i in range(problem.n_robots)])
+        if problem.obstacles and p.obstacle_braking > 0:
+            target = self._brake_for_obstacles(observation.positions, target)
         acceleration = p.tracking_gain * (target - ground)
         command = acceleration / problem.input_gain
         bounded = np.clip(command, -problem.input_bound, problem.input_bound)

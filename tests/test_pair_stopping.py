@@ -145,3 +145,30 @@ def test_stopping_needs_the_split_gradients():
             PairTerm(stop_at_goals=True),
             acceleration=np.array([2.0]),
         )
+
+
+def _head_on(goal_y):
+    """Robot 0 going -y along x = 0 to its goal at ``(0, goal_y)``; robot 1 going +y along
+    x = 10 to (10, 400): a near head-on pair (closest approach at t* = 16 s) with a side."""
+    positions = np.array([[0.0, 100.0], [10.0, -100.0]])
+    velocities = np.array([[0.0, -5.0], [0.0, 7.5]])
+    goals = np.array([[0.0, goal_y], [10.0, 400.0]])
+    return positions, velocities, goals, np.array([[0, 1]])
+
+
+def test_the_side_preference_is_dropped_for_a_robot_that_will_stand_at_its_goal():
+    movers = PairTerm(side_for_movers=True)
+    no_side = PairTerm(bias=0.0)
+    # robot 0 stops at y = 60 after 8 s, long before the closest approach at 16 s: no side to
+    # agree on, the barrier of bias 0
+    stands = _head_on(goal_y=60.0)
+    got, want = _pair(movers, *stands), _pair(no_side, *stands)
+    assert got[0][0] > 0
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+    assert not np.allclose(_pair(PairTerm(), *stands)[1], want[1])  # the default keeps its side
+    # both still moving at the closest approach: the default's side preference, exactly
+    moving = _head_on(goal_y=-300.0)
+    got, want = _pair(movers, *moving), _pair(PairTerm(), *moving)
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -223,6 +223,14 @@ class PairTerm:
         value it would reward delaying the conflict beyond the horizon). ``inf``: no horizon.
     horizon_fade : float
         Seconds over which the horizon fades the barrier in.
+    side_for_movers : bool
+        The side preference (``bias``) only for pairs that will both still be moving at their
+        closest approach: it is there to break the symmetry of two robots running the same
+        policy head-on, and a robot that will have stopped at its goal by then
+        (:func:`stop_times`; by more than ``fade`` seconds) is an obstacle to pass on its
+        nearer side, not a partner to agree a side with. A weight ``1 - S((t* - tau)/fade)``
+        on ``chi`` (``tau`` the earlier stop time of the two), held fixed in the gradient like
+        the horizon. False: the preference for every pair.
     """
 
     price: float = 18.0
@@ -250,6 +258,7 @@ class PairTerm:
     stop_at_goals: bool = False
     horizon: float = 20.0
     horizon_fade: float = 10.0
+    side_for_movers: bool = False
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -538,8 +547,15 @@ def pair_values(
     db_dd2 = np.where(inside, -3 * base**2 / barrier_edge**2, 0.0)
     sv = q_perp / term.side_speed
     bump = np.exp(0.5 * (1 - sv * sv))
-    tilt = 1 - term.bias * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond
-    dtilt = -term.bias * (1 - sv * sv) * bump / term.side_speed
+    chi = term.bias
+    if term.side_for_movers:
+        # no side to agree with a robot that will stand at its goal by the closest approach: a
+        # weight on chi (held fixed in the gradient, like the horizon's)
+        tau = stop_times(positions - goals, g, term.speed_floor)
+        stopped, _ = _smoothstep((np.maximum(t_star, 0.0) - np.minimum(tau[i], tau[j])) / term.fade)
+        chi = term.bias * (1 - stopped)
+    tilt = 1 - chi * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond
+    dtilt = -chi * (1 - sv * sv) * bump / term.side_speed
     on, d_on = _smoothstep((t_star + term.fade) / term.fade)
     # the range gate reads distance, not t*: a gate in t* would reward delaying the conflict
     far, _ = _smoothstep((term.range - np.linalg.norm(p, axis=1)) / term.range_fade)

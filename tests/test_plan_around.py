@@ -9,17 +9,17 @@ import pytest
 
 from mtepp.geometry import Obstacle
 from mtepp.irl.pair_term import PairTerm, PairTermError
-from mtepp.irl.plan_around import PlanAround, _shape_table, segment_clearance
+from mtepp.irl.plan_around import PlanAround, PlanAroundError, _shape_table, segment_clearance
 from mtepp.irl.team import TeamConfig, TeamIRLController
 from mtepp.problem import TeamProblem
 
 R_S = 30.0
 
 
-def _planner(goals, obstacles=(), margin: float = 6.0) -> PlanAround:
+def _planner(goals, obstacles=(), margin: float = 6.0, **settings) -> PlanAround:
     goals = np.asarray(goals, dtype=float)
     radius = np.zeros(len(goals))
-    return PlanAround(obstacles, goals, radius, R_S + margin + radius)
+    return PlanAround(obstacles, goals, radius, R_S + margin + radius, **settings)
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -82,6 +82,49 @@ def test_a_gap_wider_than_two_clearances_is_taken() -> None:
     directions, blocked = planner.headings(positions, np.array([False, True, True]))
     assert not blocked[0]
     np.testing.assert_allclose(directions[0], [1.0, 0.0])
+
+
+@pytest.mark.parametrize("fraction", [0.94, None])
+def test_a_gap_closed_at_the_clearance_but_open_at_the_gap_clearance(fraction) -> None:
+    # discs 70 m apart on x = 100: closed at C = 36 m (2 C (1 + slack) = 73.4 m), open at the
+    # gap clearance 0.94 C = 33.8 m (69.0 m): the plan goes through its middle, at once
+    goals = [[200.0, 0.0], [100.0, 35.0], [100.0, -35.0]]
+    planner = _planner(goals, gap_fraction=fraction)
+    positions = np.array([[0.0, 0.0], [100.0, 35.0], [100.0, -35.0]])
+    parked = np.array([False, True, True])
+    directions, blocked = planner.headings(positions, parked, allowed=np.zeros(3, dtype=bool))
+    if fraction is None:  # not stuck: no plan yet; once stuck, round the outside
+        assert not blocked[0]
+        directions, blocked = planner.headings(positions, parked)
+        outer = np.degrees(np.arctan2(35.0, 100.0) + np.arcsin(36.0 / np.hypot(100.0, 35.0)))
+        assert blocked[0]
+        assert abs(_angle(np.array([1.0, 0.0]), directions[0])) >= outer - 1e-6
+    else:  # through the gap node (100, 0), before the robot is stuck
+        assert blocked[0] and planner.by_map[0]
+        np.testing.assert_allclose(directions[0], [1.0, 0.0], atol=1e-9)
+        # the leg keeps the gap clearance from both discs, and from its far end the goal
+        table = planner._map(0, (1, 2))[0]
+        got = segment_clearance(table, positions[:1], np.array([[100.0, 0.0]]))[0]
+        assert np.all(got >= 0.94 * 36.0 * (1 - 1e-6)) and np.all(got < 36.0)
+
+
+def test_a_gap_narrower_than_two_gap_clearances_stays_closed() -> None:
+    # discs 66 m apart: below 2 (0.94 C) (1 + slack) = 69.0 m, the plan goes round the outside
+    goals = [[200.0, 0.0], [100.0, 33.0], [100.0, -33.0]]
+    planner = _planner(goals, gap_fraction=0.94)
+    positions = np.array([[0.0, 0.0], [100.0, 33.0], [100.0, -33.0]])
+    directions, blocked = planner.headings(positions, np.array([False, True, True]))
+    assert blocked[0] and not planner.by_map[0]
+    outer = np.degrees(np.arctan2(33.0, 100.0) + np.arcsin(36.0 / np.hypot(100.0, 33.0)))
+    assert abs(_angle(np.array([1.0, 0.0]), directions[0])) >= outer - 1e-6
+
+
+@pytest.mark.parametrize("value", [0.0, -0.5, 1.5, float("nan")])
+def test_the_gap_fraction_is_validated(value: float) -> None:
+    with pytest.raises(
+        PlanAroundError, match=r"PlanAround gap_fraction must be in \(0, 1\] or None; got"
+    ):
+        _planner([[200.0, 0.0]], gap_fraction=value)
 
 
 def test_a_parked_robot_whose_disc_holds_the_goal_is_not_planned_around() -> None:

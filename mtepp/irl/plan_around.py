@@ -52,6 +52,18 @@ Waiting at the entrance is not enough when the first robot's goal lies in front 
 (``models/corridor_head_on.xml``: a robot parked 30 m outside the corridor leaves no way in
 that keeps ``r_s`` from it).
 
+**Gaps.** Two parked robots whose inflated discs overlap at ``C_i`` wall off the gap between
+them, though a robot could pass there at a little less than ``C_i`` from each
+(``generated_n3_s101``: goals 83.4 m apart, ``2 C_i`` = 84 m; robot 2 went round the long way,
+375 m for a 241 m trip). Where the gap is at least ``2 gap_fraction C_i (1 + slack)`` wide,
+a *gap node* at its middle joins the graph (when it keeps the gap clearance ``gap_fraction
+C_i`` from every other parked robot and ``C_i`` from the map's obstacles); a segment with a
+gap node at one end needs only the gap clearance from that gap's two robots (``C_i`` from
+every other shape). Walls are never passed closer than ``C_i``. A robot whose straight path
+crosses the line between the two robots of one of its gaps takes the plan at once (as for an
+obstacle of the map), not only once stuck: left to the barriers it drifts to one side of the
+gap, out of the line the gap node opens.
+
 The distances between a segment and a shape are the exact point-segment distance for discs and,
 for the other kinds, the support-function bound
 ``max_u (min(u . a, u . b) - h_k(u))`` over ``directions`` unit vectors (exact as their number
@@ -223,6 +235,16 @@ class PlanAround:
     max_parked : int
         A robot's map holds at most this many parked robots, the nearest to it when the map is
         built (the graph grows with the square of its corners; every obstacle is kept).
+    gap_fraction : float or None
+        The *gap clearance* ``gap_fraction C_i``, kept from two parked robots when passing
+        between them (module docstring, "Gaps"): a gap at least ``2 gap_fraction C_i (1 +
+        slack)`` wide between two parked discs, closed at ``C_i``, gets a gap node at its
+        middle. At the defaults (``r_s`` 30 m, static margin 12 m, point robots: ``C_i`` =
+        42 m) 0.94 is 39.5 m, ``r_s`` + 9.5 m: the gap of ``generated_n3_s101`` (goals 83.4 m
+        apart) is open, the narrower one of ``generated_n5_s110`` (78.5 m, where a robot sent
+        through it stops between the two barriers) closed; the value is set between those two
+        layouts. A fraction of ``C_i``, so it scales with ``r_s`` and the margin. ``None``: no
+        gaps (a gap closed at ``C_i`` stays closed).
     """
 
     def __init__(
@@ -236,6 +258,7 @@ class PlanAround:
         directions: int = 64,
         slack: float = 0.02,
         max_parked: int = 12,
+        gap_fraction: float | None = 0.94,
     ) -> None:
         self.obstacles = tuple(obstacles)
         self.goals = np.asarray(goals, dtype=float)
@@ -245,7 +268,13 @@ class PlanAround:
         self.directions = int(directions)
         self.slack = float(slack)
         self.max_parked = int(max_parked)
+        if gap_fraction is not None and not (np.isfinite(gap_fraction) and 0 < gap_fraction <= 1):
+            raise PlanAroundError(
+                f"PlanAround gap_fraction must be in (0, 1] or None; got {gap_fraction}"
+            )
+        self.gap_fraction = None if gap_fraction is None else float(gap_fraction)
         self._maps: dict[tuple[int, tuple[int, ...]], tuple] = {}
+        self._gap_lines: dict[tuple[int, tuple[int, ...]], list] = {}
         self.by_map = np.zeros(len(self.goals), dtype=bool)
 
     # -- the map of one robot ----------------------------------------------------------
@@ -283,7 +312,13 @@ class PlanAround:
         shapes = [s for s in shapes if s.signed_distance(goal[None])[0] >= c]
         table = _shape_table(shapes)
         if not shapes:
-            self._maps[key] = (table, np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool))
+            self._maps[key] = (
+                table,
+                np.zeros((0, 2)),
+                np.zeros(0),
+                np.zeros(0, dtype=bool),
+                np.zeros((0, 0)),
+            )
             return self._maps[key]
         of_map = np.array([not s.name.startswith("parked_") for s in shapes])
         m = self.sides
@@ -301,21 +336,105 @@ class PlanAround:
         for s in shapes:
             inside |= s.signed_distance(vertices) < c
         vertices = vertices[~inside]
-        nv = len(vertices)
+        # gap nodes: the middle of the gap between two parked discs too close for C_i but not
+        # for the gap clearance; segments from a gap node keep only the gap clearance from its
+        # two discs (and C_i from everything else)
+        gaps, gap_discs = self._gaps(i, shapes, of_map)
+        k_shapes = len(shapes)
+        nv = len(vertices) + len(gaps)
+        need = np.full((nv, k_shapes), c)
+        for g, (j, k) in enumerate(gap_discs):
+            need[len(vertices) + g, [j, k]] = self._gap_clearance(i)
+        vertices = np.concatenate([vertices, gaps.reshape(-1, 2)])
         pts = np.concatenate([vertices, goal[None]])
+        need_pts = np.concatenate([need, np.full((1, k_shapes), c)])
         a_idx, b_idx = np.triu_indices(nv + 1, k=1)
-        free = np.min(
-            segment_clearance(table, pts[a_idx], pts[b_idx], directions=self.directions, enough=c),
-            axis=1,
-        ) >= c * (1 - 1e-6)
+        clear = segment_clearance(
+            table, pts[a_idx], pts[b_idx], directions=self.directions, enough=c
+        )
+        free = np.all(clear >= np.minimum(need_pts[a_idx], need_pts[b_idx]) * (1 - 1e-6), axis=1)
         weights = np.zeros((nv + 1, nv + 1))
         length = np.linalg.norm(pts[a_idx] - pts[b_idx], axis=1)
         weights[a_idx[free], b_idx[free]] = np.maximum(length[free], 1e-9)
         from scipy.sparse.csgraph import dijkstra  # only when a map is built (start-up)
 
         to_goal = dijkstra(weights, directed=False, indices=nv)[:nv]
-        self._maps[key] = (table, vertices, to_goal, of_map)
+        self._maps[key] = (table, vertices, to_goal, of_map, need)
         return self._maps[key]
+
+    def _gap_clearance(self, i: int) -> float:
+        return float(self.clearance[i] * (self.gap_fraction or 1.0))
+
+    def _crosses_gap(self, i: int, parked: tuple[int, ...], here: np.ndarray) -> bool:
+        """Whether the segment from ``here`` to robot ``i``'s goal crosses the line between the
+        centres of two parked robots that form a gap of robot ``i`` (:meth:`_gaps`).
+        """
+        key = (i, parked)
+        if key not in self._gap_lines:
+            if len(self._gap_lines) > 256:
+                self._gap_lines.clear()
+            goal = self.goals[i]
+            c = self.clearance[i]
+            others = tuple(j for j in parked if j != i)
+            shapes = [s for s in self._shapes(others) if s.signed_distance(goal[None])[0] >= c]
+            of_map = np.array([not s.name.startswith("parked_") for s in shapes], dtype=bool)
+            _, pairs = self._gaps(i, shapes, of_map)
+            self._gap_lines[key] = [
+                (np.asarray(shapes[j].centre), np.asarray(shapes[k].centre)) for j, k in pairs
+            ]
+        goal = self.goals[i]
+
+        def side(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> float:
+            return float((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]))
+
+        for p, q in self._gap_lines[key]:
+            if (
+                side(p, q, here) * side(p, q, goal) < 0
+                and side(here, goal, p) * side(here, goal, q) < 0
+            ):
+                return True
+        return False
+
+    def _gaps(
+        self, i: int, shapes: Sequence[Obstacle], of_map: np.ndarray
+    ) -> tuple[np.ndarray, list[tuple[int, int]]]:
+        """Robot ``i``'s gap nodes ``(G, 2)`` and the two parked discs of each (indices into
+        ``shapes``): the middle of the free stretch between two parked discs whose inflated
+        sets overlap at ``C_i`` but not at the gap clearance, where the gap clearance is kept
+        from every other shape too (``C_i`` from the map's obstacles).
+        """
+        none = (np.zeros((0, 2)), [])
+        if self.gap_fraction is None or self.gap_fraction >= 1:
+            return none
+        discs = [k for k, s in enumerate(shapes) if not of_map[k]]
+        if len(discs) < 2:
+            return none
+        c, c_gap = self.clearance[i], self._gap_clearance(i)
+        centres = np.array([shapes[k].centre for k in discs], dtype=float)
+        radii = np.array([shapes[k].sizes[0] for k in discs], dtype=float)
+        first, second = np.triu_indices(len(discs), k=1)
+        width = (
+            np.linalg.norm(centres[second] - centres[first], axis=1) - radii[first] - radii[second]
+        )
+        wide = (2 * c_gap * (1 + self.slack) <= width) & (width < 2 * c * (1 + self.slack))
+        points, pairs = [], []
+        for n, m in zip(first[wide], second[wide], strict=True):
+            j, k = discs[n], discs[m]
+            span = centres[m] - centres[n]
+            length = float(np.linalg.norm(span))
+            along = (radii[n] + 0.5 * (length - radii[n] - radii[m])) / length
+            point = centres[n] + along * span
+            # the gap clearance from every other parked robot, C_i from the map's obstacles
+            if all(
+                shapes[o].signed_distance(point[None])[0] >= (c if of_map[o] else c_gap)
+                for o in range(len(shapes))
+                if o not in (j, k)
+            ):
+                points.append(point)
+                pairs.append((j, k))
+        if not points:
+            return none
+        return np.array(points), pairs
 
     # -- the headings ------------------------------------------------------------------
     def headings(
@@ -348,7 +467,9 @@ class PlanAround:
             visible vertex.
         blocked : (n_robots,) bool array
             The robots given a heading other than the goal direction; :attr:`by_map` says which
-            of them have an obstacle of the map (not only parked robots) on their straight path.
+            of them have an obstacle of the map (not only parked robots) on their straight path,
+            or a gap between two parked robots (module docstring, "Gaps"): those take the plan
+            at once.
         """
         positions = np.asarray(positions, dtype=float)
         to_goal = self.goals - positions
@@ -392,10 +513,18 @@ class PlanAround:
             if plug_straight < min(c_rows[k], plug_now) * (1 - 1e-6):
                 by_map[k] = True
                 hit[k, 0] = True
+        # a straight path through a gap between two parked robots (PlanAround._gaps) is planned
+        # for at once: waiting until the robot is stuck lets the barriers push it out of the gap
+        gap = np.zeros(len(positions), dtype=bool)
+        if self.gap_fraction is not None and len(key) >= 2:
+            for k, i in enumerate(rows):
+                if np.any(hit[k]) and not by_map[k]:
+                    gap[i] = self._crosses_gap(int(i), key, positions[i])
+        by_map = by_map | gap[rows]
         may = np.ones(len(rows), dtype=bool) if allowed is None else np.asarray(allowed)[rows]
         rows = rows[np.any(hit, axis=1) & (may | by_map)]
         for i in rows:
-            table, vertices, dist, of_map = self._map(int(i), key, positions[i], plugs[i])
+            table, vertices, dist, of_map, need = self._map(int(i), key, positions[i], plugs[i])
             if len(table[0]) == 0:
                 continue
             c = self.clearance[i]
@@ -417,7 +546,9 @@ class PlanAround:
                 directions=self.directions,
                 enough=c,
             )
-            visible = np.all(reach >= keep[None], axis=1) & np.isfinite(dist)
+            # a gap node (PlanAround._gaps) only needs the gap clearance from its two discs
+            reach_keep = np.minimum(need, now[None]) * (1 - 1e-6)
+            visible = np.all(reach >= reach_keep, axis=1) & np.isfinite(dist)
             if not np.any(visible):
                 continue
             cost = np.where(visible, np.linalg.norm(vertices - here, axis=1) + dist, np.inf)
@@ -428,7 +559,7 @@ class PlanAround:
                 continue
             directions[i] = step / norm
             blocked[i] = True
-            self.by_map[i] = bool(np.any((straight < keep) & of_map))
+            self.by_map[i] = bool(np.any((straight < keep) & of_map)) or bool(gap[i])
         return directions, blocked
 
 

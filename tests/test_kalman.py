@@ -332,9 +332,9 @@ def test_a_robot_stopped_dead_is_a_velocity_jump_not_wind():
 # default cannot move the differencing setting. A deliberate change of the learner elsewhere
 # (e.g. the plan round parked robots' static margin, the pair term's horizon) re-pins it.
 DIFFERENCE_RECORD = {
-    "J_per_robot": 158.22198298808786,
-    "J_team": 84.10052620315422,
-    "V": 78.37106413171233,
+    "J_per_robot": 158.22191574621746,
+    "J_team": 84.10047501370514,
+    "V": 78.37101157693454,
     "arrival_times": [42.42000000000013, 44.68999999999968, 31.78000000000217],
     "min_separation": 42.1561746120481,
     "learner": {
@@ -342,9 +342,9 @@ DIFFERENCE_RECORD = {
         "fits": 119,
         "accepted": 20,
         "weights": [
-            [1.0237405918653206, 9.951296290102347, 10.175784505302136, 3.2726643898379],
+            [1.0237436284995558, 9.951229539994694, 10.175754877020816, 3.272666153681748],
             [1.0111772329592212, 10.278457295618363, 10.322341183667184, 3.226393106060635],
-            [0.9972177537354386, 10.49347680699102, 10.521951181150772, 3.266321383396666],
+            [0.9972176353385178, 10.493479303920322, 10.521952762893095, 3.2663216529446655],
         ],
     },
 }

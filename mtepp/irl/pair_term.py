@@ -258,7 +258,7 @@ class PairTerm:
     stop_at_goals: bool = False
     horizon: float = 20.0
     horizon_fade: float = 10.0
-    side_for_movers: bool = False
+    side_for_movers: bool = True
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:

@@ -157,8 +157,9 @@ def _head_on(goal_y):
 
 
 def test_the_side_preference_is_dropped_for_a_robot_that_will_stand_at_its_goal():
-    movers = PairTerm(side_for_movers=True)
-    no_side = PairTerm(bias=0.0)
+    movers = PairTerm(side_for_movers=True)  # the default
+    everyone = PairTerm(side_for_movers=False)
+    no_side = PairTerm(bias=0.0, side_for_movers=False)
     # robot 0 stops at y = 60 after 8 s, long before the closest approach at 16 s: no side to
     # agree on, the barrier of bias 0
     stands = _head_on(goal_y=60.0)
@@ -166,9 +167,9 @@ def test_the_side_preference_is_dropped_for_a_robot_that_will_stand_at_its_goal(
     assert got[0][0] > 0
     for a, b in zip(got, want, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
-    assert not np.allclose(_pair(PairTerm(), *stands)[1], want[1])  # the default keeps its side
-    # both still moving at the closest approach: the default's side preference, exactly
+    assert not np.allclose(_pair(everyone, *stands)[1], want[1])  # a side for every pair
+    # both still moving at the closest approach: the side preference, exactly
     moving = _head_on(goal_y=-300.0)
-    got, want = _pair(movers, *moving), _pair(PairTerm(), *moving)
+    got, want = _pair(movers, *moving), _pair(everyone, *moving)
     for a, b in zip(got, want, strict=True):
         np.testing.assert_array_equal(a, b)

@@ -426,3 +426,41 @@ def test_inputs_checked_for_the_batch_at_once_keep_each_runs_message() -> None:
         rng=5,
     )
     _same(alone, out[1])
+
+
+def test_the_batch_plans_at_once_through_a_gap_between_parked_robots() -> None:
+    """A moving robot (not stuck) whose straight path crosses the gap between two parked robots
+    takes the plan at once (``PlanAround.gap_fraction``): the batch must ask its run too."""
+    from mtepp.irl.batched import BatchedIRL
+    from mtepp.irl.team import TeamIRLController
+    from mtepp.problem import TeamProblem
+
+    # robots 1 and 2 parked 82 m apart across robot 0's path: closed at C = 42 m, open to the
+    # gap clearance 0.94 C
+    problem = TeamProblem(
+        starts=np.array([[0.0, 0.0], [100.0, -41.0], [100.0, 41.0]]),
+        goals=np.array([[200.0, 0.0], [100.0, -41.0], [100.0, 41.0]]),
+        safety_distance=30.0,
+    )
+    z = np.zeros((3, 4))
+    z[0] = [-150.0, 0.0, 3.0, 0.0]  # robot 0 at (50, 0), heading for its goal above plan_progress
+
+    def team() -> TeamIRLController:
+        controller = TeamIRLController()
+        controller.reset(problem, rng=0)
+        controller.law.parked[1:] = True
+        return controller
+
+    alone = team()
+    expected = alone.law.plan_around(z)
+    assert expected is not None and alone.law.planning[0]  # the gap node, at once
+    members = [team(), team()]
+    group = BatchedIRL.make(members)
+    assert group is not None
+    law = group._law((0, 1))
+    law.parked = np.concatenate([c.law.parked for c in members])
+    read = law.plan_around(np.concatenate([z, z]))
+    assert read is not None
+    for b, member in enumerate(members):
+        assert np.array_equal(read[3 * b : 3 * b + 3], expected), b
+        assert np.array_equal(member.law.planning, alone.law.planning), b

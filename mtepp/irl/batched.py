@@ -149,10 +149,12 @@ class _BatchLaw(InputLaw):
         every robot parked (``True`` here: it changes nothing). Otherwise
         :meth:`mtepp.irl.plan_around.PlanAround.headings` plans only for an unparked robot
         that is allowed (already planning, or stuck: its progress below ``plan_progress``) or
-        whose straight path a wall of the map blocks; without walls, a run with no parked
-        robot or no allowed unparked one gets no plan (its ``planning`` and ``by_map`` are
-        all false). The progress is computed here as there, row by row, and compared with a
-        margin, so a doubtful run is left to its own call.
+        whose straight path a wall of the map blocks, or crosses a gap between two parked
+        robots (``PlanAround.gap_fraction``); without walls, a run with no parked robot, or
+        with no allowed unparked one and fewer than two parked ones (no gap), gets no plan
+        (its ``planning`` and ``by_map`` are all false). The progress is computed here as
+        there, row by row, and compared with a margin, so a doubtful run is left to its own
+        call.
         """
         n, runs = self.team_size, self.runs
         may = np.ones(runs, dtype=bool)
@@ -167,7 +169,8 @@ class _BatchLaw(InputLaw):
         stuck = ~(progress >= level + 1e-9 * (1.0 + abs(level)))  # NaN counts as stuck
         allowed = (planning | stuck.reshape(runs, n)) & ~parked
         every = parked.all(axis=1)
-        return every | (parked.any(axis=1) & allowed.any(axis=1))
+        gaps = parked.sum(axis=1) >= 2 if first.planner.gap_fraction is not None else False
+        return every | (parked.any(axis=1) & (allowed.any(axis=1) | gaps))
 
     def detour_speed(
         self,

@@ -529,8 +529,9 @@ def pair_values(
     q = g[i] - g[j]
     t_star, d2, q_perp, dt_dq, dd2_dq, dqp_dq = conflict_geometry(p, q, term.speed_floor)
     d2_urgency = d2  # the urgency term keeps the constant-velocity prediction
-    if term.stop_at_goals:
+    if term.stop_at_goals or term.side_for_movers:
         tau = stop_times(positions - goals, g, term.speed_floor)
+    if term.stop_at_goals:
         d2, dd2_dgi, dd2_dgj, t_meet, moving_i, moving_j = stopping_approach(
             p, g[i], g[j], tau[i], tau[j], term.speed_floor, term.fade
         )
@@ -551,7 +552,6 @@ def pair_values(
     if term.side_for_movers:
         # no side to agree with a robot that will stand at its goal by the closest approach: a
         # weight on chi (held fixed in the gradient, like the horizon's)
-        tau = stop_times(positions - goals, g, term.speed_floor)
         stopped, _ = _smoothstep((np.maximum(t_star, 0.0) - np.minimum(tau[i], tau[j])) / term.fade)
         chi = term.bias * (1 - stopped)
     tilt = 1 - chi * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond

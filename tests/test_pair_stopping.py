@@ -89,7 +89,7 @@ def _crossing(goal_x):
     return positions, velocities, goals, np.array([[0, 1]])
 
 
-def _pair(term, positions, velocities, goals, pairs):
+def _pair(term, positions, velocities, goals, pairs, *, split=True):
     return pair_values(
         positions,
         velocities,
@@ -98,7 +98,7 @@ def _pair(term, positions, velocities, goals, pairs):
         np.array([30.0 + term.margin]),
         term,
         acceleration=np.array([2.0]),
-        split=True,
+        split=split,
     )
 
 
@@ -119,15 +119,7 @@ def test_a_robot_stopping_short_of_the_path_is_no_conflict_and_one_stopping_on_i
 def test_the_split_gradients_are_opposite_without_stopping():
     positions, velocities, goals, pairs = _crossing(goal_x=300.0)
     term = PairTerm()
-    values, dv = pair_values(
-        positions,
-        velocities,
-        goals,
-        pairs,
-        np.array([30.0 + term.margin]),
-        term,
-        acceleration=np.array([2.0]),
-    )
+    values, dv = _pair(term, positions, velocities, goals, pairs, split=False)
     split = _pair(term, positions, velocities, goals, pairs)
     assert np.array_equal(split[0], values)
     assert np.array_equal(split[1], dv) and np.array_equal(split[2], -dv)

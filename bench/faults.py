@@ -6,7 +6,8 @@
         [--workers 1] [--markdown] [--out DIR]
 
 ``--controllers`` takes registered names; ``irl+filter`` is the learner with its explicit safety
-filter (``mtepp run --safety-filter``), ``irl-difference`` the learner with the paper's
+filter (``mtepp run --safety-filter``), ``irl+stop`` the learner with its stop barrier
+(``mtepp run --stop-barrier``), ``irl-difference`` the learner with the paper's
 differencing wind estimate instead of its Kalman filter (``IRLConfig(wind_estimate=
 "difference")``, the learner's default before the filter; its records' ``reproduce`` command
 names the factory ``bench.faults:irl_difference``), ``irl-sensed`` the learner on the sensed
@@ -59,7 +60,8 @@ FACTORIES = {
 }
 """Controllers of this script that are not registered names: ``name -> module:factory``."""
 CONTROLLERS = ["irl", "pd", "orca", "cbf"]
-"""Registered names; ``NAME+filter`` runs ``NAME`` with the explicit safety filter (``irl``)."""
+"""Registered names; ``NAME+filter`` runs ``NAME`` with the explicit safety filter and
+``NAME+stop`` with the stop barrier (``irl``)."""
 FAULT_SETS: dict[str, tuple[str, ...]] = {
     "none": (),
     "noise": ("noise:position=0.5,velocity=0.1",),
@@ -179,13 +181,14 @@ def main() -> None:
         for controller in args.controllers:
             for name, specs in fault_sets.items():
                 out = folder / f"{Path(scenario).stem}-{controller}-{name}-seed{args.seed}"
-                base = controller.removesuffix("+filter")
+                base = controller.removesuffix("+filter").removesuffix("+stop")
                 config = SuiteConfig(
                     scenario=str(ROOT / scenario) if not Path(scenario).is_absolute() else scenario,
                     runs=args.runs,
                     disturbance=args.disturbance,
                     controller=FACTORIES.get(base, base),
                     safety_filter=controller.endswith("+filter"),
+                    stop_barrier=controller.endswith("+stop"),
                     seed=args.seed,
                     duration=args.duration,
                     faults=specs,

@@ -22,7 +22,8 @@ fixed set's).
 
 Controllers (:data:`VARIANTS`): ``irl`` (the shipped learner), ``irl-nominal-frozen`` (the
 nominal-weights prior, no learning), ``irl-nominal`` (learning from the nominal prior),
-``irl-pd-frozen`` (the PD prior with the pair term, no learning), ``orca``, ``pd``, ``cbf``.
+``irl-pd-frozen`` (the PD prior with the pair term, no learning), ``irl-stop-barrier`` (the
+learner with ``--stop-barrier``), ``orca``, ``pd``, ``cbf``.
 """
 
 from __future__ import annotations
@@ -83,17 +84,18 @@ def _irl(**config: object) -> Callable[[], object]:
     return build
 
 
-def _registered(name: str) -> Callable[[], object]:
+def _registered(name: str, **options: object) -> Callable[[], object]:
     def build() -> object:
-        from harness.controllers import make_controller
+        from harness.controllers import ControllerOptions, make_controller
 
-        return make_controller(name)
+        return make_controller(name, ControllerOptions(**options))
 
     return build
 
 
 VARIANTS: dict[str, Callable[[], object]] = {
     "irl": _registered("irl"),
+    "irl-stop-barrier": _registered("irl", stop_barrier=True),
     "irl-nominal-frozen": _irl(initial_policy="nominal", learn=False),
     "irl-nominal": _irl(initial_policy="nominal"),
     "irl-pd-frozen": _irl(initial_policy="pd", learn=False),

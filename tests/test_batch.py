@@ -191,10 +191,14 @@ def test_pd_and_irl_act_for_the_whole_batch_and_the_safety_filter_one_by_one() -
     assert batch_group(filtered) is None
 
 
-def test_a_batch_of_safety_filtered_runs_equals_the_single_runs() -> None:
+@pytest.mark.parametrize(
+    "options",
+    [ControllerOptions(safety_filter=True), ControllerOptions(stop_barrier=True)],
+    ids=["safety-filter", "stop-barrier"],
+)
+def test_a_batch_of_runs_with_the_learners_options_equals_the_single_runs(options) -> None:
     scenario = load_scenario(PAPER)
     settings = RunSettings(duration=15.0)
-    options = ControllerOptions(safety_filter=True)
     singles = [
         run_episode(
             scenario, make_controller("irl", options), disturbance=w, settings=settings, rng=s

@@ -11,6 +11,7 @@ import pytest
 
 from mtepp.irl.config import IRLConfig, TeamConfig
 from mtepp.irl.pair_term import PairTerm
+from mtepp.irl.stop_barrier import StopBarrier
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "learner.md"
 
@@ -50,6 +51,7 @@ def _written(value: object) -> str:
         ("### `IRLConfig`", IRLConfig),
         ("### `TeamConfig`", TeamConfig),
         ("### `PairTerm`", PairTerm),
+        ("### `StopBarrier`", StopBarrier),
     ],
 )
 def test_the_settings_tables_match_the_code(heading: str, cls: type) -> None:

@@ -82,6 +82,7 @@ def _montecarlo_command(args: argparse.Namespace) -> int:
         duration=args.duration,
         episodes=args.episodes,
         safety_filter=args.safety_filter,
+        stop_barrier=args.stop_barrier,
         learn_disturbance=args.learn_disturbance,
         faults=tuple(args.fault),
     )
@@ -191,6 +192,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="learned-state cache (default ~/.cache/mtepp/policies)",
     )
     parser.add_argument("--safety-filter", action="store_true")
+    parser.add_argument(
+        "--stop-barrier",
+        action="store_true",
+        help="the learner keeps room to brake should a neighbour stop dead (irl only)",
+    )
     parser.add_argument(
         "--retry-errors", action="store_true", help="rerun the runs recorded as errors"
     )

@@ -117,7 +117,10 @@ def run_command(args: argparse.Namespace) -> int:
     faults = parse_faults(args.fault)
     check_fault_robots(faults, scenario.problem.robot_names, scenario.name)  # before the run
     options = ControllerOptions(
-        episodes=args.episodes, safety_filter=args.safety_filter, time_cost=args.time_cost
+        episodes=args.episodes,
+        safety_filter=args.safety_filter,
+        time_cost=args.time_cost,
+        stop_barrier=args.stop_barrier,
     )
     controller = make_controller(args.controller, options)
     check_control_period(scenario, controller.control_period, args.controller)
@@ -248,6 +251,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--safety-filter",
         action="store_true",
         help="filter inputs through the explicit safety layer (reported)",
+    )
+    run.add_argument(
+        "--stop-barrier",
+        action="store_true",
+        help="keep room to brake should a neighbour stop dead where it is (irl only; costs "
+        "time in crowded crossings, docs/faults.md)",
     )
     run.add_argument(
         "--time-cost",

@@ -60,6 +60,9 @@ class ControllerOptions:
         online during the run.
     safety_filter : bool
         Wrap the controller's inputs in the explicit, reported safety filter (``irl`` only).
+    stop_barrier : bool
+        Keep room to brake should a neighbour stop dead where it is
+        (:mod:`mtepp.irl.stop_barrier`; ``irl`` only).
     time_cost : {"per-robot", "team"} or None
         The time term the learner optimises (``irl`` only; default per-robot for a team).
     """
@@ -67,6 +70,7 @@ class ControllerOptions:
     episodes: int | None = None
     safety_filter: bool = False
     time_cost: str | None = None
+    stop_barrier: bool = False
 
 
 def _pd(options: ControllerOptions) -> Controller:
@@ -77,11 +81,12 @@ def _pd(options: ControllerOptions) -> Controller:
 
 
 def _irl(options: ControllerOptions) -> Controller:
-    from mtepp.irl.team import SafetyFilter, TeamConfig, TeamIRLController
+    from mtepp.irl.team import SafetyFilter, StopBarrier, TeamConfig, TeamIRLController
 
     team = TeamConfig(
         time_accounting=options.time_cost or "per-robot",
         safety_filter=SafetyFilter() if options.safety_filter else None,
+        stop_barrier=StopBarrier() if options.stop_barrier else None,
     )
     return TeamIRLController(episodes=options.episodes, team=team)
 
@@ -241,6 +246,7 @@ def _refuse_learner_options(name: str, options: ControllerOptions) -> None:
         ("--episodes", options.episodes),
         ("--safety-filter", options.safety_filter or None),
         ("--time-cost", options.time_cost),
+        ("--stop-barrier", options.stop_barrier or None),
     ):
         if value is not None:
             raise UnknownControllerError(

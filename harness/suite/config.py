@@ -80,6 +80,8 @@ class SuiteConfig:
         Episodic learning over this many simulated episodes (``None``: online / no learning).
     safety_filter : bool
         Passed to the controller (:class:`~harness.controllers.ControllerOptions`).
+    stop_barrier : bool
+        Passed to the controller, like ``safety_filter``.
     learn_disturbance : str or None
         Wind of the one learning session of an episodic suite (default: the scenario's
         ``mtepp_wind``, else ``none``).
@@ -98,6 +100,7 @@ class SuiteConfig:
     episodes: int | None = None
     safety_filter: bool = False
     learn_disturbance: str | None = None
+    stop_barrier: bool = False
     faults: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -131,7 +134,11 @@ class SuiteConfig:
     @property
     def options(self) -> ControllerOptions:
         """The options the suite's controller is built with."""
-        return ControllerOptions(episodes=self.episodes, safety_filter=self.safety_filter)
+        return ControllerOptions(
+            episodes=self.episodes,
+            safety_filter=self.safety_filter,
+            stop_barrier=self.stop_barrier,
+        )
 
     def identity(
         self, scenario_sha256: str, scenario_files: Mapping[str, str] | None = None
@@ -162,4 +169,6 @@ class SuiteConfig:
         }
         if self.faults:  # a suite without faults keeps the identity it always had
             identity["faults"] = [spec.canonical for spec in parse_faults(self.faults)]
+        if self.stop_barrier:  # and so does one without the stop barrier
+            identity["stop_barrier"] = True
         return identity

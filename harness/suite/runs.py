@@ -106,6 +106,8 @@ def reproduce_command(task: RunTask) -> str:
         words += ["--episodes", str(task.options.episodes)]
     if task.options.safety_filter:
         words.append("--safety-filter")
+    if task.options.stop_barrier:
+        words.append("--stop-barrier")
     return shlex.join(words)
 
 

@@ -41,6 +41,7 @@ COMPARED_SETTINGS = (
     "episodes",
     "safety_filter",
     "learn_disturbance",
+    "stop_barrier",
 )
 """The suite settings a ``--baseline`` must share with the summary it is compared with (the
 seed and the number of runs may differ)."""

@@ -270,6 +270,7 @@ class BatchedIRL:
             team_product=first.team_product,
         )
         law.pair = first.pair  # already in metres for r_s
+        law.stop = first.stop  # the stop barrier's too (StopBarrier.at_safety_distance)
         law.planner = None  # each run plans on its own (_BatchLaw.plan_around)
         law.runs, law.team_size = runs, self.n_robots
         law.run_laws = [c.law for c in controllers]

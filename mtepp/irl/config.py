@@ -18,6 +18,7 @@ from mtepp.irl.obstacle_term import ObstacleTerm, WallBarrier
 from mtepp.irl.pair_term import PairTerm, PairTermError
 from mtepp.irl.plan_around import Bottleneck
 from mtepp.irl.safety_filter import SafetyFilter
+from mtepp.irl.stop_barrier import StopBarrier
 
 __all__ = ["IRLConfig", "IRLConfigError", "TeamConfig"]
 
@@ -396,6 +397,12 @@ class TeamConfig:
         The wall barrier of the known map (:func:`mtepp.irl.obstacle_term.wall_values`): it
         brakes a robot's speed towards the nearest point of an obstacle to one it can stop
         from before ``r_s + margin``; on by default, inert without obstacles. ``None``: off.
+    stop_barrier : StopBarrier or None
+        The stop barrier (:mod:`mtepp.irl.stop_barrier`, ``mtepp run --stop-barrier``): room
+        to brake should a neighbour stop dead where it is, and a robot at its goal that steps
+        aside from a neighbour coasting into it. ``None`` (default): off; on, it keeps ``r_s``
+        from robots that stop responding at a price in crowded crossings
+        (``docs/faults.md``).
     bottleneck : Bottleneck or None
         The bottleneck rule of the plan around the map (:class:`mtepp.irl.plan_around.
         Bottlenecks`): of two robots that meet in a passage too narrow to pass in, one goes
@@ -414,6 +421,7 @@ class TeamConfig:
     obstacle_term: ObstacleTerm | None = None
     wall_barrier: WallBarrier | None = field(default_factory=WallBarrier)
     bottleneck: Bottleneck | None = field(default_factory=Bottleneck)
+    stop_barrier: StopBarrier | None = None
 
     def __post_init__(self) -> None:
         if self.time_accounting not in ("per-robot", "team"):

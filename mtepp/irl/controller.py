@@ -223,6 +223,7 @@ class IRLController:
             obstacle=None if team is None else team.obstacle_term,
             wall=None if team is None else team.wall_barrier,
             bottleneck=None if team is None else team.bottleneck,
+            stop_barrier=None if team is None else team.stop_barrier,
         )
         self.learning = cfg.learn
         self.check_costs: list[float] = []

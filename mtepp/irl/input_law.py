@@ -20,6 +20,8 @@ Without a pair term (:class:`mtepp.irl.controller.IRLController`) step 2 is skip
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from mtepp.irl.neighbours import Neighbours
@@ -33,6 +35,7 @@ from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
 from mtepp.irl.plan_around import Bottleneck, Bottlenecks, PlanAround
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
 from mtepp.irl.safety_filter import SafetyFilter
+from mtepp.irl.stop_barrier import StopBarrier, apply_stop_barrier
 from mtepp.problem import TeamProblem
 from mtepp.shapes import saturation
 
@@ -100,6 +103,7 @@ class InputLaw:
         obstacle: ObstacleTerm | None = None,
         wall: WallBarrier | None = None,
         bottleneck: Bottleneck | None = None,
+        stop_barrier: StopBarrier | None = None,
     ) -> None:
         self.problem = problem
         self.robots = robots
@@ -118,11 +122,17 @@ class InputLaw:
             else None
         )
         self.has_map_terms = self.obstacle is not None or self.wall is not None
+        self.stop = (
+            stop_barrier.at_safety_distance(problem.safety_distance)
+            if stop_barrier is not None and self.pair is not None and problem.n_robots > 1
+            else None
+        )
         self.control_period = control_period
         self.team_product = team_product
         self._gain = problem.input_gain
         self._weight = problem.input_weight
         self._bound = problem.input_bound
+        self._reach = np.min(problem.input_bound * problem.input_gain, axis=1)
         self._input_matrices = np.array([r.input_matrix for r in robots])  # (n, 4, 2)
         # one input matrix for the team when every robot has the same gains (one product)
         self.input_matrix = (
@@ -261,6 +271,26 @@ class InputLaw:
         share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
         np.add.at(out, pairs[:, 0], share_i[:, None] * dv_i)
         np.add.at(out, pairs[:, 1], share_j[:, None] * dv_j)
+        if self.stop is not None and self.stop.evade and self.pair.urgency_price > 0:
+            # the urgency in full for a robot the yield rule exempts (StopBarrier.evade): a
+            # neighbour that no longer responds does not swerve for both
+            lacking_i, lacking_j = np.maximum(1 - share_i, 0.0), np.maximum(1 - share_j, 0.0)
+            some = (lacking_i > 0) | (lacking_j > 0)
+            if np.any(some):
+                urgency = replace(self.pair, price=0.0, near_price=0.0)
+                _, du_i, du_j = pair_values(
+                    positions,
+                    z[:, 2:],
+                    goals,
+                    pairs[some],
+                    outer[some],
+                    urgency,
+                    acceleration=acceleration[some],
+                    margins=None if margins is None else margins[some],
+                    split=True,
+                )
+                np.add.at(out, pairs[some, 0], lacking_i[some, None] * du_i)
+                np.add.at(out, pairs[some, 1], lacking_j[some, None] * du_j)
         self._count_activity(pairs, dv_i)
         return 0.5 * out * self._gain / self._weight
 
@@ -284,6 +314,28 @@ class InputLaw:
             return arguments
         positions = z[:, :2] + self.problem.goals
         return apply_wall_barrier(arguments, positions, z[:, 2:], self.problem, self.wall)
+
+    def stop_barrier(self, z: np.ndarray, arguments: np.ndarray) -> np.ndarray:
+        """``arguments`` with the stop barrier applied where it is on
+        (:func:`mtepp.irl.stop_barrier.apply_stop_barrier`), ``(n_robots, 2)``.
+        """
+        if self.stop is None or self.neighbours is None:
+            return arguments
+        positions = z[:, :2] + self.problem.goals
+        pairs, outer, _ = self.neighbours.within_range(positions)
+        edge = outer - self.pair.margin + self.stop.margin
+        return apply_stop_barrier(
+            arguments,
+            positions,
+            z[:, 2:],
+            pairs,
+            edge,
+            self._reach,
+            self.stop,
+            parked=self.parked,
+            input_gain=self._gain,
+            input_weight=self._weight,
+        )
 
     def plan_around(self, z: np.ndarray) -> np.ndarray | None:
         """The states to read the own values at: ``z`` with the error of every moving robot whose
@@ -429,7 +481,7 @@ class InputLaw:
             own = self.detour_speed(read, values, has, own, -pair, shared=shared)
         if deployed:
             own = self.hold(z, own)
-        arg = self.wall_barrier(z, own - pair)
+        arg = self.stop_barrier(z, self.wall_barrier(z, own - pair))
         if probing:
             arg = arg + self.noise(t)
         u = saturation(arg, self._bound)

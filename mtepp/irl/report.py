@@ -79,6 +79,8 @@ def _team_summary(controller: IRLController, details: dict[str, object]) -> dict
         out["obstacle_term"] = vars(team.obstacle_term)
     if team.wall_barrier is not None and problem is not None and problem.obstacles:
         out["wall_barrier"] = vars(team.wall_barrier.at_safety_distance(problem.safety_distance))
+    if team.stop_barrier is not None and problem is not None:
+        out["stop_barrier"] = vars(team.stop_barrier.at_safety_distance(problem.safety_distance))
     bottlenecks = getattr(law, "bottlenecks", None)
     if bottlenecks is not None:
         out["bottleneck"] = {**vars(bottlenecks.settings), "events": int(bottlenecks.events)}

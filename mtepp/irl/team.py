@@ -28,11 +28,13 @@ from mtepp.irl.config import IRLConfig, TeamConfig
 from mtepp.irl.controller import IRLController
 from mtepp.irl.pair_term import PairTerm, PairTermError
 from mtepp.irl.safety_filter import SafetyFilter
+from mtepp.irl.stop_barrier import StopBarrier
 
 __all__ = [
     "PairTerm",
     "PairTermError",
     "SafetyFilter",
+    "StopBarrier",
     "TeamConfig",
     "TeamIRLController",
 ]

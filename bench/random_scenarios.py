@@ -104,6 +104,15 @@ VARIANTS: dict[str, Callable[[], object]] = {
     "cbf": _registered("cbf"),
 }
 
+CLI_VARIANTS = {
+    "irl": "irl",
+    "irl-stop-barrier": "irl --stop-barrier",
+    "orca": "orca",
+    "pd": "pd",
+    "cbf": "cbf",
+}
+"""The variants ``mtepp run`` reproduces: ``name -> --controller NAME [flags]``."""
+
 
 def layout_path(out: Path, n_robots: int, seed: int) -> Path:
     """Write (once) and return the layout's MJCF file in ``out``."""
@@ -195,9 +204,10 @@ def table(
         stem = Path(paths[worst]).stem
         shown = Path(paths[worst])
         shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown
+        flags = CLI_VARIANTS.get(name)
         command = (
-            f"`mtepp run {shown} --controller {name} --duration {duration:g} --seed {SEED}`"
-            if name in ("irl", "orca", "pd", "cbf")
+            f"`mtepp run {shown} --controller {flags} --duration {duration:g} --seed {SEED}`"
+            if flags is not None
             else f"`python bench/random_scenarios.py --only {stem} --controllers {name}`"
         )
         lines.append(

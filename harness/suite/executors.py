@@ -84,6 +84,7 @@ class _LocalPool:
     def __init__(self, workers: int) -> None:
         self.workers = workers
         self.pool = self._start()
+        self.busy = False  # runs in flight (an interrupted suite)
 
     def _start(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(
@@ -97,6 +98,7 @@ class _LocalPool:
         breaks: dict[int, int] = {}
         in_flight: dict[cf.Future, list[RunTask]] = {}
         limit = 4 * self.workers
+        self.busy = True
         while queue or in_flight:
             while queue and len(in_flight) < limit:
                 batch = queue.pop()
@@ -128,9 +130,13 @@ class _LocalPool:
                         )
                     else:
                         queue.append([task])
+        self.busy = False
 
     def close(self) -> None:
-        self.pool.shutdown(wait=False, cancel_futures=True)
+        # a finished suite waits for its idle workers to exit: a pool left to the interpreter's
+        # exit hook can print "Exception ignored ... Bad file descriptor" (CPython 3.11) when
+        # several suites ran in one process; an interrupted one does not wait for its runs
+        self.pool.shutdown(wait=not self.busy, cancel_futures=True)
 
 
 class _DaskPool:

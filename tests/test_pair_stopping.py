@@ -165,3 +165,38 @@ def test_the_side_preference_is_dropped_for_a_robot_that_will_stand_at_its_goal(
     got, want = _pair(movers, *moving), _pair(everyone, *moving)
     for a, b in zip(got, want, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def _passing(lateral: float, goal_above: bool):
+    """Robot 0 at (0, 0) and robot 1 at (100, 0) closing at 10 m/s, the relative velocity's y
+    component ``lateral``; robot 0's goal above robot 1's (or below)."""
+    positions = np.array([[0.0, 0.0], [100.0, 0.0]])
+    velocities = np.array([[5.0, 0.5 * lateral], [-5.0, -0.5 * lateral]])
+    sign = 1.0 if goal_above else -1.0
+    goals = np.array([[50.0, 100.0 * sign], [50.0, -100.0 * sign]])
+    return positions, velocities, goals, np.array([[0, 1]])
+
+
+def test_the_side_preference_follows_the_goals_where_they_say_which_side():
+    goals_side = PairTerm(side_from_goals=0.6)
+    keep_right = PairTerm(side_from_goals=0.0)
+    # robot 0's goal straight above robot 1's (c = -1): the line of centres turns the short way
+    # to the goals' offset if robot 0 passes above (relative velocity +y, q_perp < 0), against
+    # keep right
+    up, down = _passing(1.5, goal_above=True), _passing(-1.5, goal_above=True)
+    assert _pair(keep_right, *down)[0][0] < _pair(keep_right, *up)[0][0]
+    assert _pair(goals_side, *up)[0][0] < _pair(goals_side, *down)[0][0]
+    # the goals' side is keep right: exactly the keep-right barrier
+    for lateral in (1.5, -1.5):
+        same = _passing(lateral, goal_above=False)
+        for a, b in zip(_pair(goals_side, *same), _pair(keep_right, *same), strict=True):
+            np.testing.assert_array_equal(a, b)
+    # below the threshold (c = -0.32 against 0.6): keep right, exactly
+    positions, velocities, _, pairs = _passing(1.5, goal_above=True)
+    weak = np.array([[200.0, 50.0], [-100.0, -50.0]])
+    for a, b in zip(
+        _pair(goals_side, positions, velocities, weak, pairs),
+        _pair(keep_right, positions, velocities, weak, pairs),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(a, b)

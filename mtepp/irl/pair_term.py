@@ -111,6 +111,10 @@ many seconds away asks for the same swerve at every ``r_s`` (with ``K`` fixed, a
 asks for larger inputs, from far-away pairs too)."""
 
 
+_SIDE_FADE = 0.1
+"""Over how much of ``c`` (:attr:`PairTerm.side_from_goals`) the preference turns over."""
+
+
 def _smoothstep(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``S(x) = 3x^2 - 2x^3`` on ``[0, 1]`` (0 below, 1 above) and ``S'(x)``."""
     c = np.clip(x, 0.0, 1.0)
@@ -231,6 +235,14 @@ class PairTerm:
         nearer side, not a partner to agree a side with. A weight ``1 - S((t* - tau)/fade)``
         on ``chi`` (``tau`` the earlier stop time of the two), held fixed in the gradient like
         the horizon. False: the preference for every pair.
+    side_from_goals : float
+        The side preference points the way the goals say where they say it clearly: a pair
+        whose line of centres ``p = L_i - L_j`` must turn clockwise to reach the goals' offset
+        ``L_if - L_jf`` the short way, by enough (``c = p x (L_if - L_jf) / (|p| |L_if - L_jf|)
+        < -w``, ``w`` this threshold in ``[0, 1)``), prefers passing that way, keep left,
+        instead of keep right (a sign ``1 - 2 S((-w - c) / 0.1)`` on ``chi``, held fixed in the
+        gradient); elsewhere, and where the offset is nearly opposite the line of centres (a
+        swap), keep right as before. 0: keep right for every pair.
     """
 
     price: float = 18.0
@@ -259,6 +271,7 @@ class PairTerm:
     horizon: float = 20.0
     horizon_fade: float = 10.0
     side_for_movers: bool = True
+    side_from_goals: float = 0.6
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -274,6 +287,7 @@ class PairTerm:
             "detour_heading",
             "static_margin",
             "plan_progress",
+            "side_from_goals",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -292,6 +306,10 @@ class PairTerm:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
+        if not (0 <= self.side_from_goals < 1):
+            raise PairTermError(
+                f"PairTerm.side_from_goals must be in [0, 1) (0: off); got {self.side_from_goals}"
+            )
         if not (self.horizon > 0):  # inf allowed: no horizon
             raise PairTermError(
                 f"PairTerm.horizon must be a positive number of seconds or inf; got {self.horizon}"
@@ -554,6 +572,16 @@ def pair_values(
         # weight on chi (held fixed in the gradient, like the horizon's)
         stopped, _ = _smoothstep((np.maximum(t_star, 0.0) - np.minimum(tau[i], tau[j])) / term.fade)
         chi = term.bias * (1 - stopped)
+    if term.side_from_goals > 0:
+        # the side that turns the line of centres towards the goals' offset the short way
+        # (sign of p x (L_if - L_jf)); keep right where that is unclear (a swap): a sign on chi
+        ends = goals[i] - goals[j]
+        cross = (p[:, 0] * ends[:, 1] - p[:, 1] * ends[:, 0]) / np.maximum(
+            np.linalg.norm(p, axis=1) * np.linalg.norm(ends, axis=1), 1e-9
+        )
+        threshold = term.side_from_goals
+        other, _ = _smoothstep((-threshold - cross) / _SIDE_FADE)
+        chi = chi * (1 - 2 * other)
     tilt = 1 - chi * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond
     dtilt = -chi * (1 - sv * sv) * bump / term.side_speed
     on, d_on = _smoothstep((t_star + term.fade) / term.fade)

@@ -53,23 +53,24 @@ def test_a_robot_that_passes_wide_slow_or_away_is_not_braked() -> None:
 
 
 def test_the_barrier_removes_the_push_towards_the_neighbour_and_brakes() -> None:
-    positions = np.array([[0.0, 0.0], [50.0, 0.0]])
-    velocities = np.array([[8.0, 0.0], [0.0, 0.0]])
     arguments = np.array([[1.0, 0.3], [0.2, 0.2]])
-    gain, weight = np.ones((2, 2)), np.full((2, 2), 0.5)
     barrier = StopBarrier()
-    out = apply_stop_barrier(
-        arguments,
-        positions,
-        velocities,
-        PAIRS,
-        EDGE,
-        ACCEL,
-        barrier,
-        parked=np.zeros(2, dtype=bool),
-        input_gain=gain,
-        input_weight=weight,
-    )
+
+    def applied(parked: list[bool]) -> np.ndarray:
+        return apply_stop_barrier(
+            arguments,
+            np.array([[0.0, 0.0], [50.0, 0.0]]),
+            np.array([[8.0, 0.0], [0.0, 0.0]]),
+            PAIRS,
+            EDGE,
+            ACCEL,
+            barrier,
+            parked=np.array(parked),
+            input_gain=np.ones((2, 2)),
+            input_weight=np.full((2, 2), 0.5),
+        )
+
+    out = applied([False, False])
     excess = _excess([50.0, 0.0], [8.0, 0.0])[0][0]
     # the part towards the neighbour (+x) removed in full (excess above hold_speed), the part
     # across it in proportion to (s - hold_speed) / (brake_only_above - hold_speed), then the
@@ -78,19 +79,7 @@ def test_the_barrier_removes_the_push_towards_the_neighbour_and_brakes() -> None
     assert 0.8 < across < 0.9
     assert out[0] == pytest.approx([-0.5 * barrier.price * excess / 0.5, 0.3 * (1 - across)])
     assert out[1].tolist() == [0.2, 0.2]  # the still neighbour is left alone
-    parked = apply_stop_barrier(
-        arguments,
-        positions,
-        velocities,
-        PAIRS,
-        EDGE,
-        ACCEL,
-        barrier,
-        parked=np.array([True, False]),
-        input_gain=gain,
-        input_weight=weight,
-    )
-    assert np.array_equal(parked, arguments)  # a parked robot holds its goal
+    assert np.array_equal(applied([True, False]), arguments)  # a parked robot holds its goal
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,7 @@ from mtepp.irl.intervals import ReplayBuffer
 from mtepp.irl.learning import TeamLearner
 from mtepp.irl.neighbours import Neighbours
 from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
+from mtepp.irl.policy_iteration import _build_rows
 from mtepp.irl.team import TeamIRLController
 from mtepp.problem import TeamProblem
 from mtepp.shapes import saturation
@@ -232,6 +233,33 @@ def test_the_kept_features_are_the_full_evaluation() -> None:
     full = robot._features(data)
     for name in ("dpsi", "b_grad", "psi_start"):
         np.testing.assert_array_equal(getattr(kept, name), getattr(full, name))
+
+
+def test_the_rows_of_eq_19_equal_the_trapezoid_loop_to_the_bit() -> None:
+    controller = TeamIRLController(warmup=1e9)
+    problem = TeamProblem(starts=[[185, 160], [0, 160]], goals=[[0, 0], [185, 0]])
+    run_exact_episode(problem, controller, (2.0, 2.0), rng=0, duration=6.0)
+    robot = controller.robots[1]
+    data = robot.data()
+    prep = robot._features(data)
+    weights = robot.basis.nominal_weights() * 1.1
+    a, b = _build_rows(prep, data, robot.policy_map, weights, None)
+    # the plain reference: each sub-step's trapezoid added in turn, start then end
+    n, m1, _, n_u = prep.b_grad.shape
+    mu = robot.policy_map.inputs(np.einsum("nsku,k->nsu", prep.b_grad, weights).reshape(-1, n_u))
+    mu = mu.reshape(n, m1, n_u)
+    cost_mu = robot.policy_map.cost(mu.reshape(-1, n_u)).reshape(n, m1)
+    h = data.step
+    ref_a, ref_b = prep.dpsi.copy(), data.state_cost.copy()
+    for s in range(m1 - 1):
+        for end in (s, s + 1):
+            delta = data.inputs[:, s] - mu[:, end]
+            ref_a += 0.5 * h * np.einsum("nku,nu->nk", prep.b_grad[:, end], delta)
+            ref_b += 0.5 * h * cost_mu[:, end]
+    assert n > 5 and m1 > 2
+    np.testing.assert_array_equal(a, ref_a)
+    np.testing.assert_array_equal(b, ref_b)
+    assert np.array_equal(prep.dpsi, robot._features(data).dpsi)  # the kept data untouched
 
 
 def test_the_recorded_costs_equal_the_per_robot_formula() -> None:

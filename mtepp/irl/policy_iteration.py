@@ -243,8 +243,8 @@ def _build_rows(
         mu = mu.reshape(n, m1, n_u)
     cost_mu = policy_map.cost(mu.reshape(-1, n_u)).reshape(n, m1)
     h = data.step
-    a = prep.dpsi.copy()
-    b = data.state_cost.copy()
+    a = prep.dpsi
+    b = data.state_cost
     # the trapezoid over the sub-steps: step s adds its two ends (s and s + 1), in that order
     ends = np.repeat(np.arange(m1), 2)[1:-1]
     steps = np.repeat(np.arange(m1 - 1), 2)
@@ -253,10 +253,13 @@ def _build_rows(
         * h
         * np.einsum("njku,nju->jnk", prep.b_grad[:, ends], data.inputs[:, steps] - mu[:, ends])
     )
-    for j, end in enumerate(ends):
-        a += terms[j]
-        b += 0.5 * h * cost_mu[:, end]
-    return a, b
+    # a + terms[0] + terms[1] + ... in that order: a reduction over the outer axis of a
+    # C-ordered array adds its slices one after the other (tests/test_policy_iteration.py
+    # checks it against the loop)
+    terms[0] += a
+    halves = np.ascontiguousarray((0.5 * h * cost_mu[:, ends]).T)
+    halves[0] += b
+    return np.add.reduce(terms, axis=0), np.add.reduce(halves, axis=0)
 
 
 def _solve(

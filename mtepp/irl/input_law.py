@@ -146,6 +146,7 @@ class InputLaw:
             if self.pair is not None and problem.n_robots > 1
             else None
         )
+        self._range_cache: tuple | None = None
         self.filter_periods = 0
         self.pair_active_periods = 0
         self.plan_periods = 0
@@ -247,7 +248,7 @@ class InputLaw:
             return out
         goals = self.problem.goals
         positions = z[:, :2] + goals
-        pairs, outer, acceleration = self.neighbours.within_range(positions)
+        pairs, outer, acceleration = self._within_range(positions)
         if len(pairs) == 0:
             self._count_activity(pairs, np.zeros((0, 2)))
             return out
@@ -294,6 +295,22 @@ class InputLaw:
         self._count_activity(pairs, dv_i)
         return 0.5 * out * self._gain / self._weight
 
+    def _within_range(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`mtepp.irl.neighbours.Neighbours.within_range` of ``positions``, found once
+        per set of positions (the pair term and the stop barrier of a period read the same).
+        """
+        cached = self._range_cache
+        if (
+            cached is not None
+            and cached[0] is self.neighbours
+            and cached[1].shape == positions.shape
+            and np.array_equal(cached[1], positions)
+        ):
+            return cached[2]
+        found = self.neighbours.within_range(positions)
+        self._range_cache = (self.neighbours, positions.copy(), found)
+        return found
+
     def _count_activity(self, pairs: np.ndarray, dv: np.ndarray) -> None:
         """Count the period in ``pair_active_periods`` if any pair's gradient ``dv`` acted."""
         if np.any(dv):
@@ -322,7 +339,7 @@ class InputLaw:
         if self.stop is None or self.neighbours is None:
             return arguments
         positions = z[:, :2] + self.problem.goals
-        pairs, outer, _ = self.neighbours.within_range(positions)
+        pairs, outer, _ = self._within_range(positions)
         edge = outer - self.pair.margin + self.stop.margin
         return apply_stop_barrier(
             arguments,
@@ -420,6 +437,36 @@ class InputLaw:
         new = along + w * (np.maximum(along, a_goal) - along)
         return own + (new - along)[:, None] * gh
 
+    def _own_unless_held(
+        self,
+        z: np.ndarray,
+        weights: np.ndarray,
+        has: np.ndarray,
+        *,
+        shared: bool,
+        grad: np.ndarray | None,
+        held: bool,
+    ) -> np.ndarray:
+        """:meth:`own_arguments`, computed only for the rows :meth:`hold` will not replace
+        (``held``: it will replace the parked robots' rows); the others are zero. A row's value
+        does not depend on the other rows, and :meth:`detour_speed` too is row by row, so the
+        inputs are the same as with every row computed.
+        """
+        if not held or self.park_gain == 0 or not np.any(self.parked):
+            return self.own_arguments(z, weights, has, shared=shared, grad=grad)
+        own = np.zeros((z.shape[0], 2))
+        moving = np.flatnonzero(~self.parked)
+        if len(moving):
+            own[moving] = self.own_arguments(
+                z[moving],
+                weights[moving],
+                has[moving],
+                shared=shared,
+                grad=None if grad is None else grad[moving],
+                rows=moving,
+            )
+        return own
+
     def hold(self, z: np.ndarray, arguments: np.ndarray) -> np.ndarray:
         """Parked robots' rows replaced by the argument of their goal-holding PD,
         ``B_s U = -(omega^2 e + 2 zeta omega g)`` (``omega = park_gain``,
@@ -465,7 +512,7 @@ class InputLaw:
             read = z
         else:
             grad = None  # the basis is read at other states
-        own = self.own_arguments(read, values, has, shared=shared, grad=grad)
+        own = self._own_unless_held(read, values, has, shared=shared, grad=grad, held=deployed)
         if self.pair is None:
             arg = self.hold(z, own) if deployed else own
             if self.obstacle is not None:

@@ -12,6 +12,8 @@ import pytest
 from harness.runner import RunSettings, run_episode
 from harness.scenario import load_scenario
 from mtepp.geometry import Obstacle
+from mtepp.irl.obstacle_term import ObstacleTermError, WallBarrier
+from mtepp.irl.pair_term import PairTerm, PairTermError
 from mtepp.irl.plan_around import (
     Bottleneck,
     Bottlenecks,
@@ -19,6 +21,7 @@ from mtepp.irl.plan_around import (
     PlanAroundError,
     narrow_stretch,
 )
+from mtepp.irl.stop_barrier import StopBarrier
 
 ROOT = Path(__file__).resolve().parents[1]
 R_S = 30.0
@@ -131,7 +134,11 @@ def test_the_yielding_robot_plans_round_the_corridor() -> None:
         ("margin", -1.0, "Bottleneck.margin must be a number >= 0; got -1.0"),
         ("check_every", 0, "Bottleneck.check_every must be a positive integer; got 0"),
         ("check_every", 2.5, "Bottleneck.check_every must be a positive integer; got 2.5"),
-        ("reference_safety_distance", 0.0, "positive number or None; got 0.0"),
+        (
+            "reference_safety_distance",
+            0.0,
+            "positive number of metres or None (absolute lengths); got 0.0",
+        ),
     ],
 )
 def test_bad_bottleneck_settings_say_which(field: str, value: float, message: str) -> None:
@@ -187,3 +194,27 @@ def test_the_bench_refuses_a_negative_first_seed_in_one_line() -> None:
     assert done.returncode == 2
     assert "--first-seed must be >= 0; got -2" in done.stderr
     assert "Traceback" not in done.stdout + done.stderr
+
+
+@pytest.mark.parametrize(
+    ("settings", "error"),
+    [
+        (PairTerm(), PairTermError),
+        (WallBarrier(), ObstacleTermError),
+        (Bottleneck(), PlanAroundError),
+        (StopBarrier(), PairTermError),
+    ],
+)
+@pytest.mark.parametrize("safety_distance", [0.0, -5.0, float("nan"), float("inf")])
+def test_every_scaled_setting_refuses_a_bad_safety_distance(
+    settings: object, error: type[Exception], safety_distance: float
+) -> None:
+    with pytest.raises(error, match="safety_distance must be a positive number of metres"):
+        settings.at_safety_distance(safety_distance)
+
+
+def test_a_setting_in_absolute_lengths_is_returned_as_is() -> None:
+    for settings in (PairTerm(), WallBarrier(), Bottleneck(), StopBarrier()):
+        absolute = settings.at_safety_distance(10.0)
+        assert absolute.reference_safety_distance is None
+        assert absolute.at_safety_distance(99.0) is absolute

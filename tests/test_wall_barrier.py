@@ -93,7 +93,10 @@ def test_the_wall_barrier_scales_with_the_safety_distance():
         ({"margin": float("nan")}, "WallBarrier.margin must be a number >= 0; got nan"),
         ({"braking": 0.0}, "WallBarrier.braking must be in (0, 1]; got 0.0"),
         ({"reaction_time": 0.0}, "WallBarrier.reaction_time must be a positive number; got 0.0"),
-        ({"reference_safety_distance": -3.0}, "positive number or None; got -3.0"),
+        (
+            {"reference_safety_distance": -3.0},
+            "positive number of metres or None (absolute lengths); got -3.0",
+        ),
         ({"hold_speed": 0.0}, "WallBarrier.hold_speed must be a positive number (inf: off)"),
     ],
 )

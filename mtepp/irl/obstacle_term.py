@@ -73,11 +73,12 @@ that component, so it neither turns a robot nor closes a corridor it fits in.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from mtepp.geometry import Obstacle
+from mtepp.irl.scaling import at_safety_distance, check_reference
 from mtepp.problem import TeamProblem
 
 __all__ = [
@@ -526,29 +527,13 @@ class WallBarrier:
             raise ObstacleTermError(
                 f"WallBarrier.reaction_time must be a positive number; got {self.reaction_time}"
             )
-        ref = self.reference_safety_distance
-        if ref is not None and not (np.isfinite(ref) and ref > 0):
-            raise ObstacleTermError(
-                f"WallBarrier.reference_safety_distance must be a positive number or None; "
-                f"got {ref}"
-            )
+        check_reference("WallBarrier", self.reference_safety_distance, ObstacleTermError)
 
     def at_safety_distance(self, safety_distance: float) -> WallBarrier:
         """The barrier with ``margin`` in metres for safety distance ``r_s`` (module docstring
         of :func:`wall_values`); ``reference_safety_distance=None`` in the result.
         """
-        ref = self.reference_safety_distance
-        if ref is None:
-            return self
-        if not (np.isfinite(safety_distance) and safety_distance > 0):
-            raise ObstacleTermError(
-                f"safety_distance must be a positive number of metres; got {safety_distance}"
-            )
-        return replace(
-            self,
-            margin=self.margin * float(safety_distance) / float(ref),
-            reference_safety_distance=None,
-        )
+        return at_safety_distance(self, safety_distance, ("margin",), ObstacleTermError)
 
 
 def stopping_speed(

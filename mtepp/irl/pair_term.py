@@ -70,9 +70,11 @@ the eight-robot swap they fled 400 m together). Like ``K``, ``K_u`` is a setting
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
+
+from mtepp.irl.scaling import at_safety_distance, check_reference
 
 __all__ = [
     "SCALED_LENGTHS",
@@ -314,12 +316,7 @@ class PairTerm:
             raise PairTermError(
                 f"PairTerm.horizon must be a positive number of seconds or inf; got {self.horizon}"
             )
-        ref = self.reference_safety_distance
-        if ref is not None and not (np.isfinite(ref) and ref > 0):
-            raise PairTermError(
-                f"PairTerm.reference_safety_distance must be a positive number of metres or None "
-                f"(absolute lengths); got {ref}"
-            )
+        check_reference("PairTerm", self.reference_safety_distance, PairTermError)
 
     def at_safety_distance(self, safety_distance: float) -> PairTerm:
         """The term with its lengths in metres for a problem with safety distance ``r_s``.
@@ -339,16 +336,8 @@ class PairTerm:
         -------
         PairTerm
         """
-        ref = self.reference_safety_distance
-        if ref is None:
-            return self
-        if not (np.isfinite(safety_distance) and safety_distance > 0):
-            raise PairTermError(
-                f"safety_distance must be a positive number of metres; got {safety_distance}"
-            )
-        factor = float(safety_distance) / float(ref)
-        lengths = {name: getattr(self, name) * factor for name in SCALED_PRICES + SCALED_LENGTHS}
-        return replace(self, reference_safety_distance=None, **lengths)
+        names = SCALED_PRICES + SCALED_LENGTHS
+        return at_safety_distance(self, safety_distance, names, PairTermError)
 
 
 def conflict_geometry(

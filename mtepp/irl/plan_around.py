@@ -76,13 +76,14 @@ of the learned value: the weights are the same functions of ``(e, g)`` with it a
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from mtepp.geometry import Obstacle
 from mtepp.irl.obstacle_term import _KIND_CODE, _support
+from mtepp.irl.scaling import at_safety_distance, check_reference
 
 __all__ = [
     "Bottleneck",
@@ -608,25 +609,12 @@ class Bottleneck:
             raise PlanAroundError(
                 f"Bottleneck.check_every must be a positive integer; got {self.check_every}"
             )
-        ref = self.reference_safety_distance
-        if ref is not None and not (np.isfinite(ref) and ref > 0):
-            raise PlanAroundError(
-                f"Bottleneck.reference_safety_distance must be a positive number or None; got {ref}"
-            )
+        check_reference("Bottleneck", self.reference_safety_distance, PlanAroundError)
 
     def at_safety_distance(self, safety_distance: float) -> Bottleneck:
         """The settings with their lengths in metres for safety distance ``r_s``."""
-        ref = self.reference_safety_distance
-        if ref is None:
-            return self
-        factor = float(safety_distance) / float(ref)
-        return replace(
-            self,
-            length=self.length * factor,
-            margin=self.margin * factor,
-            step=self.step * factor,
-            reference_safety_distance=None,
-        )
+        names = ("length", "margin", "step")
+        return at_safety_distance(self, safety_distance, names, PlanAroundError)
 
 
 class Stretch(NamedTuple):

@@ -42,12 +42,13 @@ neighbour that coasts or drifts into it; the yield rule's sharing is unchanged f
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from mtepp.irl.obstacle_term import stopping_speed
 from mtepp.irl.pair_term import PairTermError, _smoothstep
+from mtepp.irl.scaling import at_safety_distance, check_reference
 
 __all__ = ["StopBarrier", "apply_stop_barrier", "stop_excess"]
 
@@ -110,24 +111,11 @@ class StopBarrier:
                 f"StopBarrier.brake_only_above must be above hold_speed ({self.hold_speed} m/s; "
                 f"inf: never); got {self.brake_only_above}"
             )
-        ref = self.reference_safety_distance
-        if ref is not None and not (np.isfinite(ref) and ref > 0):
-            raise PairTermError(
-                f"StopBarrier.reference_safety_distance must be a positive number or None; "
-                f"got {ref}"
-            )
+        check_reference("StopBarrier", self.reference_safety_distance, PairTermError)
 
     def at_safety_distance(self, safety_distance: float) -> StopBarrier:
         """The settings with ``margin`` in metres for ``r_s``."""
-        ref = self.reference_safety_distance
-        if ref is None:
-            return self
-        factor = float(safety_distance) / float(ref)
-        return replace(
-            self,
-            reference_safety_distance=None,
-            margin=self.margin * factor,
-        )
+        return at_safety_distance(self, safety_distance, ("margin",), PairTermError)
 
 
 def stop_excess(

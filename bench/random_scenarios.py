@@ -12,8 +12,16 @@ and :data:`REFERENCE_BUDGET` s of solver time per layout), cached in ``optima.js
 
 The table: per controller, how many layouts had every robot home with 0 violations and
 ``|u| <= U_M``, the median and worst ``J_per_robot / J*`` (``inf`` if a robot never arrived),
-on how many layouts it was at or below ``orca``, and the worst layout with the command that
-reproduces it. ``--per-layout`` adds one line per layout.
+on how many layouts it was at or below ``orca``, for a learner (``irl``, ``irl-nominal``, a
+``--config`` one) with a frozen prior in the run (``irl-nominal-frozen``, ``irl-pd-frozen``) on
+how many layouts it was *within 1% of the better prior* (``J <= 1.01 min J_prior``), and the
+worst layout with the command that reproduces it. ``--per-layout`` adds one line per layout.
+
+``--seeds 0,1,2`` runs every controller with each run seed (the learner's probing signal; the
+wind is in the file): a layout counts as home, at or below ``orca`` or within 1% of the prior
+only if it is so for every seed, the median and worst are over every run, and the worst names
+its seed. The per-layout lines then give the mean ratio over the seeds and, for a learner, its
+spread (the largest ratio over the smallest): what seed noise is on that layout.
 
 ``--first-seed S --layouts K`` runs ``K`` other layouts from seed ``S`` (the same cycle of N);
 ``--first-seed 200`` is the *held-out* set: every setting of the learner was chosen on the
@@ -64,6 +72,11 @@ def layouts(first_seed: int = FIRST_SEED, count: int = 24) -> tuple[tuple[int, i
 
 DURATION = 150.0
 SEED = 0
+"""The default run seed (``--seeds``)."""
+PRIORS = ("irl-nominal-frozen", "irl-pd-frozen")
+"""The frozen priors a learner is compared with ("within 1% of the better prior")."""
+LEARNERS = ("irl", "irl-nominal", "irl-stop-barrier")
+"""The learning variants that column is given for (and a ``--config`` one)."""
 REFERENCE_STARTS = 8
 REFERENCE_BUDGET = 60.0
 DEFAULT_CONTROLLERS = ("irl", "irl-nominal-frozen", "irl-nominal", "orca", "pd")
@@ -123,16 +136,17 @@ def layout_path(out: Path, n_robots: int, seed: int) -> Path:
     return path
 
 
-def _run(task: tuple[str, str, float, dict]) -> dict:
-    path, name, duration, extra = task
+def _run(task: tuple[str, str, float, dict, int]) -> dict:
+    path, name, duration, extra, seed = task
     scenario = load_scenario(path)
     controller = VARIANTS[name]() if not extra else _irl(**extra)()
     started = time.perf_counter()
-    result = run_episode(scenario, controller, settings=RunSettings(duration=duration), rng=SEED)
+    result = run_episode(scenario, controller, settings=RunSettings(duration=duration), rng=seed)
     bound = float(np.max(scenario.problem.input_bound))
     return {
         "path": path,
         "controller": name,
+        "seed": seed,
         "all_arrived": all(result.arrived),
         "violations": len(result.safety.violations),
         "within_bound": result.max_abs_u <= bound + 1e-9,
@@ -175,6 +189,10 @@ def _ratio(run: dict, j_star: float | None) -> float:
     return run["j_per_robot"] / j_star
 
 
+def _learns(name: str) -> bool:
+    return name in LEARNERS or name.startswith("irl+")
+
+
 def table(
     runs: list[dict],
     stars: dict[str, dict],
@@ -183,36 +201,61 @@ def table(
     duration: float,
     per_layout: bool,
 ) -> str:
-    """The markdown table (and the per-layout lines)."""
-    by = {(r["path"], r["controller"]): r for r in runs}
+    """The markdown table (and the per-layout lines) of ``runs`` (every controller, layout and
+    seed; module docstring)."""
+    by = {(r["path"], r["controller"], r.get("seed", SEED)): r for r in runs}
     paths = sorted({r["path"] for r in runs}, key=lambda p: (len(p), p))
+    seeds = sorted({r.get("seed", SEED) for r in runs})
+    priors = [c for c in PRIORS if c in controllers]
+
+    def ratio(p: str, name: str, seed: int) -> float:
+        return _ratio(by[(p, name, seed)], stars[p]["j_star"])
+
+    def within_prior(p: str, name: str, seed: int) -> bool:
+        best = min(by[(p, c, seed)]["j_per_robot"] or math.inf for c in priors)
+        return ratio(p, name, seed) * stars[p]["j_star"] <= 1.01 * best + 1e-9
+
     lines = [
         "| controller | every robot home, 0 violations, abs u <= U_M | median J/J* | worst "
-        "J/J* | at or below orca | worst layout | reproduce the worst |",
-        "|---|---|---|---|---|---|---|",
+        "J/J* | at or below orca | within 1% of the better prior | worst layout | "
+        "reproduce the worst |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name in controllers:
-        ratios, ok, below = [], 0, 0
+        ok = below = near = 0
+        ratios, where = [], []
         for p in paths:
-            run = by[(p, name)]
-            ratio = _ratio(run, stars[p]["j_star"])
-            ratios.append(ratio)
-            ok += run["all_arrived"] and run["violations"] == 0 and run["within_bound"]
-            if (p, "orca") in by:
-                below += ratio <= _ratio(by[(p, "orca")], stars[p]["j_star"]) + 1e-12
+            cases = [by[(p, name, seed)] for seed in seeds]
+            ok += all(
+                r["all_arrived"] and r["violations"] == 0 and r["within_bound"] for r in cases
+            )
+            if all((p, "orca", seed) in by for seed in seeds):
+                below += all(
+                    ratio(p, name, seed) <= ratio(p, "orca", seed) + 1e-12 for seed in seeds
+                )
+            if priors and _learns(name):
+                near += all(within_prior(p, name, seed) for seed in seeds)
+            for seed in seeds:
+                ratios.append(ratio(p, name, seed))
+                where.append((p, seed))
         worst = int(np.argmax(ratios))
-        stem = Path(paths[worst]).stem
-        shown = Path(paths[worst])
+        path, seed = where[worst]
+        stem = Path(path).stem
+        shown = Path(path)
         shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown
         flags = CLI_VARIANTS.get(name)
         command = (
-            f"`mtepp run {shown} --controller {flags} --duration {duration:g} --seed {SEED}`"
+            f"`mtepp run {shown} --controller {flags} --duration {duration:g} --seed {seed}`"
             if flags is not None
-            else f"`python bench/random_scenarios.py --only {stem} --controllers {name}`"
+            else f"`python bench/random_scenarios.py --only {stem} --controllers {name}"
+            + (f" --seeds {seed}`" if seed != SEED else "`")
         )
+        prior_cell = f"{near}/{len(paths)}" if priors and _learns(name) else "-"
         lines.append(
             f"| {name} | {ok}/{len(paths)} | {np.median(ratios):.3f} | {ratios[worst]:.3f} | "
-            f"{below}/{len(paths)} | {stem} | {command} |"
+            f"{below}/{len(paths)} | {prior_cell} | {stem}"
+            + (f" (seed {seed})" if len(seeds) > 1 else "")
+            + f" | {command} |"
         )
     if per_layout:
         lines += [
@@ -223,10 +266,14 @@ def table(
         for p in paths:
             cells = []
             for name in controllers:
-                run = by[(p, name)]
-                cell = f"{_ratio(run, stars[p]['j_star']):.3f}"
-                if run["violations"]:
-                    cell += f" ({run['violations']} viol)"
+                values = [ratio(p, name, seed) for seed in seeds]
+                cell = f"{np.mean(values):.3f}"
+                if len(seeds) > 1 and _learns(name):
+                    low = min(values)
+                    cell += f" (spread {max(values) / low - 1:.1%})" if low > 0 else ""
+                violations = sum(by[(p, name, seed)]["violations"] for seed in seeds)
+                if violations:
+                    cell += f" ({violations} viol)"
                 cells.append(cell)
             j_star = stars[p]["j_star"]
             lines.append(
@@ -274,11 +321,24 @@ def main(argv: list[str] | None = None) -> int:
         "held-out set)",
     )
     parser.add_argument("--layouts", type=int, default=24, help="how many layouts")
+    parser.add_argument(
+        "--seeds",
+        default=str(SEED),
+        help=f"comma-separated run seeds, each controller runs with each (default {SEED})",
+    )
     args = parser.parse_args(argv)
     if args.first_seed < 0 or args.layouts < 1:
         parser.error(
             f"--first-seed must be >= 0 and --layouts >= 1; got {args.first_seed} and "
             f"{args.layouts}"
+        )
+    try:
+        seeds = sorted({int(x) for x in args.seeds.split(",") if x.strip()})
+        if not seeds or min(seeds) < 0:
+            raise ValueError
+    except ValueError:
+        parser.error(
+            f"--seeds must be comma-separated integers >= 0, e.g. 0,1,2; got {args.seeds!r}"
         )
     extra = {}
     if args.config:
@@ -309,21 +369,22 @@ def main(argv: list[str] | None = None) -> int:
         keep = set(args.only.split(","))
         paths = [p for p in paths if Path(p).stem in keep]
     stars = optima(paths, Path(args.optima), args.jobs)
-    tasks = [(p, c, args.duration, {}) for p in paths for c in controllers]
+    tasks = [(p, c, args.duration, {}, k) for p in paths for c in controllers for k in seeds]
     if args.config:
         name = "irl+" + args.config
         VARIANTS[name] = _irl(**extra)
         controllers.append(name)
-        tasks += [(p, name, args.duration, extra) for p in paths]
+        tasks += [(p, name, args.duration, extra, k) for p in paths for k in seeds]
     if "orca" not in controllers:  # the "at or below orca" column needs it
-        tasks += [(p, "orca", args.duration, {}) for p in paths]
+        tasks += [(p, "orca", args.duration, {}, k) for p in paths for k in seeds]
     started = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(_run, tasks))
     (out / "runs.json").write_text(json.dumps(runs, indent=1))
     print(table(runs, stars, controllers, duration=args.duration, per_layout=args.per_layout))
     print(
-        f"\n{len(paths)} layouts, {len(tasks)} runs, {time.perf_counter() - started:.0f} s "
+        f"\n{len(paths)} layouts, {len(seeds)} seed(s), {len(tasks)} runs, "
+        f"{time.perf_counter() - started:.0f} s "
         f"of runs (optima cached in {args.optima})"
     )
     return 0

@@ -63,3 +63,58 @@ def test_bad_set_arguments_are_one_line(args, message):
     assert done.returncode == 2
     assert message in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def _runs(js: dict[tuple[str, str, int], float]) -> list[dict]:
+    return [
+        {
+            "path": path,
+            "controller": name,
+            "seed": seed,
+            "all_arrived": True,
+            "violations": 0,
+            "within_bound": True,
+            "j_per_robot": j,
+        }
+        for (path, name, seed), j in js.items()
+    ]
+
+
+def _row(text: str, name: str) -> list[str]:
+    line = next(x for x in text.splitlines() if x.startswith(f"| {name} |"))
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+def test_the_table_counts_a_learner_within_1_percent_of_its_better_prior(bench):
+    stars = {"a.xml": {"j_star": 100.0}, "b.xml": {"j_star": 100.0}}
+    js = {}
+    for seed in (0, 1):
+        js |= {
+            ("a.xml", "irl", seed): 101.4,  # 1.4% above the nominal prior
+            ("a.xml", "irl-nominal-frozen", seed): 100.0,
+            ("a.xml", "irl-pd-frozen", seed): 250.0,
+            ("a.xml", "orca", seed): 120.0,
+            ("b.xml", "irl-nominal-frozen", seed): 110.0,
+            ("b.xml", "irl-pd-frozen", seed): 105.0,  # the better prior here
+            ("b.xml", "orca", seed): 130.0,
+        }
+    js[("b.xml", "irl", 0)] = 106.0  # within 1% of 105
+    js[("b.xml", "irl", 1)] = 105.0
+    controllers = ["irl", "irl-nominal-frozen", "irl-pd-frozen", "orca"]
+    text = bench.table(_runs(js), stars, controllers, duration=150.0, per_layout=True)
+    irl = _row(text, "irl")
+    assert irl[1:6] == ["2/2", "1.032", "1.060", "2/2", "1/2"]
+    assert irl[6] == "b (seed 0)"
+    assert "--seed 0" in irl[7]
+    assert _row(text, "orca")[5] == "-"  # not a learner: no prior column
+    assert _row(text, "b")[2] == "1.055 (spread 1.0%)"  # mean over the seeds, and the spread
+    js[("b.xml", "irl", 1)] = 107.0  # one seed 1.9% above: the layout no longer counts
+    text = bench.table(_runs(js), stars, controllers, duration=150.0, per_layout=False)
+    assert _row(text, "irl")[5] == "0/2"
+
+
+def test_bad_seeds_are_one_line(bench, capsys):
+    with pytest.raises(SystemExit) as done:
+        bench.main(["--seeds", "1,x"])
+    assert done.value.code == 2
+    assert "--seeds must be comma-separated integers >= 0" in capsys.readouterr().err

@@ -2,7 +2,8 @@
 
 Run ``python bench/prior_vs_learning.py --jobs 2`` (a few minutes). For each shipped team
 layout and each condition (:data:`CONDITIONS`: the drag-force coupling, gusts, a shear and a
-vortex wind), it runs the team learner three ways, seed 0, the wind hidden from all of them:
+vortex wind, a robot whose motors deliver 60% of their declared gear), it runs the team learner
+these ways, seed 0, the wind and the fault hidden from all of them:
 
 - ``nominal frozen``: the nominal-weights prior, never learning (``learn=False``);
 - ``learn from nominal``: the shipped learner (``initial_policy="nominal"``, no probing);
@@ -33,14 +34,17 @@ from harness.runner import RunSettings, run_episode  # noqa: E402
 from harness.scenario import load_scenario  # noqa: E402
 
 LAYOUTS = ("paper_three_robots", "two_robot_head_on", "four_robot_crossing", "eight_robot_swap")
-CONDITIONS: dict[str, tuple[str | None, str, float]] = {
-    "force (drag)": (None, "force", 150.0),
-    "gust sigma 0.5": ("gust:sigma=0.5,tau=5,wx=1,wy=1", "current", 300.0),
-    "gust sigma 1": ("gust:sigma=1,tau=5,wx=1,wy=1", "current", 300.0),
-    "shear": ("shear:rate=0.02,wx=1", "current", 150.0),
-    "vortex": ("vortex:cx=90,cy=80,strength=600,core=20", "current", 150.0),
+CONDITIONS: dict[str, tuple[str | None, str, float, tuple[str, ...]]] = {
+    "force (drag)": (None, "force", 150.0, ()),
+    "gust sigma 0.5": ("gust:sigma=0.5,tau=5,wx=1,wy=1", "current", 300.0, ()),
+    "gust sigma 1": ("gust:sigma=1,tau=5,wx=1,wy=1", "current", 300.0, ()),
+    "shear": ("shear:rate=0.02,wx=1", "current", 150.0, ()),
+    "vortex": ("vortex:cx=90,cy=80,strength=600,core=20", "current", 150.0, ()),
+    "weak motors": (None, "current", 150.0, ("degrade:strength=0.6,robot=1",)),
 }
-"""name: (wind spec or ``None`` for the scenario's, coupling, duration in s)."""
+"""name: (wind spec or ``None`` for the scenario's, coupling, duration in s, faults
+(:mod:`harness.faults`): ``weak motors`` is robot 1 delivering 60% of each command, a
+``B_s`` the nominal prior gets wrong)."""
 CONFIGS: dict[str, dict[str, object]] = {
     "frozen": {"initial_policy": "nominal", "learn": False},
     "learn": {"initial_policy": "nominal", "probing_amplitude": 0.0},
@@ -84,7 +88,7 @@ def _run(task: tuple[str, str, str]) -> dict:
     from mtepp.irl.team import TeamIRLController
 
     layout, condition, config = task
-    wind, coupling, duration = CONDITIONS[condition]
+    wind, coupling, duration, faults = CONDITIONS[condition]
     scenario = load_scenario(str(ROOT / "models" / f"{layout}.xml"))
     problem = scenario.problem
     result = run_episode(
@@ -93,6 +97,7 @@ def _run(task: tuple[str, str, str]) -> dict:
         disturbance=wind,
         settings=RunSettings(duration=duration, coupling=coupling),
         rng=0,
+        faults=faults,
     )
     tr = result.trajectory
     distance = np.linalg.norm(tr.positions - problem.goals, axis=2)

@@ -317,3 +317,56 @@ def test_the_bench_refuses_bad_plan_settings_in_one_line(config: str, message: s
     assert message in done.stderr and "--config" in done.stderr
     assert "Traceback" not in done.stdout + done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_the_possible_gap_pairs_cover_every_gap_a_robot_finds() -> None:
+    # goals spread so that some pairs are 79-86 m apart (a gap at the defaults, C_i = 42 m)
+    every = 0
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        n = 7
+        goals = rng.uniform(0, 180, (n, 2))
+        radius = rng.choice([0.0, 1.0], n)
+        planner = PlanAround((), goals, radius, 42.0 + radius)
+        possible = planner.gap_pairs()
+        assert np.array_equal(possible, possible.T) and not possible.diagonal().any()
+        found = set()
+        for i in range(n):
+            others = tuple(j for j in range(n) if j != i)
+            shapes = [
+                s for s in planner._shapes(others) if s.signed_distance(goals[i][None])[0] >= 42.0
+            ]
+            _, pairs = planner._gaps(i, shapes, np.zeros(len(shapes), dtype=bool))
+            robot = [int(s.name.split("_")[1]) for s in shapes]
+            found |= {tuple(sorted((robot[a], robot[b]))) for a, b in pairs}
+        assert all(possible[j, k] for j, k in found), seed
+        every += len(found)
+        off = PlanAround((), goals, radius, 42.0 + radius, gap_fraction=None)
+        assert not off.gap_pairs().any()
+    assert every > 0  # the layouts have gaps to find
+
+
+def test_a_batch_skips_the_plan_only_without_a_possible_gap() -> None:
+    from mtepp.irl.batched import BatchedIRL
+    from mtepp.irl.team import TeamIRLController
+    from mtepp.problem import TeamProblem
+
+    # robots 1 and 2 parked 82 m apart (a possible gap) and robot 3 far from both
+    problem = TeamProblem(
+        starts=np.array([[0.0, 0.0], [100.0, -41.0], [100.0, 41.0], [400.0, 400.0]]),
+        goals=np.array([[200.0, 0.0], [100.0, -41.0], [100.0, 41.0], [400.0, 400.0]]),
+        safety_distance=30.0,
+    )
+    members = []
+    for _ in range(2):
+        controller = TeamIRLController()
+        controller.reset(problem, rng=0)
+        members.append(controller)
+    law = BatchedIRL.make(members)._law((0, 1))
+    pairs = members[0].law.planner.gap_pairs()
+    assert pairs[1, 2] and not pairs[1, 3] and not pairs[2, 3]
+    z = np.zeros((8, 4))
+    z[[0, 4]] = [-150.0, 0.0, 3.0, 0.0]  # robot 0 moving at its goal, not stuck
+    z[[3, 6]] = [-10.0, 0.0, 3.0, 0.0]  # the other unparked robots too: none is stuck
+    law.parked = np.array([False, True, True, False, False, True, False, True])
+    assert law._may_plan(z).tolist() == [True, False]  # run 2: parked 1 and 3, no gap

@@ -151,8 +151,9 @@ class _BatchLaw(InputLaw):
         that is allowed (already planning, or stuck: its progress below ``plan_progress``) or
         whose straight path a wall of the map blocks, or crosses a gap between two parked
         robots (``PlanAround.gap_fraction``); without walls, a run with no parked robot, or
-        with no allowed unparked one and fewer than two parked ones (no gap), gets no plan
-        (its ``planning`` and ``by_map`` are all false). The progress is computed here as
+        with no allowed unparked one and no two parked robots that may form a gap
+        (:meth:`~mtepp.irl.plan_around.PlanAround.gap_pairs`), gets no plan (its ``planning``
+        and ``by_map`` are all false). The progress is computed here as
         there, row by row, and compared with a margin, so a doubtful run is left to its own
         call.
         """
@@ -169,7 +170,9 @@ class _BatchLaw(InputLaw):
         stuck = ~(progress >= level + 1e-9 * (1.0 + abs(level)))  # NaN counts as stuck
         allowed = (planning | stuck.reshape(runs, n)) & ~parked
         every = parked.all(axis=1)
-        gaps = parked.sum(axis=1) >= 2 if first.planner.gap_fraction is not None else False
+        # a gap needs two parked robots that may form one (PlanAround.gap_pairs, from the goals)
+        pairs = first.planner.gap_pairs()
+        gaps = np.einsum("bi,ij,bj->b", parked, pairs, parked) > 0 if pairs.any() else False
         return every | (parked.any(axis=1) & (allowed.any(axis=1) | gaps))
 
     def detour_speed(

@@ -276,6 +276,7 @@ class PlanAround:
         self.gap_fraction = None if gap_fraction is None else float(gap_fraction)
         self._maps: dict[tuple[int, tuple[int, ...]], tuple] = {}
         self._gap_lines: dict[tuple[int, tuple[int, ...]], list] = {}
+        self._gap_pairs: np.ndarray | None = None
         self.by_map = np.zeros(len(self.goals), dtype=bool)
 
     # -- the map of one robot ----------------------------------------------------------
@@ -365,6 +366,35 @@ class PlanAround:
 
     def _gap_clearance(self, i: int) -> float:
         return float(self.clearance[i] * (self.gap_fraction or 1.0))
+
+    def gap_pairs(self) -> np.ndarray:
+        """``(n_robots, n_robots)`` bool: the pairs of robots that, both parked, may form a gap
+        for some third robot (:meth:`_gaps`: their discs at their goals are at least
+        ``2 gap_fraction C_i (1 + slack)`` and less than ``2 C_i (1 + slack)`` apart for some
+        ``i``), with a margin of a millionth; no pair when gaps are off. A test of possibility
+        only (the gap node also needs the gap clearance from the other parked robots): the
+        batch law skips a run's plan where no such pair is parked.
+        """
+        if self._gap_pairs is not None:
+            return self._gap_pairs
+        n = len(self.goals)
+        out = np.zeros((n, n), dtype=bool)
+        if self.gap_fraction is not None and self.gap_fraction < 1 and n >= 3:
+            radii = np.maximum(self.robot_radius, 1e-9)
+            width = (
+                np.linalg.norm(self.goals[:, None] - self.goals[None], axis=2)
+                - radii[:, None]
+                - radii[None]
+            )
+            low = 2 * self.clearance * self.gap_fraction * (1 + self.slack)
+            high = 2 * self.clearance * (1 + self.slack)
+            for i in range(n):
+                may = (low[i] * (1 - 1e-6) <= width) & (width < high[i] * (1 + 1e-6))
+                may[i, :] = may[:, i] = False
+                out |= may
+            np.fill_diagonal(out, False)
+        self._gap_pairs = out
+        return out
 
     def _crosses_gap(self, i: int, parked: tuple[int, ...], here: np.ndarray) -> bool:
         """Whether the segment from ``here`` to robot ``i``'s goal crosses the line between the

@@ -244,10 +244,15 @@ def table(
         shown = Path(path)
         shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown
         flags = CLI_VARIANTS.get(name)
+        again = (
+            f"--controllers orca --config '{name[4:]}'"
+            if name.startswith("irl+")
+            else f"--controllers {name}"
+        )
         command = (
             f"`mtepp run {shown} --controller {flags} --duration {duration:g} --seed {seed}`"
             if flags is not None
-            else f"`python bench/random_scenarios.py --only {stem} --controllers {name}"
+            else f"`python bench/random_scenarios.py --only {stem} {again}"
             + (f" --seeds {seed}`" if seed != SEED else "`")
         )
         prior_cell = f"{near}/{len(paths)}" if priors and _learns(name) else "-"

@@ -118,3 +118,12 @@ def test_bad_seeds_are_one_line(bench, capsys):
         bench.main(["--seeds", "1,x"])
     assert done.value.code == 2
     assert "--seeds must be comma-separated integers >= 0" in capsys.readouterr().err
+
+
+def test_a_config_learner_is_reproduced_with_its_config(bench):
+    stars = {"a.xml": {"j_star": 100.0}}
+    name = 'irl+{"prior_ridge": 0.03}'
+    js = {("a.xml", name, 0): 110.0, ("a.xml", "orca", 0): 120.0}
+    text = bench.table(_runs(js), stars, [name, "orca"], duration=150.0, per_layout=False)
+    command = _row(text, name)[7]
+    assert "--only a --controllers orca --config '{\"prior_ridge\": 0.03}'" in command

@@ -32,7 +32,7 @@ import numpy as np
 
 from mtepp.errors import ProblemError
 
-__all__ = ["KINDS", "Obstacle", "ObstacleError", "clearance"]
+__all__ = ["KINDS", "Obstacle", "ObstacleError", "clearance", "row_norms"]
 
 Kind = Literal["disc", "box", "capsule", "ellipse"]
 KINDS: dict[str, tuple[str, ...]] = {
@@ -202,6 +202,15 @@ class Obstacle:
             "angle": self.angle,
             "sizes": list(self.sizes),
         }
+
+
+def row_norms(vectors: np.ndarray) -> np.ndarray:
+    """The Euclidean length of each row of ``vectors`` ``(n, d)`` (real): the same numbers as
+    ``np.linalg.norm(vectors, axis=1)``, to the bit (its arithmetic for real arrays), without
+    its argument handling, which costs more than the arithmetic for the few rows of a control
+    period.
+    """
+    return np.sqrt(np.add.reduce(vectors * vectors, axis=1))
 
 
 def _unit(vectors: np.ndarray, fallback: np.ndarray) -> np.ndarray:

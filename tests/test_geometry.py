@@ -126,3 +126,16 @@ def test_the_problem_carries_obstacles_and_defaults_to_none():
     assert TeamProblem(starts=[[0, 0]], goals=[[100, 0]]).obstacles == ()
     with pytest.raises(ProblemError, match=r"obstacles\[0\] must be an mtepp.geometry.Obstacle"):
         TeamProblem(starts=[[0, 0]], goals=[[100, 0]], obstacles=[(50, 0)])
+
+
+def test_row_norms_are_numpys_norms_to_the_bit() -> None:
+    from mtepp.geometry import row_norms
+
+    rng = np.random.default_rng(3)
+    for shape in [(1, 2), (7, 2), (300, 2), (5, 4), (0, 2)]:
+        x = rng.normal(0, 10, shape) * 10.0 ** rng.integers(-8, 8, shape)
+        assert np.array_equal(row_norms(x), np.linalg.norm(x, axis=1))
+        view = np.concatenate([x, x], axis=1)[:, : shape[1]]  # not contiguous
+        assert np.array_equal(row_norms(view), np.linalg.norm(view, axis=1))
+    assert np.isnan(row_norms(np.array([[np.nan, 1.0]])))[0]
+    assert row_norms(np.array([[3.0, 4.0]]))[0] == 5.0

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtepp.geometry import row_norms
+
 __all__ = ["DisturbanceObserver", "DisturbanceObserverConfig", "DisturbanceObserverError"]
 
 
@@ -143,7 +145,7 @@ class DisturbanceObserver:
             self.estimate = self.estimate + blend * (raw - self.estimate)
         self.last_sample = raw
         self.samples += 1
-        self._sum_abs += float(np.mean(np.linalg.norm(self.estimate, axis=1)))
+        self._sum_abs += float(np.mean(row_norms(self.estimate)))
         return self.estimate
 
     @staticmethod
@@ -194,7 +196,7 @@ class DisturbanceObserver:
             blend = np.repeat(dt / (dt + first.config.time_constant), n)[:, None]
             starting = np.repeat([o.samples == 0 for o in group], n)
             estimate = np.where(starting[:, None], raw, estimate + blend * (raw - estimate))
-            norms = np.linalg.norm(estimate, axis=1).reshape(len(taken), n)
+            norms = row_norms(estimate).reshape(len(taken), n)
             means = np.mean(norms, axis=1).tolist()
             for k, o in enumerate(group):
                 o.estimate = estimate[k * n : (k + 1) * n]

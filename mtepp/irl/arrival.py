@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mtepp.geometry import row_norms
 from mtepp.irl.config import IRLConfig
 
 __all__ = ["Arrival"]
@@ -46,7 +47,7 @@ class Arrival:
         every robot is parked.
         """
         cfg = self.config
-        inside = np.linalg.norm(z[:, :2], axis=1) < cfg.park_radius
+        inside = row_norms(z[:, :2]) < cfg.park_radius
         since = self._near_since
         since[~inside] = np.nan
         since[inside & np.isnan(since)] = t
@@ -62,9 +63,7 @@ class Arrival:
         ``home_hold`` seconds.
         """
         cfg = self.config
-        home = (np.linalg.norm(z[:, :2], axis=1) < cfg.home_radius) & (
-            np.linalg.norm(z[:, 2:], axis=1) < cfg.home_speed
-        )
+        home = (row_norms(z[:, :2]) < cfg.home_radius) & (row_norms(z[:, 2:]) < cfg.home_speed)
         if np.all(home):
             self.home_since = self.home_since if self.home_since is not None else t
         else:
@@ -92,7 +91,7 @@ class Arrival:
         cfg = arrivals[0].config
         runs, n = len(arrivals), len(arrivals[0].parked)
         t = np.repeat(np.asarray(times, dtype=float), n)
-        inside = np.linalg.norm(z[:, :2], axis=1) < cfg.park_radius  # row by row, as in park
+        inside = row_norms(z[:, :2]) < cfg.park_radius  # row by row, as in park
         since = np.concatenate([a._near_since for a in arrivals])
         parked = np.concatenate([a.parked for a in arrivals])
         since[~inside] = np.nan
@@ -117,9 +116,7 @@ class Arrival:
         """
         cfg = arrivals[0].config
         runs = len(arrivals)
-        home = (np.linalg.norm(z[:, :2], axis=1) < cfg.home_radius) & (
-            np.linalg.norm(z[:, 2:], axis=1) < cfg.home_speed
-        )
+        home = (row_norms(z[:, :2]) < cfg.home_radius) & (row_norms(z[:, 2:]) < cfg.home_speed)
         every = home.reshape(runs, -1).all(axis=1).tolist()
         out = np.zeros(runs, dtype=bool)
         for b, (a, t) in enumerate(zip(arrivals, np.asarray(times, dtype=float).tolist())):

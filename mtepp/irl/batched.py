@@ -42,6 +42,7 @@ import numpy as np
 
 from mtepp.estimation.kalman import KalmanWindBank, KalmanWindEstimator
 from mtepp.estimation.observer import DisturbanceObserver
+from mtepp.geometry import row_norms
 from mtepp.interface import Observation
 from mtepp.irl.arrival import Arrival
 from mtepp.irl.input_law import InputLaw
@@ -164,7 +165,7 @@ class _BatchLaw(InputLaw):
             return may
         parked = self.parked.reshape(runs, n)
         planning = np.concatenate([law.planning for law in self.run_laws]).reshape(runs, n)
-        dist = np.linalg.norm(z[:, :2], axis=1)
+        dist = row_norms(z[:, :2])
         progress = -np.sum(z[:, :2] * z[:, 2:], axis=1) / np.maximum(dist, 1e-9)
         level = first.pair.plan_progress
         stuck = ~(progress >= level + 1e-9 * (1.0 + abs(level)))  # NaN counts as stuck

@@ -24,6 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from mtepp.geometry import row_norms
 from mtepp.irl.neighbours import Neighbours
 from mtepp.irl.obstacle_term import (
     ObstacleTerm,
@@ -363,7 +364,7 @@ class InputLaw:
         """
         if self.planner is None or np.all(self.parked):
             return None
-        dist = np.linalg.norm(z[:, :2], axis=1)
+        dist = row_norms(z[:, :2])
         progress = -np.sum(z[:, :2] * z[:, 2:], axis=1) / np.maximum(dist, 1e-9)
         # engaged at once by a wall of the map, by parked robots when stuck (progress below
         # plan_progress); kept while blocked
@@ -411,8 +412,8 @@ class InputLaw:
         turning parts, and every input without a pair term, are unchanged.
         """
         e, g = z[:, :2], z[:, 2:]
-        speed = np.linalg.norm(g, axis=1)
-        dist = np.linalg.norm(e, axis=1)
+        speed = row_norms(g)
+        dist = row_norms(e)
         ok = (speed > 1e-3) & (dist > 1e-3)
         if not np.any(ok):
             return own

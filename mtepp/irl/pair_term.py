@@ -74,6 +74,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtepp.geometry import row_norms
 from mtepp.irl.scaling import at_safety_distance, check_reference
 
 __all__ = [
@@ -378,7 +379,7 @@ def conflict_geometry(
     t_c = np.where(closing, t_star, 0.0)
     d2 = np.sum(p * p, axis=1) - n2 * t_c**2
     dd2_dq = -(2 * t_c**2)[:, None] * q - (2 * n2 * t_c)[:, None] * dt_dq
-    norm = np.maximum(np.linalg.norm(p, axis=1), 1e-9)
+    norm = np.maximum(row_norms(p), 1e-9)
     q_perp = (p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]) / norm
     dqp_dq = np.stack([-p[:, 1], p[:, 0]], axis=1) / norm[:, None]
     return t_star, np.maximum(d2, 0.0), q_perp, dt_dq, dd2_dq, dqp_dq
@@ -403,7 +404,7 @@ def stop_times(errors: np.ndarray, ground_velocities: np.ndarray, speed_floor: f
     (n,) array
         Seconds.
     """
-    dist = np.linalg.norm(errors, axis=1)
+    dist = row_norms(errors)
     toward = -np.sum(errors * ground_velocities, axis=1)
     return dist**2 / np.maximum(np.maximum(toward, speed_floor * dist), 1e-12)
 
@@ -566,7 +567,7 @@ def pair_values(
         # (sign of p x (L_if - L_jf)); keep right where that is unclear (a swap): a sign on chi
         ends = goals[i] - goals[j]
         cross = (p[:, 0] * ends[:, 1] - p[:, 1] * ends[:, 0]) / np.maximum(
-            np.linalg.norm(p, axis=1) * np.linalg.norm(ends, axis=1), 1e-9
+            row_norms(p) * row_norms(ends), 1e-9
         )
         threshold = term.side_from_goals
         other, _ = _smoothstep((-threshold - cross) / _SIDE_FADE)
@@ -575,7 +576,7 @@ def pair_values(
     dtilt = -chi * (1 - sv * sv) * bump / term.side_speed
     on, d_on = _smoothstep((t_star + term.fade) / term.fade)
     # the range gate reads distance, not t*: a gate in t* would reward delaying the conflict
-    far, _ = _smoothstep((term.range - np.linalg.norm(p, axis=1)) / term.range_fade)
+    far, _ = _smoothstep((term.range - row_norms(p)) / term.range_fade)
     gate = on * far
     d_gate = d_on * far / term.fade
     if np.isfinite(term.horizon):

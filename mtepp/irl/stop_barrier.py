@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtepp.geometry import row_norms
 from mtepp.irl.obstacle_term import stopping_speed
 from mtepp.irl.pair_term import PairTermError, _smoothstep
 from mtepp.irl.scaling import at_safety_distance, check_reference
@@ -150,7 +151,7 @@ def stop_excess(
     """
     i, j = pairs[:, 0], pairs[:, 1]
     p = positions[i] - positions[j]
-    dist = np.maximum(np.linalg.norm(p, axis=1), 1e-9)
+    dist = np.maximum(row_norms(p), 1e-9)
     n = p / dist[:, None]
     rows = np.concatenate([i, j])
     normal = np.concatenate([n, -n])

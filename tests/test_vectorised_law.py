@@ -220,11 +220,16 @@ def test_the_replay_buffer_keeps_each_robots_intervals_in_order() -> None:
     np.testing.assert_array_equal(buffer.count, [5, 4, 4])
 
 
-def test_the_kept_features_are_the_full_evaluation() -> None:
+def _recorded_robot():
+    """Robot 2 of a two-robot crossing after 6 s of recording (no fit yet)."""
     controller = TeamIRLController(warmup=1e9)
     problem = TeamProblem(starts=[[185, 160], [0, 160]], goals=[[0, 0], [185, 0]])
     run_exact_episode(problem, controller, (2.0, 2.0), rng=0, duration=6.0)
-    robot = controller.robots[1]
+    return controller.robots[1]
+
+
+def test_the_kept_features_are_the_full_evaluation() -> None:
+    robot = _recorded_robot()
     data = robot.data()
     half = type(data)(data.states[:20], data.inputs[:20], data.state_cost[:20], data.step)
     robot._features(half)  # kept from an earlier fit on fewer intervals
@@ -236,10 +241,7 @@ def test_the_kept_features_are_the_full_evaluation() -> None:
 
 
 def test_the_rows_of_eq_19_equal_the_trapezoid_loop_to_the_bit() -> None:
-    controller = TeamIRLController(warmup=1e9)
-    problem = TeamProblem(starts=[[185, 160], [0, 160]], goals=[[0, 0], [185, 0]])
-    run_exact_episode(problem, controller, (2.0, 2.0), rng=0, duration=6.0)
-    robot = controller.robots[1]
+    robot = _recorded_robot()
     data = robot.data()
     prep = robot._features(data)
     weights = robot.basis.nominal_weights() * 1.1

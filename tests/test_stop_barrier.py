@@ -207,3 +207,27 @@ def test_a_suite_records_the_flag_and_replays_it(tmp_path) -> None:
     # a suite without it keeps the identity it always had
     run_suite(replace(config, stop_barrier=False), out=tmp_path / "off", workers=1)
     assert "stop_barrier" not in json.loads((tmp_path / "off" / "suite.json").read_text())
+
+
+def test_the_pair_term_and_the_barrier_find_the_neighbours_once_per_period() -> None:
+    from mtepp.problem import TeamProblem
+
+    problem = TeamProblem(
+        starts=[[0.0, 0.0], [60.0, 5.0], [30.0, 80.0]],
+        goals=[[120.0, 0.0], [-60.0, 5.0], [30.0, -80.0]],
+    )
+    controller = TeamIRLController(team=TeamConfig(stop_barrier=StopBarrier()))
+    controller.reset(problem, rng=0)
+    law = controller.law
+    calls = []
+    find = law.neighbours.within_range
+    law.neighbours.within_range = lambda positions: calls.append(1) or find(positions)
+    z = np.array([[-120.0, 0.0, 6.0, 0.0], [120.0, 0.0, -6.0, 0.0], [0.0, 160.0, 0.0, -5.0]])
+    once = law(z, 1.0, probing=False)
+    assert len(calls) == 1
+    z2 = z + [[6.0, 0.0, 0.0, 0.0], [-6.0, 0.0, 0.0, 0.0], [0.0, -5.0, 0.0, 0.0]]
+    moved = law(z2, 2.0, probing=False)
+    assert len(calls) == 2  # new positions: found again
+    law._range_cache = None
+    assert np.array_equal(law(z2, 2.0, probing=False), moved)
+    assert not np.array_equal(once, moved)

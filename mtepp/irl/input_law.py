@@ -298,8 +298,11 @@ class InputLaw:
 
     def _within_range(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`mtepp.irl.neighbours.Neighbours.within_range` of ``positions``, found once
-        per set of positions (the pair term and the stop barrier of a period read the same).
+        per set of positions when the stop barrier is on (the pair term and the stop barrier of
+        a period read the same).
         """
+        if self.stop is None:
+            return self.neighbours.within_range(positions)
         cached = self._range_cache
         if (
             cached is not None

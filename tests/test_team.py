@@ -13,6 +13,7 @@ from mtepp.irl.pair_term import (
     SCALED_LENGTHS,
     SCALED_PRICES,
     conflict_geometry,
+    crossing_shares,
     pair_values,
     responsibility,
 )
@@ -165,6 +166,31 @@ def test_responsibility_shares():
     assert si[1] == pytest.approx(1.0) and sj[1] == pytest.approx(1.0)
     ones = responsibility(errors, pairs, 0.0)
     assert np.all(ones[0] == 1) and np.all(ones[1] == 1)
+
+
+def test_the_stand_on_robot_of_a_crossing_is_relieved():
+    # robot 0 heading east at the origin, robot 1 south-east of it heading north: robot 1 has
+    # robot 0 on its left, robot 0 has robot 1 on its right, so robot 0 gives way
+    positions = np.array([[0.0, 0.0], [40.0, -40.0], [0.0, 100.0], [100.0, 100.0]])
+    velocities = np.array([[5.0, 0.0], [0.0, 5.0], [5.0, 0.0], [-5.0, 0.0]])
+    pairs = np.array([[0, 1], [2, 3]])  # a crossing and a head-on pair
+    ones = np.ones(2)
+    si, sj = crossing_shares(positions, velocities, pairs, ones, ones, 0.8)
+    # robot 1 stands on: b_1 = sin 135 deg = 0.707 (robot 0 on its left), b_0 = -0.707
+    stand = 0.5
+    assert sj[0] == pytest.approx(2 * (1 - 0.8 * stand) / (2 - 0.8 * stand))
+    assert si[0] + sj[0] == pytest.approx(2.0) and si[0] > 1 > sj[0]
+    assert (si[1], sj[1]) == (1.0, 1.0)  # head-on: no crossing, the shares as they were
+    slow = velocities.copy()
+    slow[1] = [0.0, 0.2]  # a robot below 1 m/s stands on only in proportion
+    _, sj_slow = crossing_shares(positions, slow, pairs, ones, ones, 0.8)
+    assert sj[0] < sj_slow[0] < 1.0
+    assert crossing_shares(positions, velocities, pairs, ones, ones, 0.0) == (
+        pytest.approx(ones),
+        pytest.approx(ones),
+    )
+    with pytest.raises(PairTermError, match="give_way"):
+        PairTerm(give_way=1.0)
 
 
 @pytest.mark.parametrize(

@@ -32,7 +32,7 @@ from mtepp.irl.obstacle_term import (
     apply_wall_barrier,
     obstacle_argument,
 )
-from mtepp.irl.pair_term import PairTerm, pair_values, responsibility
+from mtepp.irl.pair_term import PairTerm, crossing_shares, pair_values, responsibility
 from mtepp.irl.plan_around import Bottleneck, Bottlenecks, PlanAround
 from mtepp.irl.robot import _Probe, _RobotLearner, _WeightTable
 from mtepp.irl.safety_filter import SafetyFilter
@@ -271,6 +271,10 @@ class InputLaw:
             split=True,
         )
         share_i, share_j = responsibility(z[:, :2], pairs, self.pair.yield_gate)
+        if self.pair.give_way > 0:
+            share_i, share_j = crossing_shares(
+                positions, z[:, 2:], pairs, share_i, share_j, self.pair.give_way
+            )
         np.add.at(out, pairs[:, 0], share_i[:, None] * dv_i)
         np.add.at(out, pairs[:, 1], share_j[:, None] * dv_j)
         if self.stop is not None and self.stop.evade and self.pair.urgency_price > 0:

@@ -83,6 +83,7 @@ __all__ = [
     "PairTerm",
     "PairTermError",
     "conflict_geometry",
+    "crossing_shares",
     "pair_values",
     "responsibility",
     "stop_times",
@@ -246,6 +247,13 @@ class PairTerm:
         instead of keep right (a sign ``1 - 2 S((-w - c) / 0.1)`` on ``chi``, held fixed in the
         gradient); elsewhere, and where the offset is nearly opposite the line of centres (a
         swap), keep right as before. 0: keep right for every pair.
+    give_way : float
+        The crossing rule of the sea, in ``[0, 1)``: of two moving robots on crossing courses,
+        the one that has the other on its right gives way and the other stands on; the
+        stand-on robot's weight in the shares of :func:`responsibility` is multiplied by
+        ``1 - give_way s`` (:func:`crossing_shares`; ``s`` in ``[0, 1]`` how clearly the pair
+        is crossing that way, faded out below 1 m/s), so the give-way robot swerves for both.
+        0: off (the shares of the yield rule alone).
     """
 
     price: float = 18.0
@@ -275,6 +283,7 @@ class PairTerm:
     horizon_fade: float = 10.0
     side_for_movers: bool = True
     side_from_goals: float = 0.6
+    give_way: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.bias < 1:
@@ -309,6 +318,10 @@ class PairTerm:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise PairTermError(f"PairTerm.{name} must be a positive number; got {value}")
+        if not (0 <= self.give_way < 1):
+            raise PairTermError(
+                f"PairTerm.give_way must be in [0, 1) (0: off); got {self.give_way}"
+            )
         if not (0 <= self.side_from_goals < 1):
             raise PairTermError(
                 f"PairTerm.side_from_goals must be in [0, 1) (0: off); got {self.side_from_goals}"
@@ -683,3 +696,48 @@ def responsibility(
     a = np.tanh(np.sum(errors**2, axis=1) / yield_gate**2) + 1e-6
     ai, aj = a[pairs[:, 0]], a[pairs[:, 1]]
     return 2 * ai / (ai + aj), 2 * aj / (ai + aj)
+
+
+def crossing_shares(
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    pairs: np.ndarray,
+    share_i: np.ndarray,
+    share_j: np.ndarray,
+    give_way: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The shares of :func:`responsibility` with the stand-on robot of a crossing relieved
+    (:attr:`PairTerm.give_way`).
+
+    ``b_i = (g_i x (L_j - L_i)) / (|g_i| |L_j - L_i|)``, the sine of the bearing of ``j`` off
+    ``i``'s heading (positive: on its left). ``i`` stands on to the degree
+    ``s_i = (b_i)_+ (-b_j)_+ min(|g_i|, 1) min(|g_j|, 1)`` (``j`` on its left, ``i`` on ``j``'s
+    right, both moving); the shares become ``2 a_i / (a_i + a_j)`` with
+    ``a_i = share_i (1 - give_way s_i)``, so that they still sum to 2.
+
+    Parameters
+    ----------
+    positions, ground_velocities : (n_robots, 2) arrays
+    pairs : (n_pairs, 2) int array
+    share_i, share_j : (n_pairs,) arrays
+    give_way : float
+        In ``[0, 1)``.
+
+    Returns
+    -------
+    share_i, share_j : (n_pairs,) arrays
+    """
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = positions[j] - positions[i]
+    gi, gj = ground_velocities[i], ground_velocities[j]
+    dist = np.maximum(row_norms(d), 1e-9)
+    speed_i, speed_j = row_norms(gi), row_norms(gj)
+    left_i = (gi[:, 0] * d[:, 1] - gi[:, 1] * d[:, 0]) / (np.maximum(speed_i, 1e-9) * dist)
+    left_j = (gj[:, 1] * d[:, 0] - gj[:, 0] * d[:, 1]) / (np.maximum(speed_j, 1e-9) * dist)
+    moving = np.minimum(speed_i, 1.0) * np.minimum(speed_j, 1.0)
+    stand_i = np.maximum(left_i, 0.0) * np.maximum(-left_j, 0.0) * moving
+    stand_j = np.maximum(left_j, 0.0) * np.maximum(-left_i, 0.0) * moving
+    a_i = share_i * (1 - give_way * stand_i)
+    a_j = share_j * (1 - give_way * stand_j)
+    total = a_i + a_j
+    return 2 * a_i / total, 2 * a_j / total

@@ -125,6 +125,14 @@ def _smoothstep(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return c * c * (3 - 2 * c), np.where((x > 0) & (x < 1), 6 * c * (1 - c), 0.0)
 
 
+def _smooth(x: np.ndarray) -> np.ndarray:
+    """:func:`_smoothstep`'s value alone (the same numbers), for weights held fixed in the
+    gradient.
+    """
+    c = np.clip(x, 0.0, 1.0)
+    return c * c * (3 - 2 * c)
+
+
 @dataclass(frozen=True)
 class PairTerm:
     """Settings of the pairwise conflict value ``V_ij`` (module docstring).
@@ -490,8 +498,8 @@ def stopping_approach(
     later = d2_b < d2_a
     t_m = np.where(later, tau_a + s, t_a)
     r_m = np.where(later[:, None], r_b, r_a)
-    moving_i, _ = _smoothstep(1 - np.maximum(t_m - tau_i, 0.0) / fade)
-    moving_j, _ = _smoothstep(1 - np.maximum(t_m - tau_j, 0.0) / fade)
+    moving_i = _smooth(1 - np.maximum(t_m - tau_i, 0.0) / fade)
+    moving_j = _smooth(1 - np.maximum(t_m - tau_j, 0.0) / fade)
     dd2_dgi = (2 * np.minimum(t_m, tau_i) * moving_i)[:, None] * r_m
     dd2_dgj = (-2 * np.minimum(t_m, tau_j) * moving_j)[:, None] * r_m
     return np.where(later, d2_b, d2_a), dd2_dgi, dd2_dgj, t_m, moving_i, moving_j
@@ -573,7 +581,7 @@ def pair_values(
     if term.side_for_movers:
         # no side to agree with a robot that will stand at its goal by the closest approach: a
         # weight on chi (held fixed in the gradient, like the horizon's)
-        stopped, _ = _smoothstep((np.maximum(t_star, 0.0) - np.minimum(tau[i], tau[j])) / term.fade)
+        stopped = _smooth((np.maximum(t_star, 0.0) - np.minimum(tau[i], tau[j])) / term.fade)
         chi = term.bias * (1 - stopped)
     if term.side_from_goals > 0:
         # the side that turns the line of centres towards the goals' offset the short way
@@ -583,20 +591,20 @@ def pair_values(
             row_norms(p) * row_norms(ends), 1e-9
         )
         threshold = term.side_from_goals
-        other, _ = _smoothstep((-threshold - cross) / _SIDE_FADE)
+        other = _smooth((-threshold - cross) / _SIDE_FADE)
         chi = chi * (1 - 2 * other)
     tilt = 1 - chi * sv * bump  # odd in q_perp, peak chi at q_perp = side_speed, -> 1 beyond
     dtilt = -chi * (1 - sv * sv) * bump / term.side_speed
     on, d_on = _smoothstep((t_star + term.fade) / term.fade)
     # the range gate reads distance, not t*: a gate in t* would reward delaying the conflict
-    far, _ = _smoothstep((term.range - row_norms(p)) / term.range_fade)
+    far = _smooth((term.range - row_norms(p)) / term.range_fade)
     gate = on * far
     d_gate = d_on * far / term.fade
     if np.isfinite(term.horizon):
         # the horizon: a weight on conflicts further ahead, not a value (held fixed in the
         # gradient: as a value it would reward delaying the conflict beyond it)
         ahead = t_meet if term.stop_at_goals else np.maximum(t_star, 0.0)
-        soon, _ = _smoothstep((term.horizon - ahead) / term.horizon_fade)
+        soon = _smooth((term.horizon - ahead) / term.horizon_fade)
         gate, d_gate = gate * soon, d_gate * soon
     err = np.sum((positions - goals) ** 2, axis=1)
     gamma = np.tanh((err[i] + err[j]) / term.goal_gate**2)

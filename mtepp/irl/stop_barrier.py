@@ -48,7 +48,7 @@ import numpy as np
 
 from mtepp.geometry import row_norms
 from mtepp.irl.obstacle_term import stopping_speed
-from mtepp.irl.pair_term import PairTermError, _smoothstep
+from mtepp.irl.pair_term import PairTermError, _smooth
 from mtepp.irl.scaling import at_safety_distance, check_reference
 
 __all__ = ["StopBarrier", "apply_stop_barrier", "stop_excess"]
@@ -166,7 +166,7 @@ def stop_excess(
     t_close = np.maximum(closing, 0.0) * d / np.maximum(speed2, 1e-12)
     a_max = acceleration[rows]
     swerve = 2 * np.maximum(d_edge - miss, 0.0) / np.maximum(t_close, 1e-9) ** 2 / a_max
-    gate, _ = _smoothstep((swerve - barrier.swerve) / barrier.swerve_fade)
+    gate = _smooth((swerve - barrier.swerve) / barrier.swerve_fade)
     limit, _ = stopping_speed(d - d_edge, barrier.braking * a_max, barrier.reaction_time)
     excess = np.where(closing > 0, gate * np.maximum(closing - limit, 0.0), 0.0)
     return rows, excess, normal

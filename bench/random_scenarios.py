@@ -82,7 +82,7 @@ REFERENCE_BUDGET = 60.0
 DEFAULT_CONTROLLERS = ("irl", "irl-nominal-frozen", "irl-nominal", "orca", "pd")
 
 
-def _irl(**config: object) -> Callable[[], object]:
+def learner_with(**config: object) -> Callable[[], object]:
     """The team learner with ``IRLConfig`` fields ``config`` (``"pair"``: ``PairTerm`` fields,
     ``"time_accounting"``: the team's)."""
 
@@ -109,9 +109,9 @@ def _registered(name: str, **options: object) -> Callable[[], object]:
 VARIANTS: dict[str, Callable[[], object]] = {
     "irl": _registered("irl"),
     "irl-stop-barrier": _registered("irl", stop_barrier=True),
-    "irl-nominal-frozen": _irl(initial_policy="nominal", learn=False),
-    "irl-nominal": _irl(initial_policy="nominal"),
-    "irl-pd-frozen": _irl(initial_policy="pd", learn=False),
+    "irl-nominal-frozen": learner_with(initial_policy="nominal", learn=False),
+    "irl-nominal": learner_with(initial_policy="nominal"),
+    "irl-pd-frozen": learner_with(initial_policy="pd", learn=False),
     "orca": _registered("orca"),
     "pd": _registered("pd"),
     "cbf": _registered("cbf"),
@@ -139,7 +139,7 @@ def layout_path(out: Path, n_robots: int, seed: int) -> Path:
 def _run(task: tuple[str, str, float, dict, int]) -> dict:
     path, name, duration, extra, seed = task
     scenario = load_scenario(path)
-    controller = VARIANTS[name]() if not extra else _irl(**extra)()
+    controller = VARIANTS[name]() if not extra else learner_with(**extra)()
     started = time.perf_counter()
     result = run_episode(scenario, controller, settings=RunSettings(duration=duration), rng=seed)
     bound = float(np.max(scenario.problem.input_bound))
@@ -351,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
             extra = json.loads(args.config)
             if not isinstance(extra, dict):
                 raise ValueError(f"expected a JSON object of settings, got {extra!r}")
-            _irl(**extra)()  # bad settings fail here, once, with their own message
+            learner_with(**extra)()  # bad settings fail here, once, with their own message
         except (ValueError, TypeError) as error:  # json, IRLConfigError, PairTermError, fields
             print(
                 f"random_scenarios: --config {args.config!r}: {error} (IRLConfig fields, with "
@@ -377,7 +377,7 @@ def main(argv: list[str] | None = None) -> int:
     tasks = [(p, c, args.duration, {}, k) for p in paths for c in controllers for k in seeds]
     if args.config:
         name = "irl+" + args.config
-        VARIANTS[name] = _irl(**extra)
+        VARIANTS[name] = learner_with(**extra)
         controllers.append(name)
         tasks += [(p, name, args.duration, extra, k) for p in paths for k in seeds]
     if "orca" not in controllers:  # the "at or below orca" column needs it

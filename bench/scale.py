@@ -1,7 +1,7 @@
 """How the harness and the controllers scale with the team size: antipodal swaps on a circle.
 
     python bench/scale.py [--sizes 3 8 16 32 64 128] [--controllers irl orca pd]
-                          [--duration 120] [--timeout 300] [--markdown]
+                          [--duration 120] [--timeout 300] [--markdown] [--config JSON]
 
 For each ``N`` the scenario is :func:`harness.scenario.generate.circle_swap_scenario` with
 radius 150 m and ``r_s = min(30, 0.34 x spacing)`` rounded to 0.5 m, where the spacing of
@@ -15,8 +15,10 @@ duration (start-up and the scenario's loading excluded); ``per period`` is that 
 the number of control periods. Then, for each controller, the exponent ``p`` of a least-squares
 fit ``CPU per period ~ N^p`` over the runs from ``N = 8`` up that finished (``N log N`` over
 8-128 is ``p = 1.31``). ``--controllers harness`` adds a controller that holds zero inputs at no
-cost: its row is the harness's own per-period work. Shared machines skew times: the load average
-is printed.
+cost: its row is the harness's own per-period work. ``--config '{"FIELD": VALUE}'`` adds the team
+learner with those ``IRLConfig`` fields (``"pair": {...}`` for ``PairTerm`` fields) as a
+controller ``irl+CONFIG``, as ``bench/random_scenarios.py`` does. Shared machines skew times: the
+load average is printed.
 """
 
 from __future__ import annotations
@@ -85,7 +87,13 @@ def one_run(path: str, controller: str, duration: float) -> dict[str, object]:
     from harness.scenario import load_scenario
 
     scenario = load_scenario(path)
-    built = HarnessOnly() if controller == "harness" else make_controller(controller)
+    if controller.startswith("irl+"):  # --config: the team learner with those settings
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from random_scenarios import learner_with
+
+        built = learner_with(**json.loads(controller[4:]))()
+    else:
+        built = HarnessOnly() if controller == "harness" else make_controller(controller)
     cpu = time.process_time()
     result = run_episode(scenario, built, rng=0, settings=RunSettings(duration=duration))
     cpu = time.process_time() - cpu
@@ -175,9 +183,27 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=120.0)
     parser.add_argument("--timeout", type=float, default=300.0, help="wall seconds per run")
     parser.add_argument("--markdown", action="store_true")
+    parser.add_argument(
+        "--config",
+        default=None,
+        help="JSON of IRLConfig fields (and 'pair': PairTerm fields): adds a controller "
+        "'irl+CONFIG', as in bench/random_scenarios.py, e.g. '{\"prior_ridge\": 0.03}'",
+    )
     args = parser.parse_args()
     if any(n < 2 for n in args.sizes):
         parser.error("--sizes: every team size must be at least 2")
+    if args.config is not None:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from random_scenarios import learner_with
+
+        try:
+            config = json.loads(args.config)
+            if not isinstance(config, dict):
+                raise ValueError(f"expected a JSON object of settings, got {config!r}")
+            learner_with(**config)()  # bad settings fail here, once, with their own message
+        except (ValueError, TypeError) as error:
+            parser.error(f"--config {args.config!r}: {error}")
+        args.controllers = [*args.controllers, "irl+" + json.dumps(config)]
 
     print(
         f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; "

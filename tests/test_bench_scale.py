@@ -69,3 +69,28 @@ def test_the_fitted_exponent_is_the_power(scale):
     assert scale.fit_exponent(sizes, [3e-4 * n**1.5 for n in sizes]) == pytest.approx(1.5)
     assert scale.fit_exponent([8], [1.0]) is None
     assert scale.N_LOG_N == pytest.approx(1.31, abs=0.01)
+
+
+def test_a_config_learner_runs_with_its_settings(scale, tmp_path):
+    path = tmp_path / "s.xml"
+    path.write_text(scale.scenario_text(3))
+    shipped = scale.one_run(str(path), "irl", 4.0)
+    same = scale.one_run(str(path), 'irl+{"prior_ridge": 0.01}', 4.0)  # the shipped value
+    assert same["min_separation"] == shipped["min_separation"]
+    other = scale.one_run(str(path), 'irl+{"pair": {"margin": 0.0, "price": 0.0}}', 4.0)
+    assert other["min_separation"] != shipped["min_separation"]  # no pair term: other paths
+
+
+def test_a_bad_config_is_one_line():
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "scale.py"), "--config", '{"no_such": 1}'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert "--config" in done.stderr and "no_such" in done.stderr
+    assert "Traceback" not in done.stderr

@@ -78,6 +78,15 @@ class HarnessOnly:
         return ControllerReport(mode="none")
 
 
+def config_learner(config: dict) -> object:
+    """The team learner with the ``--config`` settings (``bench/random_scenarios.py``'s
+    ``learner_with``)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from random_scenarios import learner_with
+
+    return learner_with(**config)()
+
+
 def one_run(path: str, controller: str, duration: float) -> dict[str, object]:
     """Run one episode in this process; what the table shows, as plain data."""
     import numpy as np
@@ -88,10 +97,7 @@ def one_run(path: str, controller: str, duration: float) -> dict[str, object]:
 
     scenario = load_scenario(path)
     if controller.startswith("irl+"):  # --config: the team learner with those settings
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from random_scenarios import learner_with
-
-        built = learner_with(**json.loads(controller[4:]))()
+        built = config_learner(json.loads(controller[4:]))
     else:
         built = HarnessOnly() if controller == "harness" else make_controller(controller)
     cpu = time.process_time()
@@ -193,14 +199,11 @@ def main() -> None:
     if any(n < 2 for n in args.sizes):
         parser.error("--sizes: every team size must be at least 2")
     if args.config is not None:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from random_scenarios import learner_with
-
         try:
             config = json.loads(args.config)
             if not isinstance(config, dict):
                 raise ValueError(f"expected a JSON object of settings, got {config!r}")
-            learner_with(**config)()  # bad settings fail here, once, with their own message
+            config_learner(config)  # bad settings fail here, once, with their own message
         except (ValueError, TypeError) as error:
             parser.error(f"--config {args.config!r}: {error}")
         args.controllers = [*args.controllers, "irl+" + json.dumps(config)]

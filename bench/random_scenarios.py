@@ -211,9 +211,13 @@ def table(
     def ratio(p: str, name: str, seed: int) -> float:
         return _ratio(by[(p, name, seed)], stars[p]["j_star"])
 
+    def cost(p: str, name: str, seed: int) -> float:
+        run = by[(p, name, seed)]
+        return run["j_per_robot"] if run["all_arrived"] and run["j_per_robot"] else math.inf
+
     def within_prior(p: str, name: str, seed: int) -> bool:
-        best = min(by[(p, c, seed)]["j_per_robot"] or math.inf for c in priors)
-        return ratio(p, name, seed) * stars[p]["j_star"] <= 1.01 * best + 1e-9
+        best = min(cost(p, c, seed) for c in priors)
+        return cost(p, name, seed) <= 1.01 * best + 1e-9
 
     lines = [
         "| controller | every robot home, 0 violations, abs u <= U_M | median J/J* | worst "

@@ -127,3 +127,23 @@ def test_a_config_learner_is_reproduced_with_its_config(bench):
     text = bench.table(_runs(js), stars, [name, "orca"], duration=150.0, per_layout=False)
     command = _row(text, name)[7]
     assert "--only a --controllers orca --config '{\"prior_ridge\": 0.03}'" in command
+
+
+def test_a_learner_not_home_is_not_within_its_prior_and_a_missing_optimum_is_no_error(bench):
+    stars = {"a.xml": {"j_star": None}}
+    js = {
+        ("a.xml", "irl", 0): 90.0,
+        ("a.xml", "irl-nominal-frozen", 0): 100.0,
+        ("a.xml", "orca", 0): 120.0,
+    }
+    runs = _runs(js)
+    runs[0]["all_arrived"] = False  # cheaper only because a robot never got home
+    text = bench.table(
+        runs, stars, ["irl", "irl-nominal-frozen", "orca"], duration=150.0, per_layout=True
+    )
+    assert _row(text, "irl")[1] == "0/1" and _row(text, "irl")[5] == "0/1"
+    runs[0]["all_arrived"] = True
+    text = bench.table(
+        runs, stars, ["irl", "irl-nominal-frozen", "orca"], duration=150.0, per_layout=True
+    )
+    assert _row(text, "irl")[5] == "1/1"

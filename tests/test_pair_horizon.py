@@ -4,6 +4,8 @@ held fixed in the gradient."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -14,7 +16,9 @@ PAIRS = np.array([[0, 1]])
 
 
 def _head_on(gap, term):
-    """Two robots ``gap`` m apart closing head-on at 10 m/s (``t* = gap / 10`` s), 5 m off axis."""
+    """Two robots ``gap`` m apart closing head-on at 10 m/s (``t* = gap / 10`` s), 5 m off axis;
+    the constant-velocity pair term (the stop prediction: ``test_pair_stopping.py``)."""
+    term = replace(term, stop_at_goals=False)
     positions = np.array([[0.0, 0.0], [gap, 5.0]])
     velocities = np.array([[5.0, 0.0], [-5.0, 0.0]])
     return pair_values(

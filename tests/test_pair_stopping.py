@@ -11,8 +11,10 @@ from mtepp.irl.pair_term import (
     PairTerm,
     PairTermError,
     pair_values,
+    standing_side_weights,
     stop_times,
     stopping_approach,
+    trusted_stop_times,
 )
 
 
@@ -103,7 +105,11 @@ def _pair(term, positions, velocities, goals, pairs, *, split=True):
 
 
 def test_a_robot_stopping_short_of_the_path_is_no_conflict_and_one_stopping_on_it_is():
-    plain, stopping = PairTerm(urgency_price=0.0), PairTerm(urgency_price=0.0, stop_at_goals=True)
+    plain = PairTerm(urgency_price=0.0, stop_at_goals=False)
+    # every stop trusted (robot 0's is 16 s ahead) and no standing-side weight: the prediction alone
+    stopping = PairTerm(
+        urgency_price=0.0, stop_at_goals=True, stop_within=np.inf, standing_side=0.0
+    )
     # constant velocity: a crossing at zero miss distance for the plain barrier (R = 54 m)
     short = _crossing(goal_x=30.0)  # robot 0 stops at x = 30, 70 m short of x = 100
     assert _pair(plain, *short)[0][0] > 0
@@ -118,7 +124,7 @@ def test_a_robot_stopping_short_of_the_path_is_no_conflict_and_one_stopping_on_i
 
 def test_the_split_gradients_are_opposite_without_stopping():
     positions, velocities, goals, pairs = _crossing(goal_x=300.0)
-    term = PairTerm()
+    term = PairTerm(stop_at_goals=False)
     values, dv = _pair(term, positions, velocities, goals, pairs, split=False)
     split = _pair(term, positions, velocities, goals, pairs)
     assert np.array_equal(split[0], values)
@@ -200,3 +206,79 @@ def test_the_side_preference_follows_the_goals_where_they_say_which_side():
         strict=True,
     ):
         np.testing.assert_array_equal(a, b)
+
+
+def test_trusted_stop_times_keep_the_near_stops_and_stretch_the_far_ones_to_never():
+    tau = np.linspace(0.0, 20.0, 2001)
+    trusted = trusted_stop_times(tau, 6.0, 2.0)
+    near = tau <= 6.0
+    np.testing.assert_array_equal(trusted[near], tau[near])
+    assert np.all(np.diff(trusted) >= 0)  # monotone
+    assert np.all(trusted[tau >= 8.0] == 1e7)  # no stop within any horizon
+    # continuous through the stretch (a jump would jerk the barrier's prediction)
+    points = np.linspace(5.9, 7.6, 171)
+    step = trusted_stop_times(points + 1e-7, 6.0, 2.0) - trusted_stop_times(points, 6.0, 2.0)
+    assert np.max(step) < 1e-3
+    assert trusted_stop_times(tau, np.inf, 2.0) is tau
+
+
+def test_a_stop_beyond_stop_within_is_predicted_as_constant_velocity():
+    # robot 0 stops at x = 80 after 16 s, 20 m from robot 1's path: a conflict with the stop
+    # (bias 0: the side preference reads the raw stop times, side_for_movers)
+    on = _crossing(goal_x=80.0)
+    kw = {"urgency_price": 0.0, "bias": 0.0, "stop_at_goals": True, "standing_side": 0.0}
+    trusted = _pair(PairTerm(**kw, stop_within=20.0), *on)
+    distrusted = _pair(PairTerm(**kw, stop_within=10.0), *on)
+    every = _pair(PairTerm(**kw, stop_within=np.inf), *on)
+    for a, b in zip(trusted, every, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # no stop within any horizon: what robot 0 would do going on to x = 3000 (600 s)
+    going_on = _pair(PairTerm(**kw, stop_within=np.inf), *_crossing(goal_x=3000.0))
+    for a, b in zip(distrusted, going_on, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert every[0][0] > 0 and not np.allclose(every[0], going_on[0])
+
+
+def test_standing_side_weights_drop_the_push_to_the_side_the_goal_line_does_not_pass():
+    # the mover at the origin, its goal at (0, 200); the standing neighbour's goal at (15, 100)
+    positions = np.array([[0.0, 0.0], [15.0, 100.0]])
+    goals = np.array([[0.0, 200.0], [15.0, 100.0]])
+    movers, standing = np.array([0]), np.array([1])
+
+    def weight(velocity, width=10.0, goal_line=goals):
+        v = np.array([velocity, [0.0, 0.0]])
+        return standing_side_weights(positions, v, goal_line, movers, standing, width)[0]
+
+    assert weight([0.0, 8.0]) == 1.0  # the ray passes on the goal line's side (west)
+    assert weight([2.0, 8.0]) == 0.0  # the ray passes east, the goal line 15 m west
+    assert 0 < weight([2.0, 8.0], width=30.0) < 1  # 15 m: faded in over 30 m
+    behind = np.array([[0.0, -200.0], [15.0, 100.0]])  # the neighbour behind on the line
+    assert weight([2.0, -8.0], goal_line=behind) == 1.0
+
+
+def test_the_standing_side_removes_only_the_wrong_way_push_for_a_standing_neighbour():
+    positions, velocities, goals, pairs = _crossing(goal_x=80.0)  # robot 0 stands at (80, 0)
+    # robot 0's stop is 16 s ahead: every stop trusted, so that it stands by the approach
+    plain = PairTerm(urgency_price=0.0, stop_within=np.inf, standing_side=0.0)
+    sided = PairTerm(urgency_price=0.0, stop_within=np.inf, standing_side=10.0)
+    # robot 1's ray passes west of (80, 0), its goal line (x = 100) east: the barrier pushed it
+    # further west (-dV/dg_j has a -x part); with the standing side it does not
+    west = velocities.copy()
+    west[1] = [-1.5, -8.0]
+    before, after = (
+        _pair(plain, positions, west, goals, pairs),
+        _pair(sided, positions, west, goals, pairs),
+    )
+    assert -before[2][0, 0] < 0
+    np.testing.assert_array_equal(after[0], before[0])  # the value is the same
+    np.testing.assert_allclose(after[2], 0.0, atol=1e-15)
+    # its ray on the goal line's side (east): the push is kept, exactly
+    east = velocities.copy()
+    east[1] = [0.3, -8.0]
+    for a, b in zip(
+        _pair(sided, positions, east, goals, pairs),
+        _pair(plain, positions, east, goals, pairs),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(a, b)
+    assert np.linalg.norm(_pair(plain, positions, east, goals, pairs)[2]) > 0

@@ -262,7 +262,9 @@ def test_the_barrier_of_a_pair_with_a_parked_robot_uses_the_static_margin() -> N
         safety_distance=R_S,
     )
     # a movers' margin wider than the static one (the default margin equals it since the horizon)
-    term = PairTerm(plan_around=False, margin=24.0)
+    # (and the constant-velocity prediction: with stop_at_goals the standing robot 1 gets the
+    # static disc whether parked or not)
+    term = PairTerm(plan_around=False, margin=24.0, stop_at_goals=False)
     controller = TeamIRLController(team=TeamConfig(pair=term))
     controller.reset(problem, rng=0)
     z = np.array([[-300.0, 0.0, 5.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
@@ -284,7 +286,9 @@ def test_the_robot_behind_a_parked_neighbour_gets_home(tmp_path) -> None:
     path = tmp_path / "generated_n5_s110.xml"
     path.write_text(generate_scenario(n_robots=5, seed=110))
     scenario = load_scenario(path)
-    before = PairTerm(margin=24.0, horizon=float("inf"))
+    # (and the constant-velocity prediction of before the stop prediction: with the stop
+    # prediction every robot of this run is home without the plan)
+    before = PairTerm(margin=24.0, horizon=float("inf"), stop_at_goals=False)
     controller = TeamIRLController(team=TeamConfig(pair=before))
     result = run_episode(scenario, controller, settings=RunSettings(duration=150.0), rng=0)
     assert all(result.arrived), result.arrival_times

@@ -3,6 +3,7 @@ a head-on pass with the wind unknown, and the paper's scenario in the MuJoCo har
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +51,9 @@ ACCELERATION = 2.0  # m/s^2, two robots with |u| <= 1 and unit gain
 
 
 def _values(positions, velocities, goals, pairs, outer, term):
+    """The constant-velocity pair term (a function of ``q`` alone, one gradient): these tests
+    are of that form; the stop prediction is tested in ``test_pair_stopping.py``."""
+    term = replace(term, stop_at_goals=False)
     return pair_values(
         positions,
         velocities,

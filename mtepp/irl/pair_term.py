@@ -36,8 +36,11 @@ closest approach is less than ``horizon`` seconds ahead are priced, through the 
 ``S((horizon - t*) / horizon_fade)`` held fixed in the gradient (as a value it would reward
 delaying the conflict too). A constant-velocity prediction half a minute ahead is mostly wrong
 (robots turn, brake for their goals, swerve for others), and pricing it sent robots on wide
-early detours and waits for conflicts that never came. With ``stop_at_goals`` the miss distance
-is that of robots that stop at their goals (:func:`stopping_approach`).
+early detours and waits for conflicts that never came. With ``stop_at_goals`` (the default) the
+miss distance is that of robots that stop at their goals (:func:`stopping_approach`), for stops
+at most ``stop_within`` seconds ahead (:func:`trusted_stop_times`), and a neighbour that will
+stand at its goal is not pushed past on the side the mover's goal line does not take
+(:func:`standing_side_weights`).
 ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)`` switches the term off when both robots are
 home (eq. 11's weights, with a width). ``K`` is the price of a conflict (a setting, like the
 paper's ``beta``; ``docs/learner.md`` says why it is not learned). The gradient
@@ -86,8 +89,10 @@ __all__ = [
     "crossing_shares",
     "pair_values",
     "responsibility",
+    "standing_side_weights",
     "stop_times",
     "stopping_approach",
+    "trusted_stop_times",
 ]
 
 
@@ -102,6 +107,7 @@ SCALED_LENGTHS = (
     "near_margin",
     "urgency_margin",
     "static_margin",
+    "standing_side",
 )
 """The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``
 (``range`` and ``range_fade`` are look-ahead distances, set by how fast robots close and brake,
@@ -195,7 +201,8 @@ class PairTerm:
         which covers circling a parked neighbour whose tangent is across the goal direction.
     reference_safety_distance : float or None
         The ``r_s`` (metres) at which the lengths (``SCALED_LENGTHS``: ``margin``,
-        ``goal_gate``, ``yield_gate``, ``near_margin``, ``urgency_margin``) are given. A
+        ``goal_gate``, ``yield_gate``, ``near_margin``, ``urgency_margin``, ``static_margin``,
+        ``standing_side``) are given. A
         scenario with safety distance ``r_s`` uses each of them times
         ``r_s / reference_safety_distance`` (:meth:`at_safety_distance`), and so are the
         barrier weights ``price`` and ``near_price`` (``SCALED_PRICES``: the swerve the barrier
@@ -232,6 +239,22 @@ class PairTerm:
         robot that will stop short of a neighbour's path no longer looks like a crossing
         conflict, and one that will stop *on* it does. The urgency term keeps the
         constant-velocity prediction. False: constant velocity for both.
+    stop_within : float
+        Seconds: with ``stop_at_goals``, a stop is predicted only for a robot that will be at
+        its goal within this time at its present progress (a stop further ahead is as
+        unreliable as the straight line: the robot has neighbours to swerve for first). Beyond
+        it the stop time is stretched to infinity over ``fade`` seconds
+        (:func:`trusted_stop_times`), so that the prediction turns continuously into the
+        constant-velocity one. ``inf``: every stop time as it is.
+    standing_side : float
+        Metres; with ``stop_at_goals``, 0 turns it off. A neighbour that will stand at its
+        goal by the closest approach is passed on the side the mover's straight line to its
+        own goal passes it: where the mover's velocity ray passes that goal on the other side
+        (the mover is still turning back from a swerve), the barrier does not push the ray
+        further that way, against the own value (:func:`standing_side_weights`); the
+        suppression fades in over this many metres of the goal line's offset from the
+        standing robot, so it is off where the goal line passes close to it (the side is
+        unclear) and the barrier is as before. The urgency term is unchanged.
     horizon : float
         Seconds: the barrier prices a conflict only if its closest approach is at most this
         far ahead (``t*``, or the time of the stopping approach with ``stop_at_goals``), faded
@@ -286,7 +309,9 @@ class PairTerm:
     plan_around: bool = True
     static_margin: float = 12.0
     plan_progress: float = 0.5
-    stop_at_goals: bool = False
+    stop_at_goals: bool = True
+    stop_within: float = 6.0
+    standing_side: float = 10.0
     horizon: float = 20.0
     horizon_fade: float = 10.0
     side_for_movers: bool = True
@@ -308,6 +333,7 @@ class PairTerm:
             "static_margin",
             "plan_progress",
             "side_from_goals",
+            "standing_side",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -333,6 +359,11 @@ class PairTerm:
         if not (0 <= self.side_from_goals < 1):
             raise PairTermError(
                 f"PairTerm.side_from_goals must be in [0, 1) (0: off); got {self.side_from_goals}"
+            )
+        if not (self.stop_within > 0):  # inf allowed: every stop time as it is
+            raise PairTermError(
+                "PairTerm.stop_within must be a positive number of seconds or inf; "
+                f"got {self.stop_within}"
             )
         if not (self.horizon > 0):  # inf allowed: no horizon
             raise PairTermError(
@@ -428,6 +459,74 @@ def stop_times(errors: np.ndarray, ground_velocities: np.ndarray, speed_floor: f
     dist = row_norms(errors)
     toward = -np.sum(errors * ground_velocities, axis=1)
     return dist**2 / np.maximum(np.maximum(toward, speed_floor * dist), 1e-12)
+
+
+_NEVER = 1e7
+"""Seconds: a stop time this long is no stop within any horizon (:func:`trusted_stop_times`)."""
+
+
+def trusted_stop_times(stop_times: np.ndarray, within: float, fade: float) -> np.ndarray:
+    """Stop times trusted up to ``within`` seconds (``PairTerm.stop_within``).
+
+    ``tau`` where ``tau <= within``; beyond, ``tau / S(1 - (tau - within) / fade)``, which grows
+    to infinity (capped at ``_NEVER``) as ``tau`` reaches ``within + fade``: continuous in
+    ``tau``, and a stop that far ahead leaves :func:`stopping_approach` the constant-velocity
+    approach. ``within = inf`` returns the stop times unchanged.
+
+    Parameters
+    ----------
+    stop_times : (n,) array
+        ``tau`` (:func:`stop_times`), s.
+    within, fade : float
+        Seconds.
+
+    Returns
+    -------
+    (n,) array
+    """
+    if not np.isfinite(within):
+        return stop_times
+    trust = _smooth(1 - np.maximum(stop_times - within, 0.0) / fade)
+    finite = trust * _NEVER > stop_times
+    return np.where(finite, stop_times / np.where(finite, trust, 1.0), _NEVER)
+
+
+def standing_side_weights(
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    goals: np.ndarray,
+    movers: np.ndarray,
+    standing: np.ndarray,
+    width: float,
+) -> np.ndarray:
+    """Weight on the barrier's push of each mover away from a neighbour that will stand at its
+    goal (``PairTerm.standing_side``): ``1 - S(|o| / width)`` where the mover's velocity ray
+    and its straight line to its goal pass the neighbour's goal on opposite sides and that goal
+    is ahead on the line, 1 elsewhere; ``o`` is the line's signed offset from the neighbour's
+    goal. Held fixed in the gradient, like the horizon.
+
+    Parameters
+    ----------
+    positions, ground_velocities, goals : (n_robots, 2) arrays
+    movers, standing : (n,) int arrays
+        The robot pushed, and the neighbour it passes, of each pair.
+    width : float
+        Metres of ``|o|`` over which the suppression fades in.
+
+    Returns
+    -------
+    (n,) array
+        In ``[0, 1]``.
+    """
+    here = positions[movers]
+    to = goals[standing] - here
+    line = goals[movers] - here
+    ray = ground_velocities[movers]
+    ray_side = ray[:, 0] * to[:, 1] - ray[:, 1] * to[:, 0]
+    offset = (line[:, 0] * to[:, 1] - line[:, 1] * to[:, 0]) / np.maximum(row_norms(line), 1e-9)
+    ahead = np.sum(line * to, axis=1) > 0
+    opposite = ahead & (np.sign(ray_side) * np.sign(offset) < 0)
+    return 1 - opposite * _smooth(np.abs(offset) / width)
 
 
 def stopping_approach(
@@ -561,9 +660,17 @@ def pair_values(
     if term.stop_at_goals or term.side_for_movers:
         tau = stop_times(positions - goals, g, term.speed_floor)
     if term.stop_at_goals:
+        tau_stop = trusted_stop_times(tau, term.stop_within, term.fade)
         d2, dd2_dgi, dd2_dgj, t_meet, moving_i, moving_j = stopping_approach(
-            p, g[i], g[j], tau[i], tau[j], term.speed_floor, term.fade
+            p, g[i], g[j], tau_stop[i], tau_stop[j], term.speed_floor, term.fade
         )
+        if term.standing_side > 0:
+            # no push to the side of a standing neighbour the mover's goal line does not pass
+            width = term.standing_side
+            wrong_i = 1 - standing_side_weights(positions, g, goals, i, j, width)
+            wrong_j = 1 - standing_side_weights(positions, g, goals, j, i, width)
+            dd2_dgi = (1 - (1 - moving_j) * wrong_i)[:, None] * dd2_dgi
+            dd2_dgj = (1 - (1 - moving_i) * wrong_j)[:, None] * dd2_dgj
     barrier_edge = outer_distance
     if term.stop_at_goals:
         # an approach after one of the two has stopped is with a robot standing at its goal:

@@ -282,3 +282,49 @@ def test_the_standing_side_removes_only_the_wrong_way_push_for_a_standing_neighb
     ):
         np.testing.assert_array_equal(a, b)
     assert np.linalg.norm(_pair(plain, positions, east, goals, pairs)[2]) > 0
+
+
+def _generated_run(tmp_path, n_robots, seed, pair=None):
+    from harness.controllers import make_controller
+    from harness.runner import RunSettings, run_episode
+    from harness.scenario import load_scenario
+    from harness.scenario.generate import generate_scenario
+    from mtepp.irl.team import TeamConfig, TeamIRLController
+
+    path = tmp_path / f"generated_n{n_robots}_s{seed}.xml"
+    path.write_text(generate_scenario(n_robots=n_robots, seed=seed))
+    scenario = load_scenario(path)
+    controller = (
+        make_controller("irl")
+        if pair is None
+        else TeamIRLController(team=TeamConfig(pair=PairTerm(**pair)))
+    )
+    result = run_episode(scenario, controller, settings=RunSettings(duration=150.0), rng=0)
+    assert all(result.arrived), result.arrival_times
+    assert not result.safety.violations
+    return scenario, result
+
+
+@pytest.mark.slow
+def test_a_goal_on_a_neighbours_path_is_passed_on_the_short_side(tmp_path):
+    # generated_n2_s107 (bench/random_scenarios.py): robot 1 parks 20 m from robot 2's straight
+    # path. Predicted to move on, it was passed behind, on the east, the long side (J 1.29 J*);
+    # predicted to stop there, robot 2 passes it on the west (1.07 J*)
+    scenario, shipped = _generated_run(tmp_path, 2, 107)
+    _, moving_on = _generated_run(tmp_path, 2, 107, pair={"stop_at_goals": False})
+    assert shipped.j_per_robot < 0.9 * moving_on.j_per_robot
+    goal = scenario.problem.goals[0]
+    trajectory = shipped.trajectory
+    level = np.argmin(np.abs(trajectory.positions[:, 1, 1] - goal[1]))  # robot 2 at goal 1's y
+    assert trajectory.positions[level, 1, 0] < goal[0] - 30  # west of it, by more than r_s
+
+
+@pytest.mark.slow
+def test_a_standing_neighbour_is_not_passed_on_the_side_its_goal_line_does_not_take(tmp_path):
+    # generated_n6_s118: robot 1, swerving west behind robot 5, had its ray pushed further west
+    # by robot 4 about to park, into the gap between robots 4 and 6 that robot 6 then closed
+    # (home at 93 s); with the standing side it passes robot 4 on the east (home at 51 s)
+    _, shipped = _generated_run(tmp_path, 6, 118)
+    _, no_side = _generated_run(tmp_path, 6, 118, pair={"standing_side": 0.0})
+    assert shipped.arrival_times[0] < 60 < 80 < no_side.arrival_times[0]
+    assert shipped.j_per_robot < 0.92 * no_side.j_per_robot

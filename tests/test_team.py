@@ -205,6 +205,10 @@ def test_the_stand_on_robot_of_a_crossing_is_relieved():
         ("range", 0.0),
         ("margin", np.nan),
         ("reference_safety_distance", 0.0),
+        ("stop_within", 0.0),
+        ("stop_within", np.nan),
+        ("standing_side", -1.0),
+        ("standing_side", np.inf),
     ],
 )
 def test_pair_term_validation(field, value):

@@ -235,6 +235,7 @@ def test_the_pair_term_lengths_scale_with_the_safety_distance():
     assert at5.near_margin == pytest.approx(1.0)
     assert (at5.range, at5.range_fade) == (250.0, 50.0)  # look-ahead distances, not scaled
     assert (at5.horizon, at5.horizon_fade) == (20.0, 10.0)  # times, not scaled
+    assert at5.standing_side == pytest.approx(10.0 / 6) and at5.stop_within == 6.0
     at60 = term.at_safety_distance(60.0)
     assert at60.margin == 48.0 and at60.price == 36.0 and at60.range == 250.0
     assert at5.price == pytest.approx(3.0) and at5.near_price == 0.0  # weights scale too

@@ -239,11 +239,21 @@ def test_a_robot_making_progress_keeps_its_own_way_until_it_is_stuck() -> None:
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("static_margin", -1.0), ("static_margin", float("nan")), ("plan_progress", -0.5)],
+    [
+        ("static_margin", -1.0),
+        ("static_margin", float("nan")),
+        ("plan_progress", -0.5),
+        ("plan_progress", float("nan")),
+    ],
 )
 def test_the_plan_settings_are_validated(field: str, value: float) -> None:
     with pytest.raises(PairTermError, match=rf"PairTerm\.{field} must be a number >= 0; got"):
         PairTerm(**{field: value})
+
+
+def test_an_infinite_plan_progress_is_a_setting() -> None:
+    # documented: every robot whose straight path a parked neighbour blocks plans at once
+    assert PairTerm(plan_progress=float("inf")).plan_progress == float("inf")
 
 
 def test_the_static_margin_scales_with_the_safety_distance() -> None:

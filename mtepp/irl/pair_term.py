@@ -331,7 +331,6 @@ class PairTerm:
             "urgency_margin",
             "detour_heading",
             "static_margin",
-            "plan_progress",
             "side_from_goals",
             "standing_side",
         ):
@@ -359,6 +358,11 @@ class PairTerm:
         if not (0 <= self.side_from_goals < 1):
             raise PairTermError(
                 f"PairTerm.side_from_goals must be in [0, 1) (0: off); got {self.side_from_goals}"
+            )
+        if not (self.plan_progress >= 0):  # inf allowed: every blocked robot plans at once
+            raise PairTermError(
+                f"PairTerm.plan_progress must be a number >= 0; got {self.plan_progress} "
+                "(m/s, or inf: every blocked robot plans at once)"
             )
         if not (self.stop_within > 0):  # inf allowed: every stop time as it is
             raise PairTermError(

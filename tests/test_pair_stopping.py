@@ -10,6 +10,7 @@ import pytest
 from mtepp.irl.pair_term import (
     PairTerm,
     PairTermError,
+    far_side_reach,
     pair_values,
     standing_side_weights,
     stop_times,
@@ -284,6 +285,53 @@ def test_the_standing_side_removes_only_the_wrong_way_push_for_a_standing_neighb
     assert np.linalg.norm(_pair(plain, positions, east, goals, pairs)[2]) > 0
 
 
+def _towards_standing(mover, velocity, goal):
+    """Robot 0 standing at its goal (0, 0); robot 1 at ``mover`` with ``velocity``, going to
+    ``goal``. Only the urgency term (``price = 0``), every stop trusted."""
+    positions = np.array([[0.0, 0.0], mover])
+    velocities = np.array([[0.0, 0.0], velocity])
+    goals = np.array([[0.0, 0.0], goal])
+    return positions, velocities, goals, np.array([[0, 1]])
+
+
+def test_the_urgency_does_not_push_a_mover_round_the_side_its_goal_line_does_not_take():
+    # robot 1's ray passes 12 m west of the standing robot 0, its goal line 47 m east: the
+    # urgency term pushed it west, round the wrong side, against its own value
+    plain = PairTerm(price=0.0, stop_within=np.inf, standing_side_urgency=False)
+    sided = PairTerm(price=0.0, stop_within=np.inf)
+    case = _towards_standing([0.0, 150.0], [-0.5, -6.0], [100.0, -150.0])
+    before, after = _pair(plain, *case), _pair(sided, *case)
+    assert -before[2][0, 0] < -0.01  # -dV/dg_1: west
+    np.testing.assert_array_equal(after[0], before[0])  # the value is the same
+    np.testing.assert_allclose(after[2], 0.0, atol=1e-15)
+    # the ray on the goal line's side (east): the push is kept, exactly
+    east = _towards_standing([0.0, 150.0], [0.5, -6.0], [100.0, -150.0])
+    np.testing.assert_array_equal(_pair(sided, *east)[2], _pair(plain, *east)[2])
+    assert -_pair(plain, *east)[2][0, 0] > 0.01
+
+
+def test_the_urgency_keeps_its_push_where_the_goal_line_or_the_time_leave_no_other_side():
+    plain = PairTerm(price=0.0, stop_within=np.inf, standing_side_urgency=False)
+    sided = PairTerm(price=0.0, stop_within=np.inf)
+    # the goal line passes 9.5 m from robot 0, inside its urgency disc (34 m): a detour either
+    # way, and the side robot 1 is on is kept
+    inside = _towards_standing([0.0, 150.0], [-0.5, -6.0], [20.0, -150.0])
+    np.testing.assert_array_equal(_pair(sided, *inside)[2], _pair(plain, *inside)[2])
+    # 40 m away at 6 m/s: the far side is out of reach, the push is kept
+    late = _towards_standing([0.0, 40.0], [-0.5, -6.0], [100.0, -150.0])
+    np.testing.assert_array_equal(_pair(sided, *late)[2], _pair(plain, *late)[2])
+    assert -_pair(plain, *late)[2][0, 0] < -0.1
+
+
+def test_far_side_reach_is_one_with_time_to_spare_and_zero_without():
+    inner, miss, acceleration = np.full(5, 34.0), np.full(5, 12.0), np.full(5, 2.0)
+    entry = np.array([1.0, 8.0, 10.0, 12.0, 30.0])
+    reach = far_side_reach(inner, miss, acceleration, entry)
+    # the far side needs 2 (34 + 12) / (1 * t^2): all of it at t = 9.6 s, half at 13.6 s
+    assert reach[0] == 0.0 and reach[1] == 0.0 and reach[4] == 1.0
+    assert 0 < reach[2] < reach[3] < 1
+
+
 def _generated_run(tmp_path, n_robots, seed, pair=None):
     from harness.controllers import make_controller
     from harness.runner import RunSettings, run_episode
@@ -328,3 +376,16 @@ def test_a_standing_neighbour_is_not_passed_on_the_side_its_goal_line_does_not_t
     _, no_side = _generated_run(tmp_path, 6, 118, pair={"standing_side": 0.0})
     assert shipped.arrival_times[0] < 60 < 80 < no_side.arrival_times[0]
     assert shipped.j_per_robot < 0.92 * no_side.j_per_robot
+
+
+@pytest.mark.slow
+def test_a_crossing_robot_is_not_pushed_past_its_goal_round_a_standing_neighbour(tmp_path):
+    # generated_n7_s112: robot 5's ray passes close to the goal where robot 7 is about to stand
+    # (on the side its goal line does not take); the urgency term braked it there, its
+    # northward speed gone, and the barrier with robot 1 then drove it east ahead of robot 1,
+    # 33 m past its goal's x (home at 55 s). Without that push it turns north to its goal
+    # (home at 33 s)
+    _, shipped = _generated_run(tmp_path, 7, 112)
+    _, plain = _generated_run(tmp_path, 7, 112, pair={"standing_side_urgency": False})
+    assert shipped.arrival_times[4] < 40 < 50 < plain.arrival_times[4]
+    assert shipped.j_per_robot < 0.92 * plain.j_per_robot

@@ -40,7 +40,8 @@ early detours and waits for conflicts that never came. With ``stop_at_goals`` (t
 miss distance is that of robots that stop at their goals (:func:`stopping_approach`), for stops
 at most ``stop_within`` seconds ahead (:func:`trusted_stop_times`), and a neighbour that will
 stand at its goal is not pushed past on the side the mover's goal line does not take
-(:func:`standing_side_weights`).
+(:func:`standing_side_weights`), by the barrier nor, where that line clears the neighbour and
+the far side is still in reach, by the urgency term below (:func:`far_side_reach`).
 ``Gamma_ij = tanh((|e_i|^2 + |e_j|^2) / goal_gate^2)`` switches the term off when both robots are
 home (eq. 11's weights, with a width). ``K`` is the price of a conflict (a setting, like the
 paper's ``beta``; ``docs/learner.md`` says why it is not learned). The gradient
@@ -87,6 +88,7 @@ __all__ = [
     "PairTermError",
     "conflict_geometry",
     "crossing_shares",
+    "far_side_reach",
     "pair_values",
     "responsibility",
     "standing_side_weights",
@@ -254,7 +256,18 @@ class PairTerm:
         further that way, against the own value (:func:`standing_side_weights`); the
         suppression fades in over this many metres of the goal line's offset from the
         standing robot, so it is off where the goal line passes close to it (the side is
-        unclear) and the barrier is as before. The urgency term is unchanged.
+        unclear) and the barrier is as before.
+    standing_side_urgency : bool
+        With ``standing_side``: the urgency term's push on the mover to the side its goal line
+        does not take is dropped too, where that line clears the neighbour's urgency disc
+        (``r_s + urgency_margin``, the suppression fading in over the next ``standing_side``
+        metres of the offset: a goal line that passes inside the disc asks for a detour either
+        way, and the side the mover is on is kept) and where the mover alone can still open
+        the miss distance on the far side (:func:`far_side_reach`). Otherwise the urgency,
+        priced on the constant-velocity miss vector, pushes a mover heading almost straight at
+        a standing robot round its wrong side against its own value, and it stalls or goes
+        the long way round (``generated_n3_s101``, ``generated_n7_s112``). False: the urgency
+        term pushes to the side of the present miss vector for every pair.
     horizon : float
         Seconds: the barrier prices a conflict only if its closest approach is at most this
         far ahead (``t*``, or the time of the stopping approach with ``stop_at_goals``), faded
@@ -312,6 +325,7 @@ class PairTerm:
     stop_at_goals: bool = True
     stop_within: float = 6.0
     standing_side: float = 10.0
+    standing_side_urgency: bool = True
     horizon: float = 20.0
     horizon_fade: float = 10.0
     side_for_movers: bool = True
@@ -502,12 +516,13 @@ def standing_side_weights(
     movers: np.ndarray,
     standing: np.ndarray,
     width: float,
+    clear: np.ndarray | float = 0.0,
 ) -> np.ndarray:
     """Weight on the barrier's push of each mover away from a neighbour that will stand at its
-    goal (``PairTerm.standing_side``): ``1 - S(|o| / width)`` where the mover's velocity ray
-    and its straight line to its goal pass the neighbour's goal on opposite sides and that goal
-    is ahead on the line, 1 elsewhere; ``o`` is the line's signed offset from the neighbour's
-    goal. Held fixed in the gradient, like the horizon.
+    goal (``PairTerm.standing_side``): ``1 - S((|o| - clear) / width)`` where the mover's
+    velocity ray and its straight line to its goal pass the neighbour's goal on opposite sides
+    and that goal is ahead on the line, 1 elsewhere; ``o`` is the line's signed offset from the
+    neighbour's goal. Held fixed in the gradient, like the horizon.
 
     Parameters
     ----------
@@ -516,6 +531,9 @@ def standing_side_weights(
         The robot pushed, and the neighbour it passes, of each pair.
     width : float
         Metres of ``|o|`` over which the suppression fades in.
+    clear : float or (n,) array
+        Metres of ``|o|`` below which there is no suppression (0 for the barrier; the urgency
+        disc's radius for the urgency term, ``PairTerm.standing_side_urgency``).
 
     Returns
     -------
@@ -530,7 +548,42 @@ def standing_side_weights(
     offset = (line[:, 0] * to[:, 1] - line[:, 1] * to[:, 0]) / np.maximum(row_norms(line), 1e-9)
     ahead = np.sum(line * to, axis=1) > 0
     opposite = ahead & (np.sign(ray_side) * np.sign(offset) < 0)
-    return 1 - opposite * _smooth(np.abs(offset) / width)
+    return 1 - opposite * _smooth((np.abs(offset) - clear) / width)
+
+
+def far_side_reach(
+    inner: np.ndarray, miss: np.ndarray, acceleration: np.ndarray, entry_time: np.ndarray
+) -> np.ndarray:
+    """How far a mover alone can still pass a standing neighbour on its far side.
+
+    The weight (``PairTerm.standing_side_urgency``) is ``1 - S((r_far - 1/2) / (1/2))`` with
+
+    .. math::
+
+        r_{far} = \\frac{2\\,(D + d)}{(a_{max}/2)\\,(t_{in} + t_r)^2},
+
+    the urgency term's ratio for opening the miss distance ``d`` through zero to ``D`` on the
+    other side, with half the pair's acceleration (the neighbour stands): 1 while that needs at
+    most half of what the mover has, 0 from all of it on. Held fixed in the gradient.
+
+    Parameters
+    ----------
+    inner : (n,) array
+        ``D = r_s + urgency_margin`` plus the radii, metres.
+    miss : (n,) array
+        ``d``, the constant-velocity miss distance, metres.
+    acceleration : (n,) array
+        ``a_max`` of the pair, m/s^2.
+    entry_time : (n,) array
+        ``t_in + t_r``, seconds (``t_r`` alone once the pair is inside the disc or opening).
+
+    Returns
+    -------
+    (n,) array
+        In ``[0, 1]``.
+    """
+    ratio = 2 * (inner + miss) / (0.5 * acceleration * entry_time**2)
+    return 1 - _smooth((ratio - 0.5) / 0.5)
 
 
 def stopping_approach(
@@ -675,6 +728,7 @@ def pair_values(
             wrong_j = 1 - standing_side_weights(positions, g, goals, j, i, width)
             dd2_dgi = (1 - (1 - moving_j) * wrong_i)[:, None] * dd2_dgi
             dd2_dgj = (1 - (1 - moving_i) * wrong_j)[:, None] * dd2_dgj
+    urgent_side = term.stop_at_goals and term.standing_side > 0 and term.standing_side_urgency
     barrier_edge = outer_distance
     if term.stop_at_goals:
         # an approach after one of the two has stopped is with a robot standing at its goal:
@@ -783,7 +837,18 @@ def pair_values(
         weight = term.urgency_price * gamma * far
         # r^2 up to r = 1 (infeasible), then its tangent 2r - 1: C1 and bounded in slope
         values = values + weight * np.where(r < 1, r**2, 2 * r - 1)
-        extra = extra + (weight * 2 * np.minimum(r, 1.0))[:, None] * dr_dq
+        push = (weight * 2 * np.minimum(r, 1.0))[:, None] * dr_dq
+        if urgent_side:
+            # no urgent push past a standing neighbour on the side the goal line does not take,
+            # where that line clears the disc and the far side is in reach
+            reach = far_side_reach(inner, d, acceleration, t_eff)
+            width = term.standing_side
+            away_i = 1 - standing_side_weights(positions, g, goals, i, j, width, inner)
+            away_j = 1 - standing_side_weights(positions, g, goals, j, i, width, inner)
+            dv_i = dv_i + (1 - (1 - moving_j) * away_i * reach)[:, None] * push
+            dv_j = dv_j - (1 - (1 - moving_i) * away_j * reach)[:, None] * push
+        else:
+            extra = extra + push
     if term.stop_at_goals:
         return values, dv_i + extra, dv_j - extra
     dv_dq = dv_dq + extra

@@ -216,6 +216,25 @@ def test_pair_term_validation(field, value):
         PairTerm(**{field: value})
 
 
+def test_on_off_settings_refuse_anything_but_true_or_false():
+    # a string "false" from a JSON or TOML file is truthy: it would switch the setting on
+    from mtepp.irl.config import IRLConfig, IRLConfigError
+    from mtepp.irl.policy_iteration import LearnerError, PolicyIterationConfig
+    from mtepp.irl.stop_barrier import StopBarrier
+
+    with pytest.raises(PairTermError, match=r"PairTerm.standing_side_urgency must be true or"):
+        PairTerm(standing_side_urgency="false")
+    with pytest.raises(IRLConfigError, match=r"IRLConfig.learn must be true or false; got 'no'"):
+        IRLConfig(learn="no")
+    with pytest.raises(PairTermError, match=r"TeamConfig.per_robot_acceptance.*got 1 \(int\)"):
+        TeamConfig(per_robot_acceptance=1)
+    with pytest.raises(LearnerError, match="adaptive_damping"):
+        PolicyIterationConfig(adaptive_damping=None)
+    with pytest.raises(PairTermError, match=r"StopBarrier\.evade"):
+        StopBarrier(evade="yes")
+    assert PairTerm(stop_at_goals=np.bool_(False)).stop_at_goals == False  # noqa: E712
+
+
 def test_the_pair_term_lengths_are_unchanged_at_the_reference_safety_distance():
     term = PairTerm()
     at30 = term.at_safety_distance(30.0)

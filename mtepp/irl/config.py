@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 
 from mtepp.cost import TimeCost
+from mtepp.errors import check_flags
 from mtepp.irl.basis import Family
 from mtepp.irl.obstacle_term import ObstacleTerm, WallBarrier
 from mtepp.irl.pair_term import PairTerm, PairTermError
@@ -253,6 +254,7 @@ class IRLConfig:
     probe_band: tuple[float, float] = (0.3, 3.0)
 
     def __post_init__(self) -> None:
+        check_flags(self, IRLConfigError)
         if self.mode not in ("online", "episodic"):
             raise IRLConfigError(f"mode must be 'online' or 'episodic'; got {self.mode!r}")
         positive = (
@@ -424,6 +426,7 @@ class TeamConfig:
     stop_barrier: StopBarrier | None = None
 
     def __post_init__(self) -> None:
+        check_flags(self, PairTermError)
         if self.time_accounting not in ("per-robot", "team"):
             raise PairTermError(
                 f"time_accounting must be 'per-robot' or 'team'; got {self.time_accounting!r}"

@@ -78,6 +78,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtepp.errors import check_flags
 from mtepp.geometry import row_norms
 from mtepp.irl.scaling import at_safety_distance, check_reference
 
@@ -333,6 +334,7 @@ class PairTerm:
     give_way: float = 0.0
 
     def __post_init__(self) -> None:
+        check_flags(self, PairTermError)
         if not 0 <= self.bias < 1:
             raise PairTermError(f"PairTerm.bias must be in [0, 1); got {self.bias}")
         for name in (

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mtepp.errors import check_flags
 from mtepp.irl.basis import Basis
 from mtepp.irl.policy_maps import LearnerError, LinearPolicyMap, SaturatedPolicyMap
 
@@ -129,6 +130,7 @@ class PolicyIterationConfig:
     prior_ridge: float = 0.0
 
     def __post_init__(self) -> None:
+        check_flags(self, LearnerError)
         if not self.ridge >= 0:
             raise LearnerError(f"ridge must be >= 0; got {self.ridge}")
         if not (np.isfinite(self.prior_ridge) and self.prior_ridge >= 0):

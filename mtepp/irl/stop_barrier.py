@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtepp.errors import check_flags
 from mtepp.geometry import row_norms
 from mtepp.irl.obstacle_term import stopping_speed
 from mtepp.irl.pair_term import PairTermError, _smooth
@@ -97,6 +98,7 @@ class StopBarrier:
     reference_safety_distance: float | None = 30.0
 
     def __post_init__(self) -> None:
+        check_flags(self, PairTermError)
         for name in ("price", "margin", "swerve"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):

@@ -265,9 +265,10 @@ class PairTerm:
         metres of the offset: a goal line that passes inside the disc asks for a detour either
         way, and the side the mover is on is kept) and where the mover alone can still open
         the miss distance on the far side (:func:`far_side_reach`). Otherwise the urgency,
-        priced on the constant-velocity miss vector, pushes a mover heading almost straight at
-        a standing robot round its wrong side against its own value, and it stalls or goes
-        the long way round (``generated_n3_s101``, ``generated_n7_s112``). False: the urgency
+        priced on the constant-velocity miss vector, brakes a mover whose ray passes a
+        standing robot on the wrong side and pushes it round that side against its own value,
+        and it stalls or goes the long way round (``generated_n3_s101``,
+        ``generated_n7_s112``). False: the urgency
         term pushes to the side of the present miss vector for every pair.
     horizon : float
         Seconds: the barrier prices a conflict only if its closest approach is at most this

@@ -185,7 +185,12 @@ def main() -> None:
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[3, 8, 16, 32, 64, 128])
-    parser.add_argument("--controllers", nargs="+", default=["irl", "orca", "pd"])
+    parser.add_argument(
+        "--controllers",
+        nargs="+",
+        default=["irl", "orca", "pd"],
+        help="controller names (and 'harness'); '' for none, e.g. with --config alone",
+    )
     parser.add_argument("--duration", type=float, default=120.0)
     parser.add_argument("--timeout", type=float, default=300.0, help="wall seconds per run")
     parser.add_argument("--markdown", action="store_true")
@@ -207,6 +212,9 @@ def main() -> None:
         except (ValueError, TypeError) as error:
             parser.error(f"--config {args.config!r}: {error}")
         args.controllers = [*args.controllers, "irl+" + json.dumps(config)]
+    args.controllers = [c for c in args.controllers if c]
+    if not args.controllers:
+        parser.error("--controllers: nothing to run (name a controller, or add --config)")
 
     print(
         f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; "

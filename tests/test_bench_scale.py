@@ -94,3 +94,19 @@ def test_a_bad_config_is_one_line():
     assert done.returncode == 2
     assert "--config" in done.stderr and "no_such" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_no_controller_to_run_is_one_line():
+    # '' names no controller (as in bench/random_scenarios.py): with nothing else to run, an
+    # error that says so, not a table of "unknown controller ''" rows
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "scale.py"), "--controllers", "", "--sizes", "3"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert "nothing to run" in done.stderr and "Traceback" not in done.stderr

@@ -543,6 +543,20 @@ def standing_side_weights(
     (n,) array
         In ``[0, 1]``.
     """
+    opposite, offset = _standing_side(positions, ground_velocities, goals, movers, standing)
+    return 1 - opposite * _smooth((offset - clear) / width)
+
+
+def _standing_side(
+    positions: np.ndarray,
+    ground_velocities: np.ndarray,
+    goals: np.ndarray,
+    movers: np.ndarray,
+    standing: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`standing_side_weights`' geometry: whether the ray and the goal line pass the
+    neighbour's goal on opposite sides (that goal ahead on the line), and ``|o|``.
+    """
     here = positions[movers]
     to = goals[standing] - here
     line = goals[movers] - here
@@ -550,14 +564,13 @@ def standing_side_weights(
     ray_side = ray[:, 0] * to[:, 1] - ray[:, 1] * to[:, 0]
     offset = (line[:, 0] * to[:, 1] - line[:, 1] * to[:, 0]) / np.maximum(row_norms(line), 1e-9)
     ahead = np.sum(line * to, axis=1) > 0
-    opposite = ahead & (np.sign(ray_side) * np.sign(offset) < 0)
-    return 1 - opposite * _smooth((np.abs(offset) - clear) / width)
+    return ahead & (np.sign(ray_side) * np.sign(offset) < 0), np.abs(offset)
 
 
 def far_side_reach(
     inner: np.ndarray, miss: np.ndarray, acceleration: np.ndarray, entry_time: np.ndarray
 ) -> np.ndarray:
-    """How far a mover alone can still pass a standing neighbour on its far side.
+    """Whether a mover alone can still pass a standing neighbour on its far side (a weight).
 
     The weight (``PairTerm.standing_side_urgency``) is ``1 - S((r_far - 1/2) / (1/2))`` with
 
@@ -727,8 +740,10 @@ def pair_values(
         if term.standing_side > 0:
             # no push to the side of a standing neighbour the mover's goal line does not pass
             width = term.standing_side
-            wrong_i = 1 - standing_side_weights(positions, g, goals, i, j, width)
-            wrong_j = 1 - standing_side_weights(positions, g, goals, j, i, width)
+            side_i = _standing_side(positions, g, goals, i, j)  # (opposite, |offset|)
+            side_j = _standing_side(positions, g, goals, j, i)
+            wrong_i = 1 - (1 - side_i[0] * _smooth(side_i[1] / width))  # as 1 - the weight
+            wrong_j = 1 - (1 - side_j[0] * _smooth(side_j[1] / width))
             dd2_dgi = (1 - (1 - moving_j) * wrong_i)[:, None] * dd2_dgi
             dd2_dgj = (1 - (1 - moving_i) * wrong_j)[:, None] * dd2_dgj
     urgent_side = term.stop_at_goals and term.standing_side > 0 and term.standing_side_urgency
@@ -845,9 +860,8 @@ def pair_values(
             # no urgent push past a standing neighbour on the side the goal line does not take,
             # where that line clears the disc and the far side is in reach
             reach = far_side_reach(inner, d, acceleration, t_eff)
-            width = term.standing_side
-            away_i = 1 - standing_side_weights(positions, g, goals, i, j, width, inner)
-            away_j = 1 - standing_side_weights(positions, g, goals, j, i, width, inner)
+            away_i = 1 - (1 - side_i[0] * _smooth((side_i[1] - inner) / width))
+            away_j = 1 - (1 - side_j[0] * _smooth((side_j[1] - inner) / width))
             dv_i = dv_i + (1 - (1 - moving_j) * away_i * reach)[:, None] * push
             dv_j = dv_j - (1 - (1 - moving_i) * away_j * reach)[:, None] * push
         else:

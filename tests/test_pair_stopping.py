@@ -389,3 +389,15 @@ def test_a_crossing_robot_is_not_pushed_past_its_goal_round_a_standing_neighbour
     _, plain = _generated_run(tmp_path, 7, 112, pair={"standing_side_urgency": False})
     assert shipped.arrival_times[4] < 40 < 50 < plain.arrival_times[4]
     assert shipped.j_per_robot < 0.92 * plain.j_per_robot
+
+
+@pytest.mark.slow
+def test_a_robot_about_to_arrive_is_not_pushed_off_its_line(tmp_path):
+    # generated_n7_s305: robot 3, 14 m short of its goal, took 0.62 of its pair's swerve with
+    # robot 5 at yield_gate 20 m, was pushed onto robot 5's way and the two braked each other
+    # (robot 3 home at 65 s, robot 5 at 76 s). With the gate at 40 m it takes 0.22, keeps its
+    # line and is home at 42 s
+    _, shipped = _generated_run(tmp_path, 7, 305)
+    _, narrow = _generated_run(tmp_path, 7, 305, pair={"yield_gate": 20.0})
+    assert shipped.arrival_times[2] < 50 < 60 < narrow.arrival_times[2]
+    assert shipped.j_per_robot < 0.92 * narrow.j_per_robot

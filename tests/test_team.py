@@ -250,7 +250,7 @@ def test_the_pair_term_lengths_scale_with_the_safety_distance():
     term = PairTerm()
     at5 = term.at_safety_distance(5.0)
     assert at5.margin == pytest.approx(4.0) and at5.urgency_margin == pytest.approx(4.0 / 6)
-    assert at5.goal_gate == pytest.approx(5.0 / 6) and at5.yield_gate == pytest.approx(20.0 / 6)
+    assert at5.goal_gate == pytest.approx(5.0 / 6) and at5.yield_gate == pytest.approx(40.0 / 6)
     assert at5.near_margin == pytest.approx(1.0)
     assert (at5.range, at5.range_fade) == (250.0, 50.0)  # look-ahead distances, not scaled
     assert (at5.horizon, at5.horizon_fade) == (20.0, 10.0)  # times, not scaled

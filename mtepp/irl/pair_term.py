@@ -310,7 +310,7 @@ class PairTerm:
     range_fade: float = 50.0
     fade: float = 2.0
     goal_gate: float = 5.0
-    yield_gate: float = 20.0
+    yield_gate: float = 40.0
     near_price: float = 0.0
     near_lookahead: float = 3.0
     near_margin: float = 6.0

@@ -323,6 +323,45 @@ def test_the_urgency_keeps_its_push_where_the_goal_line_or_the_time_leave_no_oth
     assert -_pair(plain, *late)[2][0, 0] < -0.1
 
 
+def _slow_crossing(crossing_x, goal_x):
+    """Robot 0 going +x along y = 0 at ``crossing_x / 20`` m/s to its goal at ``goal_x``;
+    robot 1 going -y along x = ``crossing_x`` at 8 m/s: at constant velocity both reach
+    ``(crossing_x, 0)`` at t = 20 s."""
+    positions = np.array([[0.0, 0.0], [crossing_x, 160.0]])
+    velocities = np.array([[crossing_x / 20, 0.0], [0.0, -8.0]])
+    goals = np.array([[goal_x, 0.0], [crossing_x, -200.0]])
+    return positions, velocities, goals, np.array([[0, 1]])
+
+
+def test_the_urgency_drops_a_crossing_that_a_stop_at_a_goal_removes():
+    plain = PairTerm(price=0.0, urgency_stop_clear=0.0)  # the urgency term alone, the rule off
+    cleared = PairTerm(price=0.0)  # the default, 5 m
+    # robot 0 stops at x = 10 in 2.5 s, 70 m short of robot 1's path: at constant velocity a
+    # collision course that the urgency term prices, with the stop none
+    short = _slow_crossing(80.0, 10.0)
+    before = _pair(plain, *short)
+    assert before[0][0] > 1 and np.linalg.norm(before[1][0]) > 0.1
+    after = _pair(cleared, *short)
+    assert after[0][0] == 0
+    np.testing.assert_array_equal(after[1], 0.0)
+    np.testing.assert_array_equal(after[2], 0.0)
+    # robot 0 stands 30 m from robot 1's path, inside the urgency disc (34 m): kept, exactly
+    near = _slow_crossing(40.0, 10.0)
+    for kept, got in zip(_pair(plain, *near), _pair(cleared, *near)):
+        np.testing.assert_array_equal(got, kept)
+    assert _pair(plain, *near)[0][0] > 1
+    # a stop 19.5 s ahead is not trusted (stop_within 6 s): kept, exactly
+    far = _slow_crossing(40.0, 39.0)
+    for kept, got in zip(_pair(plain, *far), _pair(cleared, *far)):
+        np.testing.assert_array_equal(got, kept)
+
+
+def test_urgency_stop_clear_is_a_length_that_scales_with_the_safety_distance():
+    assert PairTerm(urgency_stop_clear=5.0).at_safety_distance(15.0).urgency_stop_clear == 2.5
+    with pytest.raises(PairTermError, match="urgency_stop_clear"):
+        PairTerm(urgency_stop_clear=-1.0)
+
+
 def test_far_side_reach_is_one_with_time_to_spare_and_zero_without():
     inner, miss, acceleration = np.full(5, 34.0), np.full(5, 12.0), np.full(5, 2.0)
     entry = np.array([1.0, 8.0, 10.0, 12.0, 30.0])
@@ -384,10 +423,15 @@ def test_a_crossing_robot_is_not_pushed_past_its_goal_round_a_standing_neighbour
     # (on the side its goal line does not take); the urgency term braked it there, its
     # northward speed gone, and the barrier with robot 1 then drove it east ahead of robot 1,
     # 33 m past its goal's x (home at 55 s). Without that push it turns north to its goal
-    # (home at 33 s)
+    # (home at 29-33 s). Either rule removes it: the standing side for the urgency term, and
+    # the urgency dropped where robot 7's stop clears the disc (urgency_stop_clear)
     _, shipped = _generated_run(tmp_path, 7, 112)
-    _, plain = _generated_run(tmp_path, 7, 112, pair={"standing_side_urgency": False})
-    assert shipped.arrival_times[4] < 40 < 50 < plain.arrival_times[4]
+    neither = {"standing_side_urgency": False, "urgency_stop_clear": 0.0}
+    _, plain = _generated_run(tmp_path, 7, 112, pair=neither)
+    _, sided = _generated_run(tmp_path, 7, 112, pair={"urgency_stop_clear": 0.0})
+    _, cleared = _generated_run(tmp_path, 7, 112, pair={"standing_side_urgency": False})
+    assert max(r.arrival_times[4] for r in (shipped, sided, cleared)) < 40
+    assert plain.arrival_times[4] > 50
     assert shipped.j_per_robot < 0.92 * plain.j_per_robot
 
 
@@ -401,3 +445,15 @@ def test_a_robot_about_to_arrive_is_not_pushed_off_its_line(tmp_path):
     _, narrow = _generated_run(tmp_path, 7, 305, pair={"yield_gate": 20.0})
     assert shipped.arrival_times[2] < 50 < 60 < narrow.arrival_times[2]
     assert shipped.j_per_robot < 0.92 * narrow.j_per_robot
+
+
+@pytest.mark.slow
+def test_a_robot_is_not_braked_for_a_crossing_its_neighbour_stops_short_of(tmp_path):
+    # generated_n2_s400: robot 2's goal is 53 m beside robot 1's straight line; at constant
+    # velocity it crosses that line, and the urgency term braked robot 1 in its head wind
+    # until robot 2 had parked; robot 1, drifting south, then went round robot 2's goal (home
+    # at 65 s). Where robot 2's stop clears the urgency disc the term is dropped (home at 49 s)
+    _, shipped = _generated_run(tmp_path, 2, 400)
+    _, plain = _generated_run(tmp_path, 2, 400, pair={"urgency_stop_clear": 0.0})
+    assert shipped.arrival_times[0] < 55 < 60 < plain.arrival_times[0]
+    assert shipped.j_per_robot < 0.85 * plain.j_per_robot

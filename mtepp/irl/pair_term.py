@@ -111,6 +111,7 @@ SCALED_LENGTHS = (
     "urgency_margin",
     "static_margin",
     "standing_side",
+    "urgency_stop_clear",
 )
 """The :class:`PairTerm` lengths that :meth:`PairTerm.at_safety_distance` scales with ``r_s``
 (``range`` and ``range_fade`` are look-ahead distances, set by how fast robots close and brake,
@@ -205,7 +206,7 @@ class PairTerm:
     reference_safety_distance : float or None
         The ``r_s`` (metres) at which the lengths (``SCALED_LENGTHS``: ``margin``,
         ``goal_gate``, ``yield_gate``, ``near_margin``, ``urgency_margin``, ``static_margin``,
-        ``standing_side``) are given. A
+        ``standing_side``, ``urgency_stop_clear``) are given. A
         scenario with safety distance ``r_s`` uses each of them times
         ``r_s / reference_safety_distance`` (:meth:`at_safety_distance`), and so are the
         barrier weights ``price`` and ``near_price`` (``SCALED_PRICES``: the swerve the barrier
@@ -270,6 +271,16 @@ class PairTerm:
         and it stalls or goes the long way round (``generated_n3_s101``,
         ``generated_n7_s112``). False: the urgency
         term pushes to the side of the present miss vector for every pair.
+    urgency_stop_clear : float
+        Metres; with ``stop_at_goals``, 0 turns it off. The urgency term keeps the
+        constant-velocity prediction, so it prices crossings that a robot about to stop at
+        its goal will never make (``generated_n2_s400``: a robot braked for 20 s in a head
+        wind for a neighbour whose goal is 53 m from its line). Where one of the pair will
+        stand at its goal by the stopping approach's closest point (the trusted stops of
+        ``stop_within``) and that approach clears the urgency disc, the urgency term is
+        faded out over this many metres of the clearance: a weight ``1 - s S((d_stop - D) /
+        w)``, ``s`` how far the earlier-stopping robot stands by then, held fixed in the
+        gradient like the horizon.
     horizon : float
         Seconds: the barrier prices a conflict only if its closest approach is at most this
         far ahead (``t*``, or the time of the stopping approach with ``stop_at_goals``), faded
@@ -328,6 +339,7 @@ class PairTerm:
     stop_within: float = 6.0
     standing_side: float = 10.0
     standing_side_urgency: bool = True
+    urgency_stop_clear: float = 5.0
     horizon: float = 20.0
     horizon_fade: float = 10.0
     side_for_movers: bool = True
@@ -350,6 +362,7 @@ class PairTerm:
             "static_margin",
             "side_from_goals",
             "standing_side",
+            "urgency_stop_clear",
         ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -737,6 +750,7 @@ def pair_values(
         d2, dd2_dgi, dd2_dgj, t_meet, moving_i, moving_j = stopping_approach(
             p, g[i], g[j], tau_stop[i], tau_stop[j], term.speed_floor, term.fade
         )
+        d2_stop = d2
         if term.standing_side > 0:
             # no push to the side of a standing neighbour the mover's goal line does not pass
             width = term.standing_side
@@ -853,6 +867,12 @@ def pair_values(
             -(2 / (acceleration * t_eff**2))[:, None] * dd_dq - (2 * r / t_eff)[:, None] * dtin_dq
         )
         weight = term.urgency_price * gamma * far
+        if term.stop_at_goals and term.urgency_stop_clear > 0:
+            # a crossing that a stop at a goal removes: the stopping approach, with one of the
+            # pair standing by then, clears the disc (a weight, held fixed in the gradient)
+            stood = 1 - np.minimum(moving_i, moving_j)
+            clear = _smooth((np.sqrt(d2_stop) - inner) / term.urgency_stop_clear)
+            weight = weight * (1 - stood * clear)
         # r^2 up to r = 1 (infeasible), then its tangent 2r - 1: C1 and bounded in slope
         values = values + weight * np.where(r < 1, r**2, 2 * r - 1)
         push = (weight * 2 * np.minimum(r, 1.0))[:, None] * dr_dq

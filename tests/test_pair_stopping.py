@@ -407,17 +407,6 @@ def test_a_goal_on_a_neighbours_path_is_passed_on_the_short_side(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_standing_neighbour_is_not_passed_on_the_side_its_goal_line_does_not_take(tmp_path):
-    # generated_n6_s118: robot 1, swerving west behind robot 5, had its ray pushed further west
-    # by robot 4 about to park, into the gap between robots 4 and 6 that robot 6 then closed
-    # (home at 93 s); with the standing side it passes robot 4 on the east (home at 51 s)
-    _, shipped = _generated_run(tmp_path, 6, 118)
-    _, no_side = _generated_run(tmp_path, 6, 118, pair={"standing_side": 0.0})
-    assert shipped.arrival_times[0] < 60 < 80 < no_side.arrival_times[0]
-    assert shipped.j_per_robot < 0.92 * no_side.j_per_robot
-
-
-@pytest.mark.slow
 def test_a_crossing_robot_is_not_pushed_past_its_goal_round_a_standing_neighbour(tmp_path):
     # generated_n7_s112: robot 5's ray passes close to the goal where robot 7 is about to stand
     # (on the side its goal line does not take); the urgency term braked it there, its
@@ -435,25 +424,35 @@ def test_a_crossing_robot_is_not_pushed_past_its_goal_round_a_standing_neighbour
     assert shipped.j_per_robot < 0.92 * plain.j_per_robot
 
 
-@pytest.mark.slow
-def test_a_robot_about_to_arrive_is_not_pushed_off_its_line(tmp_path):
+# Generated layouts where one rule of the pair term brings a robot home much sooner: the
+# layout, the setting that turns the rule off, the robot (from 0), the time it is home before
+# with the rule and after without it, and the bound on the ratio of the two J_per_robot.
+_ONE_RULE = [
+    # generated_n6_s118: robot 1, swerving west behind robot 5, had its ray pushed further west
+    # by robot 4 about to park, into the gap between robots 4 and 6 that robot 6 then closed
+    # (home at 93 s); with the standing side it passes robot 4 on the east (home at 51 s)
+    pytest.param(6, 118, {"standing_side": 0.0}, 0, 60, 80, 0.92, id="standing-side-n6-s118"),
     # generated_n7_s305: robot 3, 14 m short of its goal, took 0.62 of its pair's swerve with
     # robot 5 at yield_gate 20 m, was pushed onto robot 5's way and the two braked each other
     # (robot 3 home at 65 s, robot 5 at 76 s). With the gate at 40 m it takes 0.22, keeps its
     # line and is home at 42 s
-    _, shipped = _generated_run(tmp_path, 7, 305)
-    _, narrow = _generated_run(tmp_path, 7, 305, pair={"yield_gate": 20.0})
-    assert shipped.arrival_times[2] < 50 < 60 < narrow.arrival_times[2]
-    assert shipped.j_per_robot < 0.92 * narrow.j_per_robot
-
-
-@pytest.mark.slow
-def test_a_robot_is_not_braked_for_a_crossing_its_neighbour_stops_short_of(tmp_path):
+    pytest.param(7, 305, {"yield_gate": 20.0}, 2, 50, 60, 0.92, id="yield-gate-n7-s305"),
     # generated_n2_s400: robot 2's goal is 53 m beside robot 1's straight line; at constant
     # velocity it crosses that line, and the urgency term braked robot 1 in its head wind
     # until robot 2 had parked; robot 1, drifting south, then went round robot 2's goal (home
     # at 65 s). Where robot 2's stop clears the urgency disc the term is dropped (home at 49 s)
-    _, shipped = _generated_run(tmp_path, 2, 400)
-    _, plain = _generated_run(tmp_path, 2, 400, pair={"urgency_stop_clear": 0.0})
-    assert shipped.arrival_times[0] < 55 < 60 < plain.arrival_times[0]
-    assert shipped.j_per_robot < 0.85 * plain.j_per_robot
+    pytest.param(2, 400, {"urgency_stop_clear": 0.0}, 0, 55, 60, 0.85, id="stop-clear-n2-s400"),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("n_robots", "seed", "rule_off", "robot", "before", "after", "ratio"), _ONE_RULE
+)
+def test_a_rule_of_the_pair_term_brings_a_robot_home_sooner(
+    tmp_path, n_robots, seed, rule_off, robot, before, after, ratio
+):
+    _, shipped = _generated_run(tmp_path, n_robots, seed)
+    _, without = _generated_run(tmp_path, n_robots, seed, pair=rule_off)
+    assert shipped.arrival_times[robot] < before < after < without.arrival_times[robot]
+    assert shipped.j_per_robot < ratio * without.j_per_robot

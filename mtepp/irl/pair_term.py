@@ -556,7 +556,15 @@ def standing_side_weights(
     (n,) array
         In ``[0, 1]``.
     """
-    opposite, offset = _standing_side(positions, ground_velocities, goals, movers, standing)
+    side = _standing_side(positions, ground_velocities, goals, movers, standing)
+    return _side_weight(side, clear, width)
+
+
+def _side_weight(
+    side: tuple[np.ndarray, np.ndarray], clear: np.ndarray | float, width: float
+) -> np.ndarray:
+    """:func:`standing_side_weights` from the geometry of :func:`_standing_side`."""
+    opposite, offset = side
     return 1 - opposite * _smooth((offset - clear) / width)
 
 
@@ -756,8 +764,8 @@ def pair_values(
             width = term.standing_side
             side_i = _standing_side(positions, g, goals, i, j)  # (opposite, |offset|)
             side_j = _standing_side(positions, g, goals, j, i)
-            wrong_i = 1 - (1 - side_i[0] * _smooth(side_i[1] / width))  # as 1 - the weight
-            wrong_j = 1 - (1 - side_j[0] * _smooth(side_j[1] / width))
+            wrong_i = 1 - _side_weight(side_i, 0.0, width)
+            wrong_j = 1 - _side_weight(side_j, 0.0, width)
             dd2_dgi = (1 - (1 - moving_j) * wrong_i)[:, None] * dd2_dgi
             dd2_dgj = (1 - (1 - moving_i) * wrong_j)[:, None] * dd2_dgj
     urgent_side = term.stop_at_goals and term.standing_side > 0 and term.standing_side_urgency
@@ -880,8 +888,8 @@ def pair_values(
             # no urgent push past a standing neighbour on the side the goal line does not take,
             # where that line clears the disc and the far side is in reach
             reach = far_side_reach(inner, d, acceleration, t_eff)
-            away_i = 1 - (1 - side_i[0] * _smooth((side_i[1] - inner) / width))
-            away_j = 1 - (1 - side_j[0] * _smooth((side_j[1] - inner) / width))
+            away_i = 1 - _side_weight(side_i, inner, width)
+            away_j = 1 - _side_weight(side_j, inner, width)
             dv_i = dv_i + (1 - (1 - moving_j) * away_i * reach)[:, None] * push
             dv_j = dv_j - (1 - (1 - moving_i) * away_j * reach)[:, None] * push
         else:
